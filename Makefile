@@ -1,0 +1,50 @@
+# cyclic_motion: the two set-up commands are `make demo` and `make test`.
+# Each creates the virtual environment it needs if it is missing.
+#   make test                 Blender 4.5 LTS (Python 3.11), .venv
+#   make test BLENDER=5.2     Blender 5.2 LTS (Python 3.13), .venv-5.2
+BLENDER ?= 4.5
+
+ifeq ($(BLENDER),5.2)
+VENV ?= .venv-5.2
+PYTHON_BOOT ?= env PYENV_VERSION=3.13.0 $(shell command -v python3.13 || echo python3.13)
+else ifeq ($(BLENDER),4.5)
+VENV ?= .venv
+PYTHON_BOOT ?= $(shell command -v python3.11 || echo python3)
+else
+$(error BLENDER must be 4.5 or 5.2)
+endif
+
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+REQ := requirements/blender-$(BLENDER).txt
+DEMO_OUT ?= demo_output
+PYTEST_ARGS ?=
+
+.PHONY: env demo test test-core test-blender bench clean
+
+$(STAMP): $(REQ)
+	test -x $(PY) || $(PYTHON_BOOT) -m venv $(VENV)
+	$(PY) -m pip install --quiet --disable-pip-version-check --upgrade pip
+	$(PY) -m pip install --quiet --disable-pip-version-check -r $(REQ)
+	cp $(REQ) $(STAMP)
+
+env: $(STAMP)
+
+demo: env
+	$(PY) -m cyclic_motion demo --out $(DEMO_OUT)
+
+test: env
+	$(PY) -m pytest tests -q $(PYTEST_ARGS)
+
+test-core: env
+	$(PY) -m pytest tests/core -q $(PYTEST_ARGS)
+
+test-blender: env
+	$(PY) -m pytest tests/blender -q $(PYTEST_ARGS)
+
+bench: env
+	$(PY) benchmarks/bench_import.py
+	$(PY) benchmarks/bench_learn.py
+
+clean:
+	rm -rf $(DEMO_OUT) .pytest_cache

@@ -1,0 +1,108 @@
+"""Read an armature's action back into a core motion sequence (any action: ours,
+Blender's BVH or FBX importer's, hand-keyed).
+
+A frame without a key on a bone's rotation curves is missing for that bone
+(DESIGN: an animator deletes bad keys and they become missing). Rotations are
+expressed BVH style, relative to world-aligned rest frames (``A_b B_b A_b^-1``
+in armature space, then converted to the file's Y-up axes), so a sequence read
+from an armature imported from a BVH file equals the file's angles.
+"""
+
+import numpy as np
+
+from ..core.errors import SequenceError
+from ..core.pose_channels import channels_to_basis, rotation_property
+from ..core.retarget import BVH_TO_BLENDER, skeleton_from_rig
+from ..core.rotations import matrix_to_euler, nan_unwrap
+from ..core.sequence import MotionSequence, channel_name
+from .actions import channelbag_of, pose_curves, read_curve
+from .rig import rig_rest
+
+_DEFAULTS = {"rotation_quaternion": (1.0, 0.0, 0.0, 0.0), "rotation_axis_angle": (0.0, 0.0, 1.0, 0.0),
+             "rotation_euler": (0.0, 0.0, 0.0), "location": (0.0, 0.0, 0.0)}
+
+
+def _sample(curves, prop, frames):
+    """(T, k) values of ``prop``'s curves at ``frames``; NaN where a present curve has no key."""
+    default = _DEFAULTS[prop]
+    out = np.tile(np.asarray(default, dtype=np.float64), (len(frames), 1))
+    present = False
+    for i in range(len(default)):
+        fc = curves.get((prop, i))
+        if fc is None:
+            continue
+        present = True
+        x, y = read_curve(fc)
+        col = np.full(len(frames), np.nan)
+        pos = np.searchsorted(frames, np.round(x, 3))
+        ok = (pos < len(frames)) & (np.abs(frames[np.minimum(pos, len(frames) - 1)] - np.round(x, 3)) < 1e-6)
+        col[pos[ok]] = y[ok]
+        out[:, i] = col
+    return out, present
+
+
+def action_to_sequence(obj, fps):
+    """The motion of an armature's assigned action as a sequence.
+
+    Parameters
+    ----------
+    obj : bpy.types.Object
+        An armature with an action.
+    fps : float
+        Frames per second of the keys (the scene's).
+
+    Returns
+    -------
+    sequence : MotionSequence
+        Channels ``"<bone>:<axis>rotation"`` of every bone but the root, in the
+        bone's Euler order (``"ZYX"`` for quaternion bones); root position and
+        rotation; skeleton of the rest pose.
+    frames : ndarray, shape (T,)
+        The scene frame of each row (every frame that has a key on any bone).
+
+    Raises
+    ------
+    SequenceError
+        If the object has no action or the action keys no bone.
+    """
+    bag = channelbag_of(obj)
+    if bag is None:
+        raise SequenceError(f"armature {obj.name!r} has no action")
+    rig = rig_rest(obj)
+    modes = [obj.pose.bones[n].rotation_mode for n in rig.names]
+    skel = skeleton_from_rig(rig, modes)
+    curves = pose_curves(bag)
+    keyed = [read_curve(fc)[0] for name in skel.names for fc in curves.get(name, {}).values()]
+    if not keyed:
+        raise SequenceError(f"action {obj.animation_data.action.name!r} keys no bone of {obj.name!r}")
+    frames = np.unique(np.round(np.concatenate(keyed), 3))
+    T = len(frames)
+    C = BVH_TO_BLENDER
+    index = {n: i for i, n in enumerate(rig.names)}
+    channels, columns = [], []
+    root_rotation = root_position = None
+    for j, name in enumerate(skel.names):
+        b = index[name]
+        mode = modes[b]
+        bone_curves = curves.get(name, {})
+        values, present = _sample(bone_curves, rotation_property(mode), frames)
+        A = rig.matrices[b, :3, :3]
+        R = C.T @ (A @ channels_to_basis(values, mode) @ A.T) @ C
+        order = skel.orders[j]
+        e = nan_unwrap(matrix_to_euler(np.nan_to_num(R), order))
+        e[np.isnan(R).any(axis=(1, 2))] = np.nan
+        if j == 0:
+            root_rotation = e
+            loc, _ = _sample(bone_curves, "location", frames)
+            root_position = (rig.matrices[b, :3, :3] @ loc.T).T + rig.matrices[b, :3, 3]
+            root_position = root_position @ C
+            continue
+        for k, axis in enumerate(order):
+            channels.append(channel_name(name, axis))
+            columns.append(e[:, k])
+    angles = np.column_stack(columns) if columns else np.zeros((T, 0))
+    action = obj.animation_data.action
+    seq = MotionSequence(angles=angles, channels=tuple(channels), fps=fps, root_position=root_position,
+                         root_rotation=root_rotation, rotation_order=skel.orders[0], skeleton=skel,
+                         source=action.name)
+    return seq, frames

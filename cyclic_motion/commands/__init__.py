@@ -1,0 +1,1 @@
+"""Command-line commands, one module per group (see cyclic_motion/cli.py)."""

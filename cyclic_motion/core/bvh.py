@@ -1,0 +1,523 @@
+"""BVH motion files: reader and writer.
+
+Reading follows the file, not assumptions: the channel order of every joint
+comes from its ``CHANNELS`` line; CRLF, LF, CR and mixed line endings and tabs
+are accepted; calibration frames (a T-pose or an all-zero frame at the start or
+end, as in CMU files) are found by detection, see :func:`calibration_frames`.
+Interior all-zero frames are marked missing. Angles are converted to radians and
+unwrapped in time; lengths are converted to metres (see :data:`UNITS`).
+
+The parser is iterative and never trusts a declared count for allocation, so
+hostile input (huge ``Frames:``, deep nesting, long lines) costs time and
+memory proportional to the file's size only.
+"""
+
+import os
+
+import numpy as np
+
+from .errors import MocapFormatError
+from .rotations import nan_unwrap
+from .sequence import MotionSequence, channel_name
+from .skeleton import Skeleton
+
+#: Metres per file unit for the units :func:`detect_unit_scale` chooses from.
+UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001, "inch": 0.0254, "cmu": 0.056444}
+
+#: Typical standing height used to guess the unit of a human skeleton.
+_TYPICAL_HEIGHT_M = 1.7
+
+_POSITION = {"Xposition": "X", "Yposition": "Y", "Zposition": "Z"}
+_ROTATION = {"Xrotation": "X", "Yrotation": "Y", "Zrotation": "Z"}
+_MAX_JOINTS = 10000
+_MAX_BYTES = 1 << 30
+
+
+class _Joint:
+    __slots__ = ("name", "parent", "offset", "channels", "end", "line")
+
+    def __init__(self, name, parent, line):
+        self.name, self.parent, self.line = name, parent, line
+        self.offset = None
+        self.channels = []
+        self.end = None
+
+
+def _decode(data, path):
+    if b"\x00" in data[:65536]:
+        raise MocapFormatError("not a BVH text file (binary data)", path)
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError:
+        try:
+            return data.decode("latin-1")
+        except UnicodeDecodeError:  # pragma: no cover - latin-1 decodes anything
+            raise MocapFormatError("not a BVH text file (undecodable)", path) from None
+
+
+def _floats(tokens, path, line, what):
+    try:
+        vals = [float(t) for t in tokens]
+    except ValueError:
+        raise MocapFormatError(f"{what}: non-numeric value in {' '.join(tokens)!r}", path, line) from None
+    if not all(np.isfinite(vals)):
+        raise MocapFormatError(f"{what}: value is not finite in {' '.join(tokens)!r}", path, line)
+    return vals
+
+
+def _parse_hierarchy(lines, path):
+    """Parse HIERARCHY up to MOTION; return (joints, index of the MOTION line)."""
+    joints = []
+    stack = []  # open blocks: a _Joint or "end" (End Site)
+    pending = None  # joint or "end" declared, its "{" not yet seen
+    seen_root = False
+    n = 0
+    for n, raw in enumerate(lines):
+        toks = raw.split()
+        if not toks:
+            continue
+        ln = n + 1
+        key = toks[0]
+        if n == 0 or not seen_root and key == "HIERARCHY":
+            if key != "HIERARCHY":
+                raise MocapFormatError("not a BVH file: first line must be HIERARCHY", path, ln)
+            if len(toks) > 1:
+                raise MocapFormatError(f"unexpected text after HIERARCHY: {' '.join(toks[1:])!r}", path, ln)
+            continue
+        while toks:
+            key = toks[0]
+            if key in ("ROOT", "JOINT"):
+                if pending is not None:
+                    raise MocapFormatError(f"{key} before the '{{' of the previous joint", path, ln)
+                if key == "ROOT" and (seen_root or stack):
+                    raise MocapFormatError("only one ROOT is supported", path, ln)
+                if key == "JOINT" and not (stack and isinstance(stack[-1], _Joint)):
+                    raise MocapFormatError("JOINT outside a joint block", path, ln)
+                if len(toks) < 2:
+                    raise MocapFormatError(f"{key} without a name", path, ln)
+                name = toks[1]
+                if len(joints) >= _MAX_JOINTS:
+                    raise MocapFormatError(f"more than {_MAX_JOINTS} joints", path, ln)
+                if any(j.name == name for j in joints[-64:]) or name in {j.name for j in joints}:
+                    raise MocapFormatError(f"joint name {name!r} used twice", path, ln)
+                parent = stack[-1] if stack else None
+                joint = _Joint(name, parent, ln)
+                joints.append(joint)
+                pending = joint
+                seen_root = True
+                toks = toks[2:]
+            elif key == "End":
+                if len(toks) < 2 or toks[1] != "Site":
+                    raise MocapFormatError("'End' must be followed by 'Site'", path, ln)
+                if not (stack and isinstance(stack[-1], _Joint)):
+                    raise MocapFormatError("End Site outside a joint block", path, ln)
+                pending = ("end", stack[-1])
+                toks = toks[2:]
+            elif key == "{":
+                if pending is None:
+                    raise MocapFormatError("'{' without ROOT, JOINT or End Site", path, ln)
+                stack.append(pending)
+                pending = None
+                toks = toks[1:]
+            elif key == "}":
+                if not stack:
+                    raise MocapFormatError("unbalanced '}'", path, ln)
+                block = stack.pop()
+                if isinstance(block, _Joint) and block.offset is None:
+                    raise MocapFormatError(f"joint {block.name!r} has no OFFSET", path, block.line)
+                toks = toks[1:]
+            elif key == "OFFSET":
+                if not stack:
+                    raise MocapFormatError("OFFSET outside a block", path, ln)
+                vals = _floats(toks[1:4], path, ln, "OFFSET")
+                if len(vals) != 3:
+                    raise MocapFormatError("OFFSET needs 3 numbers", path, ln)
+                block = stack[-1]
+                if isinstance(block, _Joint):
+                    block.offset = vals
+                else:
+                    block[1].end = vals
+                toks = toks[4:]
+            elif key == "CHANNELS":
+                if not (stack and isinstance(stack[-1], _Joint)):
+                    raise MocapFormatError("CHANNELS outside a joint block", path, ln)
+                try:
+                    count = int(toks[1])
+                except (IndexError, ValueError):
+                    raise MocapFormatError("CHANNELS needs a count", path, ln) from None
+                names = toks[2 : 2 + count]
+                if count < 0 or len(names) != count:
+                    raise MocapFormatError(f"CHANNELS says {count} but lists {len(names)}", path, ln)
+                for c in names:
+                    if c not in _POSITION and c not in _ROTATION:
+                        raise MocapFormatError(f"unknown channel {c!r} of joint {stack[-1].name!r}", path, ln)
+                if len(set(names)) != len(names):
+                    raise MocapFormatError(f"repeated channel in {' '.join(names)!r}", path, ln)
+                stack[-1].channels = names
+                toks = toks[2 + count :]
+            elif key == "MOTION":
+                if stack or pending is not None:
+                    raise MocapFormatError("MOTION before the hierarchy is closed (missing '}')", path, ln)
+                if not joints:
+                    raise MocapFormatError("no ROOT joint in HIERARCHY", path, ln)
+                return joints, n
+            else:
+                raise MocapFormatError(f"unexpected {key!r} in HIERARCHY", path, ln)
+    if not joints:
+        raise MocapFormatError("not a BVH file: no HIERARCHY", path, 1 if lines else None)
+    raise MocapFormatError("truncated: no MOTION section", path, n + 1)
+
+
+def _parse_motion_header(lines, start, path):
+    """Parse ``Frames:`` and ``Frame Time:``; return (frames, frame_time, first data line index)."""
+    values = {}
+    n = start + 1
+    for key in ("Frames:", "Frame Time:"):
+        while n < len(lines) and not lines[n].strip():
+            n += 1
+        if n >= len(lines):
+            raise MocapFormatError(f"truncated: no '{key}' line", path, n)
+        line = lines[n].strip()
+        if not line.startswith(key):
+            raise MocapFormatError(f"expected '{key}', found {line[:40]!r}", path, n + 1)
+        text = line[len(key) :].strip()
+        try:
+            values[key] = int(text) if key == "Frames:" else float(text)
+        except ValueError:
+            raise MocapFormatError(f"'{key}' value {text[:40]!r} is not a number", path, n + 1) from None
+        n += 1
+    frames, frame_time = values["Frames:"], values["Frame Time:"]
+    if frames <= 0:
+        raise MocapFormatError("empty MOTION section (Frames: 0)", path, start + 2)
+    if not np.isfinite(frame_time) or frame_time <= 0:
+        raise MocapFormatError(f"Frame Time must be positive, got {frame_time}", path, start + 3)
+    return frames, frame_time, n
+
+
+def _parse_frames(lines, first, n_channels, frames, path):
+    """Parse the frame lines into an (F, C) array, checking every line."""
+    rows = []
+    line_numbers = []
+    for n in range(first, len(lines)):
+        toks = lines[n].split()
+        if not toks:
+            continue
+        if len(toks) != n_channels:
+            raise MocapFormatError(
+                f"frame {len(rows)}: {len(toks)} values, the hierarchy has {n_channels} channels", path, n + 1
+            )
+        rows.append(toks)
+        line_numbers.append(n + 1)
+        if len(rows) > frames:
+            raise MocapFormatError(f"more frame lines than 'Frames: {frames}'", path, n + 1)
+    if not rows:
+        raise MocapFormatError("empty MOTION section (no frame lines)", path, first + 1)
+    if len(rows) < frames:
+        raise MocapFormatError(f"truncated: 'Frames: {frames}' but only {len(rows)} frame lines", path, len(lines))
+    try:
+        data = np.array(rows, dtype=np.float64)
+    except ValueError:
+        for toks, ln in zip(rows, line_numbers):
+            for k, t in enumerate(toks):
+                try:
+                    float(t)
+                except ValueError:
+                    raise MocapFormatError(f"non-numeric value {t[:30]!r} in column {k + 1}", path, ln) from None
+        raise  # pragma: no cover
+    bad = ~np.isfinite(data)
+    if bad.any():
+        r, k = np.argwhere(bad)[0]
+        raise MocapFormatError(f"value {rows[r][k]!r} in column {k + 1} is not finite", path, line_numbers[r])
+    return data
+
+
+def calibration_frames(data, rotation_cols, factor=8.0, floor_deg=2.0):
+    """Find calibration frames at the ends of a take, and interior all-zero frames.
+
+    Walking inward from each end, an all-zero frame is calibration, and so is a
+    frame whose pose differs from the next non-zero frame by more than
+    ``factor`` times the take's median frame-to-frame change (and more than
+    ``floor_deg``): a T-pose recorded before the motion is a jump, not motion.
+    The change between two frames is the mean absolute difference over the
+    rotation channels (wrapped to 180 degrees), so that one noisy channel does
+    not count as a jump.
+
+    Parameters
+    ----------
+    data : ndarray, shape (F, C)
+        Raw channel values (degrees for rotations).
+    rotation_cols : ndarray of int
+        Columns that are rotations.
+    factor, floor_deg : float
+        Jump threshold.
+
+    Returns
+    -------
+    start, stop : int
+        Frames ``start:stop`` are motion.
+    zero_rows : ndarray of int
+        Interior all-zero frames (to be marked missing).
+    """
+    F = data.shape[0]
+    zero = np.all(data == 0.0, axis=1)
+    rot = data[:, rotation_cols]
+    if F < 3 or rot.shape[1] == 0:
+        return 0, F, np.nonzero(zero)[0]
+
+    def change(a, b):
+        d = np.abs(rot[a] - rot[b]) % 360.0
+        return float(np.minimum(d, 360.0 - d).mean())
+
+    nonzero = np.nonzero(~zero)[0]
+    steps = [change(a, b) for a, b in zip(nonzero[:-1], nonzero[1:])]
+    thresh = max(factor * float(np.median(steps)) if steps else 0.0, floor_deg)
+
+    def walk(order):
+        # order: frame indices from one end inward; returns how many are calibration.
+        count = 0
+        for n, t in enumerate(order[:-2]):
+            if zero[t]:
+                count = n + 1
+                continue
+            nxt = next((u for u in order[n + 1 :] if not zero[u]), None)
+            if nxt is None or change(t, nxt) <= thresh:
+                break
+            count = n + 1
+        return count
+
+    frames = np.arange(F)
+    start = walk(frames)
+    stop = F - walk(frames[::-1][: F - start])
+    if stop - start < 2:
+        start, stop = 0, F
+    interior = np.nonzero(zero[start:stop])[0] + start
+    return start, stop, interior
+
+
+def detect_unit_scale(skeleton_in_file_units):
+    """Guess metres per file unit from a human skeleton's rest height.
+
+    Picks, from :data:`UNITS`, the unit that makes the rest pose's vertical
+    extent (joints and end sites) closest to 1.7 m on a log scale.
+
+    Parameters
+    ----------
+    skeleton_in_file_units : Skeleton
+
+    Returns
+    -------
+    scale : float
+    unit : str
+        Key of :data:`UNITS`.
+    """
+    sk = skeleton_in_file_units
+    heads = sk.rest_positions()
+    ends = heads + np.nan_to_num(sk.end_offsets)
+    pts = np.vstack([heads, ends])
+    extent = np.ptp(pts, axis=0)
+    height = float(extent[1]) if extent[1] > 0.25 * extent.max() else float(extent.max())
+    if height <= 0:
+        return 1.0, "m"
+    unit = min(UNITS, key=lambda u: abs(np.log(height * UNITS[u] / _TYPICAL_HEIGHT_M)))
+    return UNITS[unit], unit
+
+
+def parse_bvh(text, path="<string>", scale=None, trim=True):
+    """Parse BVH text into a :class:`MotionSequence` with its skeleton.
+
+    Parameters
+    ----------
+    text : str
+        File content.
+    path : str
+        Name used in error messages and ``source``.
+    scale : float, optional
+        Metres per file unit; detected from the skeleton if None
+        (:func:`detect_unit_scale`).
+    trim : bool
+        Drop calibration frames at the ends (:func:`calibration_frames`).
+
+    Returns
+    -------
+    MotionSequence
+        ``angles`` over every rotation channel of the non-root joints, the root's
+        rotation and position separately; ``skeleton`` set; ``notes`` say what
+        was trimmed or detected.
+
+    Raises
+    ------
+    MocapFormatError
+        With the file and line of the problem.
+    """
+    lines = text.splitlines()
+    joints, motion_line = _parse_hierarchy(lines, path)
+    frames, frame_time, first = _parse_motion_header(lines, motion_line, path)
+    index = {id(j): n for n, j in enumerate(joints)}
+    root = joints[0]
+    col = 0
+    rot_cols, pos_cols = [], {}
+    for n, j in enumerate(joints):
+        for c in j.channels:
+            if c in _POSITION:
+                if n == 0:
+                    pos_cols[_POSITION[c]] = col
+            else:
+                rot_cols.append((n, _ROTATION[c], col))
+            col += 1
+    n_channels = col
+    if n_channels == 0:
+        raise MocapFormatError("the hierarchy has no channels", path, root.line)
+    data = _parse_frames(lines, first, n_channels, frames, path)
+
+    notes = []
+    rotation_columns = np.array([c for _, _, c in rot_cols], dtype=int)
+    start, stop, zero_rows = (0, data.shape[0], np.nonzero(np.all(data == 0, axis=1))[0])
+    if trim:
+        start, stop, zero_rows = calibration_frames(data, rotation_columns)
+        if start:
+            notes.append(f"trimmed {start} calibration frame(s) at the start")
+        if stop < data.shape[0]:
+            notes.append(f"trimmed {data.shape[0] - stop} calibration frame(s) at the end")
+    if len(zero_rows):
+        notes.append(f"{len(zero_rows)} all-zero frame(s) marked missing")
+    data = data[start:stop].copy()
+    data[zero_rows - start] = np.nan
+
+    orders = tuple("".join(_ROTATION[c] for c in j.channels if c in _ROTATION) for j in joints)
+    parents = [-1] + [index[id(j.parent)] for j in joints[1:]]
+    offsets = np.array([j.offset for j in joints], dtype=np.float64)
+    ends = np.array([j.end if j.end is not None else [np.nan] * 3 for j in joints], dtype=np.float64)
+    raw = Skeleton(tuple(j.name for j in joints), np.array(parents), offsets, orders, ends, 1.0)
+    if scale is None:
+        scale, unit = detect_unit_scale(raw)
+        notes.append(f"length unit detected as {unit} ({scale:g} m per unit)")
+    elif not (np.isfinite(scale) and scale > 0):
+        raise MocapFormatError(f"scale must be positive, got {scale}", path)
+    skeleton = Skeleton(raw.names, raw.parents, offsets * scale, orders, ends * scale, float(scale))
+
+    radians = np.deg2rad(data)
+    root_order = orders[0]
+    channels, cols = [], []
+    for n, axis, c in rot_cols:
+        if n == 0:
+            continue
+        channels.append(channel_name(joints[n].name, axis))
+        cols.append(c)
+    angles = nan_unwrap(radians[:, cols]) if cols else np.zeros((data.shape[0], 0))
+    root_rotation = None
+    if len(root_order) == 3:
+        root_rotation = nan_unwrap(radians[:, [c for n, _, c in rot_cols if n == 0]])
+    elif root_order:
+        raise MocapFormatError(f"root joint {root.name!r} must have 0 or 3 rotation channels", path, root.line)
+    root_position = None
+    if pos_cols:
+        root_position = np.zeros((data.shape[0], 3))
+        for a, c in pos_cols.items():
+            root_position[:, "XYZ".index(a)] = data[:, c] * scale
+        for a in "XYZ":
+            if a not in pos_cols:
+                root_position[:, "XYZ".index(a)] = offsets[0]["XYZ".index(a)] * scale
+    return MotionSequence(
+        angles=angles,
+        channels=tuple(channels),
+        fps=1.0 / frame_time,
+        root_position=root_position,
+        root_rotation=root_rotation,
+        rotation_order=root_order if len(root_order) == 3 else "ZYX",
+        skeleton=skeleton,
+        source=os.path.basename(path),
+        notes=notes,
+    )
+
+
+def read_bvh(path, scale=None, trim=True):
+    """Read a BVH file; see :func:`parse_bvh` for the parameters and result."""
+    path = os.fspath(path)
+    try:
+        size = os.path.getsize(path)
+        if size > _MAX_BYTES:
+            raise MocapFormatError(f"file is {size} bytes; larger than {_MAX_BYTES}", path)
+        with open(path, "rb") as fh:
+            data = fh.read()
+    except FileNotFoundError:
+        raise MocapFormatError("file not found", path) from None
+    except IsADirectoryError:
+        raise MocapFormatError("is a directory, not a BVH file", path) from None
+    except PermissionError:
+        raise MocapFormatError("permission denied", path) from None
+    if not data.strip():
+        raise MocapFormatError("empty file", path)
+    return parse_bvh(_decode(data, path), path=path, scale=scale, trim=trim)
+
+
+def format_bvh(sequence, precision=6):
+    """Render a sequence with a skeleton as BVH text (lengths back in the skeleton's unit).
+
+    Parameters
+    ----------
+    sequence : MotionSequence
+        Must have a ``skeleton`` and no missing values.
+    precision : int
+        Decimals of the values.
+
+    Returns
+    -------
+    str
+    """
+    from .errors import SequenceError
+
+    sk = sequence.skeleton
+    if sk is None:
+        raise SequenceError(f"{sequence.source or 'sequence'}: no skeleton, cannot write BVH (write .npz instead)")
+    if np.isnan(sequence.angles).any():
+        raise SequenceError(f"{sequence.source or 'sequence'}: has missing values; BVH cannot hold them (fill first or write .npz)")
+    unit = sk.unit_scale
+    out = ["HIERARCHY"]
+    depth_of = {}
+    kids = {j: sk.children(j) for j in range(sk.n_joints)}
+
+    def emit(j, depth):
+        ind = "\t" * depth
+        out.append(f"{ind}{'ROOT' if j == 0 else 'JOINT'} {sk.names[j]}")
+        out.append(ind + "{")
+        o = sk.offsets[j] / unit
+        out.append(f"{ind}\tOFFSET {o[0]:.{precision}f} {o[1]:.{precision}f} {o[2]:.{precision}f}")
+        chans = [f"{a}rotation" for a in sk.orders[j]]
+        if j == 0:
+            chans = ["Xposition", "Yposition", "Zposition"] + [f"{a}rotation" for a in sequence.rotation_order]
+        out.append(f"{ind}\tCHANNELS {len(chans)} {' '.join(chans)}")
+        depth_of[j] = depth
+
+    # Iterative depth-first walk (deep hierarchies must not hit the recursion limit).
+    stack = [(0, 0, False)]
+    while stack:
+        j, depth, closing = stack.pop()
+        ind = "\t" * depth
+        if closing:
+            if not kids[j]:
+                e = sk.end_offsets[j]
+                e = np.zeros(3) if not np.all(np.isfinite(e)) else e / unit
+                out += [ind + "\tEnd Site", ind + "\t{", f"{ind}\t\tOFFSET {e[0]:.{precision}f} {e[1]:.{precision}f} {e[2]:.{precision}f}", ind + "\t}"]
+            out.append(ind + "}")
+            continue
+        emit(j, depth)
+        stack.append((j, depth, True))
+        for c in reversed(kids[j]):
+            stack.append((c, depth + 1, False))
+
+    T = sequence.n_frames
+    index = {c: i for i, c in enumerate(sequence.channels)}
+    cols = []
+    rp = sequence.root_position if sequence.root_position is not None else np.tile(sk.offsets[0], (T, 1))
+    rr = sequence.root_rotation if sequence.root_rotation is not None else np.zeros((T, 3))
+    cols += [rp[:, k] / unit for k in range(3)]
+    cols += [np.rad2deg(rr[:, k]) for k in range(3)]
+    for j in range(1, sk.n_joints):
+        for a in sk.orders[j]:
+            name = channel_name(sk.names[j], a)
+            cols.append(np.rad2deg(sequence.angles[:, index[name]]) if name in index else np.zeros(T))
+    values = np.column_stack(cols) if cols else np.zeros((T, 0))
+    out += ["MOTION", f"Frames: {T}", f"Frame Time: {1.0 / sequence.fps:.7f}"]
+    fmt = " ".join([f"%.{precision}f"] * values.shape[1])
+    out += [fmt % tuple(row) for row in values]
+    return "\n".join(out) + "\n"

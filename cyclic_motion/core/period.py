@@ -1,0 +1,321 @@
+"""Cycle length by the signal-to-noise criterion, eq. (1) of the paper.
+
+For a candidate period p the frames are folded onto phase bins and each angle
+scores the one-way ANOVA F statistic of the folded data::
+
+    F_a(p) = (SS_between / (G - 1)) / (SS_within / (N - G))
+
+with N the valid frames of angle a and G its non-empty bins. Under white noise
+F is about 1 at every p, so the summed curve ``stn_ratio(p) = sum_a F_a(p)`` is
+not biased towards long or short periods. Missing frames (NaN) are left out of
+both sums. Constant and all-missing angles carry no information about the
+period and are left out of the sum (a sequence with no varying angle is an
+error).
+
+Decisions (docs/LEARNING.md):
+
+* **Coverage.** A candidate is admissible only if most (``min_coverage``,
+  default 0.5) of the (angle, bin) cells hold two or more valid frames. Short
+  walks (2-4 cycles) otherwise reward periods near the sequence length, whose
+  bins hold one frame and no within-bin noise.
+* **Too short.** A sequence must hold two cycles of its period
+  (``T >= 2 p``), and the best admissible candidate must not be the longest
+  admissible one when that limit comes from coverage rather than from
+  ``max_period`` (the criterion still rising there means the true cycle does
+  not fit twice): SequenceError otherwise.
+* **Sub-frame refinement.** Real periods are scored by a fractional fold:
+  phase ``(t mod p) / p`` cut into ``floor(p)`` equal bins, which equals the
+  ordinary fold for integer p. The integer peak is refined on ``[p0 - 1, p0 + 1]``
+  by a coarse grid and a bounded Brent search.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import minimize_scalar
+
+from .errors import SequenceError
+
+#: Candidate range at 120 frames per second (the paper's {50, ..., 250}); scaled by fps.
+DEFAULT_RANGE_120 = (50.0, 250.0)
+
+
+def default_period_range(fps):
+    """Return the default (min, max) candidate period in frames at ``fps``."""
+    scale = float(fps) / 120.0
+    return DEFAULT_RANGE_120[0] * scale, DEFAULT_RANGE_120[1] * scale
+
+
+@dataclass
+class StnCurve:
+    """The signal-to-noise curve of one sequence.
+
+    Attributes
+    ----------
+    periods : ndarray, shape (P,)
+        Candidate periods in frames.
+    per_channel : ndarray, shape (P, m)
+        F statistic per angle (NaN for unused angles and inadmissible periods).
+    total : ndarray, shape (P,)
+        Sum over used angles (NaN where inadmissible).
+    admissible : ndarray of bool, shape (P,)
+        Coverage constraint satisfied.
+    coverage : ndarray, shape (P,)
+        Fraction of (angle, bin) cells with two or more valid frames.
+    used : ndarray of bool, shape (m,)
+        Angles that vary and entered the sum.
+    channels : tuple of str
+    """
+
+    periods: np.ndarray
+    per_channel: np.ndarray
+    total: np.ndarray
+    admissible: np.ndarray
+    coverage: np.ndarray
+    used: np.ndarray
+    channels: tuple
+
+
+@dataclass
+class PeriodEstimate:
+    """Result of :func:`estimate_period`.
+
+    Attributes
+    ----------
+    period : float
+        Refined period in frames.
+    stn_peak : float
+        Summed F statistic at ``period``.
+    curve : StnCurve
+        The whole curve over integer candidates.
+    """
+
+    period: float
+    stn_peak: float
+    curve: StnCurve
+
+
+def usable_channels(angles, rtol=1e-9):
+    """Angles with at least three valid frames that are not constant.
+
+    Parameters
+    ----------
+    angles : ndarray, shape (T, m)
+
+    Returns
+    -------
+    ndarray of bool, shape (m,)
+    """
+    valid = ~np.isnan(angles)
+    counts = valid.sum(axis=0)
+    with np.errstate(invalid="ignore"):
+        spread = np.nanmax(np.where(valid, angles, -np.inf), axis=0) - np.nanmin(np.where(valid, angles, np.inf), axis=0)
+    scale = np.maximum(1.0, np.nanmax(np.abs(np.where(valid, angles, 0.0)), axis=0))
+    return (counts >= 3) & (spread > rtol * scale)
+
+
+def _prepare(angles, name):
+    angles = np.asarray(angles, dtype=np.float64)
+    if angles.ndim != 2:
+        raise SequenceError(f"{name}: angles must be (T, m), got shape {angles.shape}")
+    if np.isinf(angles).any():
+        t, a = np.argwhere(np.isinf(angles))[0]
+        raise SequenceError(f"{name}: infinite value at frame {t}, channel {a}")
+    used = usable_channels(angles)
+    if not used.any():
+        raise SequenceError(f"{name}: no channel varies (all are constant or missing)")
+    x = angles[:, used]
+    valid = ~np.isnan(x)
+    # centring keeps the sums of squares free of cancellation
+    x = np.where(valid, x - np.nanmean(x, axis=0), 0.0)
+    return x, valid.astype(np.float64), used
+
+
+def _anova_f(between_raw, groups, total_sq, n_valid):
+    """One-way ANOVA F of centred data.
+
+    ``between_raw`` is sum over bins of S_b**2 / n_b, ``groups`` the non-empty
+    bins; the grand sum of centred data is zero, so SS_between = between_raw.
+    """
+    ss_within = np.maximum(total_sq - between_raw, 1e-12 * total_sq)
+    df_b = np.maximum(groups - 1, 1)
+    df_w = n_valid - groups
+    with np.errstate(divide="ignore", invalid="ignore"):
+        f = (between_raw / df_b) / (ss_within / df_w)
+    return np.where(df_w > 0, f, np.nan)
+
+
+def _f_statistic(sums, counts, total_sq, n_valid):
+    """F per angle from per-bin sums (G, m) and counts (G, m) of centred data."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        between_raw = np.where(counts > 0, sums**2 / counts, 0.0).sum(axis=0)
+    return _anova_f(between_raw, (counts > 0).sum(axis=0), total_sq, n_valid)
+
+
+def stn_curve(angles, periods, min_coverage=0.5, channels=None, name="sequence"):
+    """Evaluate eq. (1) over integer candidate periods.
+
+    Parameters
+    ----------
+    angles : array_like, shape (T, m)
+        NaN marks missing frames.
+    periods : array_like of int, shape (P,)
+        Candidate periods in frames (integers; see :func:`fractional_stn` for real ones).
+    min_coverage : float
+        Admissibility threshold (see module docstring).
+    channels : sequence of str, optional
+        Names, kept for reports and plots.
+    name : str
+        Used in error messages.
+
+    Returns
+    -------
+    StnCurve
+    """
+    x, valid, used = _prepare(angles, name)
+    periods = np.asarray(periods, dtype=np.int64)
+    n_frames, m_used = x.shape
+    pmax = int(periods.max())
+    # values and validity side by side, zero-padded: padding adds neither sum
+    # nor count, so a reshape folds exactly
+    padded = np.zeros((n_frames + pmax, 2 * m_used))
+    padded[:n_frames, :m_used], padded[:n_frames, m_used:] = x, valid
+    starts = np.concatenate([[0], np.cumsum(periods)])
+    folded = np.empty((starts[-1], 2 * m_used))
+    for i, p in enumerate(periods):
+        k = -(-n_frames // p)
+        folded[starts[i]: starts[i + 1]] = padded[: k * p].reshape(k, p, 2 * m_used).sum(axis=0)
+    sums, counts = folded[:, :m_used], folded[:, m_used:]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(counts > 0, sums**2 / counts, 0.0)
+    between_raw = np.add.reduceat(ratio, starts[:-1], axis=0)
+    groups = np.add.reduceat((counts > 0).astype(np.float64), starts[:-1], axis=0)
+    two_plus = np.add.reduceat((counts >= 2).astype(np.float64), starts[:-1], axis=0)
+    f = _anova_f(between_raw, groups, (x**2).sum(axis=0), valid.sum(axis=0))
+    coverage = two_plus.sum(axis=1) / (periods * m_used)
+    per = np.full((periods.size, used.size), np.nan)
+    per[:, used] = f
+    admissible = coverage >= min_coverage
+    total = np.where(admissible, np.nansum(per, axis=1), np.nan)
+    per[~admissible] = np.nan
+    names = tuple(channels) if channels is not None else tuple(str(i) for i in range(per.shape[1]))
+    return StnCurve(periods.astype(np.float64), per, total, admissible, coverage, used, names)
+
+
+def fractional_stn(angles, period, name="sequence"):
+    """Summed F statistic of eq. (1) at a real period (fractional fold).
+
+    Parameters
+    ----------
+    angles : array_like, shape (T, m)
+    period : float
+        Period in frames, at least 2.
+
+    Returns
+    -------
+    float
+    """
+    x, valid, _ = _prepare(angles, name)
+    return _fractional(x, valid, period)
+
+
+def _fractional(x, valid, period):
+    n_frames, m_used = x.shape
+    n_bins = int(np.floor(period))
+    t = np.arange(n_frames, dtype=np.float64)
+    bins = np.minimum((np.mod(t, period) * (n_bins / period)).astype(np.int64), n_bins - 1)
+    index = (bins[:, None] + n_bins * np.arange(m_used)[None, :]).ravel()
+    size = n_bins * m_used
+    sums = np.bincount(index, weights=x.ravel(), minlength=size).reshape(m_used, n_bins).T
+    counts = np.bincount(index, weights=valid.ravel(), minlength=size).reshape(m_used, n_bins).T
+    f = _f_statistic(sums, counts, (x**2).sum(axis=0), valid.sum(axis=0))
+    return float(np.nansum(f))
+
+
+def refine_period(angles, period, name="sequence"):
+    """Refine an integer peak to sub-frame precision within ``period +- 1``.
+
+    Five-point grid (step 0.5) of the fractional fold, then bounded Brent
+    search (``scipy.optimize.minimize_scalar``) within half a frame of the best
+    grid point; the best value seen is returned, so refinement never lowers
+    the criterion.
+
+    Returns
+    -------
+    period : float
+    stn : float
+    """
+    x, valid, _ = _prepare(angles, name)
+    score = lambda p: _fractional(x, valid, p)  # noqa: E731
+    grid = [p for p in period + np.arange(-1.0, 1.01, 0.5) if p >= 2.0]
+    values = [score(p) for p in grid]
+    best_p, best_s = grid[int(np.argmax(values))], max(values)
+    res = minimize_scalar(lambda p: -score(p), bounds=(max(2.0, best_p - 0.5), best_p + 0.5),
+                          method="bounded", options={"xatol": 0.01})
+    if -res.fun > best_s:
+        best_p, best_s = float(res.x), float(-res.fun)
+    return float(best_p), float(best_s)
+
+
+def estimate_period(angles, fps, min_period=None, max_period=None, min_coverage=0.5, refine=True,
+                    channels=None, name="sequence"):
+    """Estimate the cycle length of one sequence.
+
+    Parameters
+    ----------
+    angles : array_like, shape (T, m)
+        NaN marks missing frames.
+    fps : float
+        Frames per second (scales the default candidate range).
+    min_period, max_period : float, optional
+        Candidate range in frames; default :func:`default_period_range`.
+    min_coverage : float
+        See module docstring.
+    refine : bool
+        Sub-frame refinement of the peak.
+    channels : sequence of str, optional
+    name : str
+        File or sequence name for error messages.
+
+    Returns
+    -------
+    PeriodEstimate
+
+    Raises
+    ------
+    SequenceError
+        No admissible candidate, or the sequence holds fewer than two cycles.
+    """
+    lo, hi = default_period_range(fps)
+    lo = lo if min_period is None else float(min_period)
+    hi = hi if max_period is None else float(max_period)
+    if not (2 <= lo <= hi):
+        raise SequenceError(f"{name}: invalid candidate period range [{lo}, {hi}] frames")
+    candidates = np.arange(int(np.ceil(lo)), int(np.floor(hi)) + 1)
+    if candidates.size == 0:
+        raise SequenceError(f"{name}: no integer period in [{lo}, {hi}] frames")
+    n_frames = np.shape(angles)[0]
+    if n_frames < 2 * candidates[0]:
+        raise SequenceError(
+            f"{name}: {n_frames} frames are fewer than two cycles of the shortest candidate period ({candidates[0]} frames)"
+        )
+    curve = stn_curve(angles, candidates, min_coverage, channels, name)
+    if not curve.admissible.any():
+        raise SequenceError(
+            f"{name}: {n_frames} frames hold fewer than two observed cycles of any period in [{lo:g}, {hi:g}] frames"
+        )
+    best = int(np.nanargmax(curve.total))
+    last_admissible = int(np.flatnonzero(curve.admissible)[-1])
+    if best == last_admissible and best < candidates.size - 1:
+        raise SequenceError(
+            f"{name}: the signal-to-noise ratio still rises at {candidates[best]} frames, the longest period "
+            f"{n_frames} frames can hold twice; the sequence is shorter than two cycles"
+        )
+    period, peak = float(candidates[best]), float(curve.total[best])
+    if refine:
+        period, peak = refine_period(angles, period, name)
+    if n_frames < 2 * period:
+        raise SequenceError(
+            f"{name}: {n_frames} frames hold fewer than two cycles of the best period ({period:.1f} frames)"
+        )
+    return PeriodEstimate(period, peak, curve)
