@@ -89,8 +89,7 @@ def action_to_sequence(obj, fps):
         A = rig.matrices[b, :3, :3]
         R = C.T @ (A @ channels_to_basis(values, mode) @ A.T) @ C
         order = skel.orders[j]
-        e = nan_unwrap(matrix_to_euler(np.nan_to_num(R), order))
-        e[np.isnan(R).any(axis=(1, 2))] = np.nan
+        e = nan_unwrap(matrix_to_euler(R, order))
         if j == 0:
             root_rotation = e
             loc, _ = _sample(bone_curves, "location", frames)

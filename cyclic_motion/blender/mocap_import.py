@@ -115,7 +115,8 @@ def import_mocap(context, filepath, target="NEW", source_map=None, target_map=No
             if src_h > 1e-6 and tgt_h > 1e-6:
                 root_scale = tgt_h / src_h
         root_pos = P[:, 0]
-        basis, _ = retarget(rig, mapping, G, root_pos, rest, tails, align_rest=align_rest, root_scale=root_scale)
+        basis, _ = retarget(rig, mapping, G, root_pos, rest, skel.parents, tails, align_rest=align_rest,
+                            root_scale=root_scale)
         missing = missing_mask(skel, seq, rig, mapping)
         action, bag = new_action(obj, stem)
         created.append(action)

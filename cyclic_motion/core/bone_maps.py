@@ -21,7 +21,11 @@ PRESET_DIR = pathlib.Path(__file__).resolve().parents[1] / "data" / "bone_maps"
 
 
 def _key(name):
+    """Name without namespace and Rigify prefix; a namespaced name keeps a marker
+    so that ``mixamorig:Hips`` matches ``mixamorig1:Hips`` but not a plain ``Hips``."""
     base = name.split(":")[-1]
+    if ":" in name:
+        base = ":" + base
     for prefix in ("DEF-", "ORG-"):
         if base.startswith(prefix):
             base = base[len(prefix) :]
@@ -167,8 +171,11 @@ def correspondence(source_names, target_names, source_map=None, target_map=None)
         src = source_map.resolve(source_names)
         tgt = target_map.resolve(target_names)
         via = {tgt[c]: src[c] for c in tgt if c in src}
-    src_keys = {_key(n): n for n in source_names}
-    same = {t: src_keys[_key(t)] for t in target_names if _key(t) in src_keys}
+    def plain(n):
+        return _key(n).lstrip(":")
+
+    src_keys = {plain(n): n for n in source_names}
+    same = {t: src_keys[plain(t)] for t in target_names if plain(t) in src_keys}
     result = via if len(via) >= len(same) else same
     if not result:
         raise RetargetError(

@@ -177,7 +177,7 @@ def _parse_motion_header(lines, start, path):
             n += 1
         if n >= len(lines):
             raise MocapFormatError(f"truncated: no '{key}' line", path, n)
-        line = lines[n].strip()
+        line = " ".join(lines[n].split())  # tabs or runs of spaces between words
         if not line.startswith(key):
             raise MocapFormatError(f"expected '{key}', found {line[:40]!r}", path, n + 1)
         text = line[len(key) :].strip()
@@ -292,6 +292,17 @@ def calibration_frames(data, rotation_cols, factor=8.0, floor_deg=2.0):
         start, stop = 0, F
     interior = np.nonzero(zero[start:stop])[0] + start
     return start, stop, interior
+
+
+def snap_fps(fps, rel=1e-4):
+    """The frame rate a rounded ``Frame Time`` stands for.
+
+    ``Frame Time: .0083333`` is 120.0048 fps as written but means 120: snap to
+    the nearest whole or NTSC rate (23.976, 29.97, 59.94) within ``rel``.
+    """
+    candidates = [round(fps)] + [n * 1000 / 1001 for n in (24, 30, 60, 120)]
+    best = min(candidates, key=lambda c: abs(c - fps))
+    return float(best) if best > 0 and abs(best - fps) <= rel * fps else float(fps)
 
 
 def detect_unit_scale(skeleton_in_file_units):
@@ -420,7 +431,7 @@ def parse_bvh(text, path="<string>", scale=None, trim=True):
     return MotionSequence(
         angles=angles,
         channels=tuple(channels),
-        fps=1.0 / frame_time,
+        fps=snap_fps(1.0 / frame_time),
         root_position=root_position,
         root_rotation=root_rotation,
         rotation_order=root_order if len(root_order) == 3 else "ZYX",

@@ -106,15 +106,47 @@ def pose_from_basis(rig, basis):
     return P
 
 
-def _rest_alignment(rig, b, j, mapping, src_rest, src_tails):
-    """Q_b: the rotation turning the target's rest segment of bone b onto the source's."""
+def toward(parents, positions, j, k):
+    """The first joint after ``j`` on the path from ``j`` down to its descendant ``k``
+    that is not at ``j``'s position: the end of ``j``'s own segment in that direction.
+
+    Parameters
+    ----------
+    parents : ndarray of int, shape (J,)
+    positions : ndarray, shape (J, 3)
+        Rest positions.
+    j, k : int
+
+    Returns
+    -------
+    int
+        ``k`` itself if ``k`` does not descend from ``j``.
+    """
+    path = [k]
+    while path[-1] >= 0 and path[-1] != j:
+        path.append(parents[path[-1]])
+    if path[-1] != j:
+        return k
+    for n in reversed(path[:-1]):
+        if np.linalg.norm(positions[n] - positions[j]) > 1e-6:
+            return n
+    return k
+
+
+def _rest_alignment(rig, b, j, mapping, src_rest, src_tails, src_parents):
+    """Q_b: the rotation turning the target's rest segment of bone b onto the source's.
+
+    The source segment is joint j's own bone in the direction of the joint that
+    b's main mapped child takes, so that a joint the target lacks (CMU's Neck1 on
+    a Mixamo rig) does not bend the target's bone away from the source's.
+    """
     A = rig.matrices
     kids = [c for c in np.nonzero(rig.parents == b)[0] if c in mapping]
     if kids:
         axis = A[b, :3, 1]
         c = max(kids, key=lambda k: float(np.dot(A[k, :3, 3] - A[b, :3, 3], axis) / (np.linalg.norm(A[k, :3, 3] - A[b, :3, 3]) + 1e-12)))
         d_tgt = A[c, :3, 3] - A[b, :3, 3]
-        d_src = src_rest[mapping[c]] - src_rest[j]
+        d_src = src_rest[toward(src_parents, src_rest, j, mapping[c])] - src_rest[j]
     else:
         d_tgt = rig.tails[b] - A[b, :3, 3]
         d_src = src_tails[j] - src_rest[j]
@@ -123,8 +155,8 @@ def _rest_alignment(rig, b, j, mapping, src_rest, src_tails):
     return rotation_between(d_tgt, d_src)
 
 
-def retarget(rig, mapping, source_rotations, source_root, source_rest, source_tails=None, root_bone=None,
-             align_rest=True, root_scale=1.0):
+def retarget(rig, mapping, source_rotations, source_root, source_rest, source_parents, source_tails=None,
+             root_bone=None, align_rest=True, root_scale=1.0):
     """Pose bases of a rig that reproduce a source motion.
 
     Parameters
@@ -138,6 +170,8 @@ def retarget(rig, mapping, source_rotations, source_root, source_rest, source_ta
         Source root position, armature axes.
     source_rest : ndarray, shape (J, 3)
         Source rest joint positions, armature axes.
+    source_parents : ndarray of int, shape (J,)
+        Source hierarchy.
     source_tails : ndarray, shape (J, 3), optional
         Source rest bone ends (for aligning leaf bones); leaves keep their rest
         orientation offset if omitted.
@@ -176,7 +210,8 @@ def retarget(rig, mapping, source_rotations, source_root, source_rest, source_ta
             pose[:, b] = P_p @ L
             continue
         j = mapping[b]
-        Q = _rest_alignment(rig, b, j, mapping, source_rest, source_tails) if align_rest else np.eye(3)
+        Q = (_rest_alignment(rig, b, j, mapping, source_rest, source_tails, source_parents)
+             if align_rest else np.eye(3))
         P_b = np.empty((T, 4, 4))
         P_b[:, :3, :3] = source_rotations[:, j] @ (Q @ A[b, :3, :3])
         P_b[:, 3] = (0.0, 0.0, 0.0, 1.0)

@@ -81,15 +81,21 @@ def matrix_to_euler(R, order):
     Returns
     -------
     ndarray, shape (..., 3)
-        Radians in (-pi, pi].
+        Radians in (-pi, pi]; NaN where the matrix has a NaN (missing data).
     """
     R = np.asarray(R, dtype=np.float64)
     lead = R.shape[:-2]
     if R.size == 0:
         return np.zeros(lead + (3,))
+    flat = R.reshape(-1, 3, 3)
+    bad = np.isnan(flat).any(axis=(1, 2))
+    if bad.any():
+        flat = flat.copy()
+        flat[bad] = np.eye(3)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)  # gimbal lock is handled by scipy
-        e = Rotation.from_matrix(R.reshape(-1, 3, 3)).as_euler(order.upper())
+        e = Rotation.from_matrix(flat).as_euler(order.upper())
+    e[bad] = np.nan
     return e.reshape(lead + (3,))
 
 
