@@ -31,7 +31,7 @@ $(STAMP): $(REQ)
 env: $(STAMP)
 
 demo: env
-	$(PY) -m cyclic_motion demo --out $(DEMO_OUT)
+	$(PY) -m cyclic_motion demo --out $(DEMO_OUT) --overwrite
 
 test: env
 	$(PY) -m pytest tests -q $(PYTEST_ARGS)

@@ -10,16 +10,31 @@ from . import ops_import, panels
 
 classes = ops_import.classes + panels.classes
 
+_cli_handle = None
+
+
+def cli_command(argv):
+    """``blender -b -c cyclic_motion ARGS``: the same command line as ``python -m cyclic_motion``."""
+    from ..cli import main
+
+    return main(list(argv))
+
 
 def register():
     """Register every class, the File > Import entry and the CLI command."""
+    global _cli_handle
     for cls in classes:
         bpy.utils.register_class(cls)
     bpy.types.TOPBAR_MT_file_import.append(ops_import.menu_import)
+    _cli_handle = bpy.utils.register_cli_command("cyclic_motion", cli_command)
 
 
 def unregister():
     """Undo :func:`register` in reverse order."""
+    global _cli_handle
+    if _cli_handle is not None:
+        bpy.utils.unregister_cli_command(_cli_handle)
+        _cli_handle = None
     bpy.types.TOPBAR_MT_file_import.remove(ops_import.menu_import)
     for cls in reversed(classes):
         bpy.utils.unregister_class(cls)

@@ -1,0 +1,69 @@
+"""Headless entry points: what the CLI does in Blender (no UI, same functions as the operators)."""
+
+import os
+import tempfile
+
+import bpy
+
+from ..core.errors import CyclicMotionError
+from .mocap_import import import_mocap
+
+
+def save_blend(path):
+    """Save the current file to ``path`` atomically (a failed save leaves no partial file)."""
+    path = os.path.abspath(path)
+    directory = os.path.dirname(path)
+    if not os.path.isdir(directory):
+        raise CyclicMotionError(f"{path}: directory {directory} does not exist")
+    fd, tmp = tempfile.mkstemp(suffix=".blend", dir=directory, prefix=".tmp-")
+    os.close(fd)
+    try:
+        bpy.ops.wm.save_as_mainfile(filepath=tmp, copy=True, compress=True)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        for extra in (tmp + "1",):  # Blender's backup of the temporary name
+            if os.path.exists(extra):
+                os.unlink(extra)
+
+
+def import_files(files, out, target_rig=None, trim=True, frame_start=1, fps_mode="KEEP"):
+    """Import motion files into a fresh scene and save it.
+
+    Parameters
+    ----------
+    files : list of str
+    out : str
+        .blend to write.
+    target_rig : str, optional
+        A .blend whose first armature every file is retargeted onto (one action each).
+    trim, frame_start, fps_mode
+        As :func:`cyclic_motion.blender.mocap_import.import_mocap`.
+
+    Returns
+    -------
+    list of str
+        One summary line per file.
+    """
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    context = bpy.context
+    target = "NEW"
+    if target_rig is not None:
+        if not os.path.isfile(target_rig):
+            raise CyclicMotionError(f"{target_rig}: file not found")
+        with bpy.data.libraries.load(os.path.abspath(target_rig)) as (src, dst):
+            dst.objects = list(src.objects)
+        rig = next((o for o in dst.objects if o is not None and o.type == "ARMATURE"), None)
+        if rig is None:
+            raise CyclicMotionError(f"{target_rig}: has no armature")
+        context.collection.objects.link(rig)
+        context.view_layer.objects.active = rig
+        target = "ACTIVE"
+    lines = []
+    for path in files:
+        _, _, summary = import_mocap(context, os.path.abspath(path), target=target, trim=trim,
+                                     frame_start=frame_start, fps_mode=fps_mode)
+        lines.append(summary)
+    save_blend(out)
+    return lines

@@ -1,0 +1,39 @@
+"""The command line as Blender runs it (the registered -c handler) and as python -m runs it."""
+
+import subprocess
+import sys
+
+import bpy
+import numpy as np
+
+from cyclic_motion.blender import cli_command
+from cyclic_motion.blender.action_io import action_to_sequence
+from cyclic_motion.core.bvh import read_bvh
+
+
+def test_blender_cli_handler_runs_the_same_commands(capsys, mocap_dir):
+    assert cli_command(["info", str(mocap_dir / "07_01.bvh")]) == 0
+    assert "07_01.bvh: 316 frames at 120 fps" in capsys.readouterr().out
+    assert cli_command(["info", str(mocap_dir / "missing.bvh")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "file not found" in err[0]
+
+
+def test_python_m_import_writes_a_blend_with_the_motion(tmp_path, mocap_dir):
+    out = tmp_path / "scene.blend"
+    run = subprocess.run([sys.executable, "-m", "cyclic_motion", "import", str(mocap_dir / "07_01.bvh"),
+                          str(mocap_dir / "131_01.bvh"), "--out", str(out)], capture_output=True, text=True,
+                         cwd=mocap_dir.parents[1], timeout=300)
+    assert run.returncode == 0, run.stderr
+    bpy.ops.wm.open_mainfile(filepath=str(out))
+    arm = bpy.data.objects["07_01"]
+    seq, _ = action_to_sequence(arm, 120.0)
+    src = read_bvh(mocap_dir / "07_01.bvh")
+    assert np.abs(seq.angles[:, :3] - src.angles[:, :3]).max() < 1e-5
+    assert "131_01" in bpy.data.objects
+    # A second run refuses to overwrite, and leaves the file as it was.
+    size = out.stat().st_size
+    run = subprocess.run([sys.executable, "-m", "cyclic_motion", "import", str(mocap_dir / "07_02.bvh"),
+                          "--out", str(out)], capture_output=True, text=True, cwd=mocap_dir.parents[1], timeout=300)
+    assert run.returncode == 2 and "exists" in run.stderr and out.stat().st_size == size
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["scene.blend"]
