@@ -22,26 +22,28 @@ _DEFAULTS = {"rotation_quaternion": (1.0, 0.0, 0.0, 0.0), "rotation_axis_angle":
              "rotation_euler": (0.0, 0.0, 0.0), "location": (0.0, 0.0, 0.0)}
 
 
-def _sample(curves, prop, frames):
-    """(T, k) values of ``prop``'s curves at ``frames``; NaN where a present curve has no key."""
+def _sample(curves, prop, frames, evaluate=False):
+    """(T, k) values of ``prop``'s curves at ``frames``: the keys (NaN where a present
+    curve has none), or with ``evaluate`` the curves' interpolated values."""
     default = _DEFAULTS[prop]
     out = np.tile(np.asarray(default, dtype=np.float64), (len(frames), 1))
-    present = False
     for i in range(len(default)):
         fc = curves.get((prop, i))
         if fc is None:
             continue
-        present = True
+        if evaluate:
+            out[:, i] = [fc.evaluate(f) for f in frames]
+            continue
         x, y = read_curve(fc)
         col = np.full(len(frames), np.nan)
         pos = np.searchsorted(frames, np.round(x, 3))
         ok = (pos < len(frames)) & (np.abs(frames[np.minimum(pos, len(frames) - 1)] - np.round(x, 3)) < 1e-6)
         col[pos[ok]] = y[ok]
         out[:, i] = col
-    return out, present
+    return out
 
 
-def action_to_sequence(obj, fps):
+def action_to_sequence(obj, fps, gaps="missing"):
     """The motion of an armature's assigned action as a sequence.
 
     Parameters
@@ -50,6 +52,12 @@ def action_to_sequence(obj, fps):
         An armature with an action.
     fps : float
         Frames per second of the keys (the scene's).
+    gaps : {"missing", "evaluate"}
+        ``"missing"``: a frame without a key on a bone is missing (NaN) for it, the
+        convention for mocap whose bad keys were deleted. ``"evaluate"``: every
+        whole frame from the first key to the last, read from the F-curves as
+        Blender interpolates them (for sparse, hand-keyed or simplified actions,
+        e.g. from FBX files).
 
     Returns
     -------
@@ -76,6 +84,11 @@ def action_to_sequence(obj, fps):
     if not keyed:
         raise SequenceError(f"action {obj.animation_data.action.name!r} keys no bone of {obj.name!r}")
     frames = np.unique(np.round(np.concatenate(keyed), 3))
+    if gaps == "evaluate":
+        frames = np.arange(np.floor(frames[0]), np.ceil(frames[-1]) + 1)
+    elif gaps != "missing":
+        raise SequenceError(f"gaps must be 'missing' or 'evaluate', got {gaps!r}")
+    evaluate = gaps == "evaluate"
     T = len(frames)
     C = BVH_TO_BLENDER
     index = {n: i for i, n in enumerate(rig.names)}
@@ -85,14 +98,14 @@ def action_to_sequence(obj, fps):
         b = index[name]
         mode = modes[b]
         bone_curves = curves.get(name, {})
-        values, present = _sample(bone_curves, rotation_property(mode), frames)
+        values = _sample(bone_curves, rotation_property(mode), frames, evaluate)
         A = rig.matrices[b, :3, :3]
         R = C.T @ (A @ channels_to_basis(values, mode) @ A.T) @ C
         order = skel.orders[j]
         e = nan_unwrap(matrix_to_euler(R, order))
         if j == 0:
             root_rotation = e
-            loc, _ = _sample(bone_curves, "location", frames)
+            loc = _sample(bone_curves, "location", frames, evaluate)
             root_position = (rig.matrices[b, :3, :3] @ loc.T).T + rig.matrices[b, :3, 3]
             root_position = root_position @ C
             continue

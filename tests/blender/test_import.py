@@ -292,3 +292,27 @@ def test_npz_without_skeleton_needs_an_armature(data_counts, empty_scene, tmp_pa
     with pytest.raises(RuntimeError, match="has no skeleton"):
         bpy.ops.cyclic_motion.import_mocap(filepath=str(tmp_path / "bare.npz"))
     assert data_counts() == before
+
+
+@pytest.mark.parametrize("simplify, gaps", [(0.0, "missing"), (1.0, "evaluate")])
+def test_reads_back_an_action_from_blenders_fbx_importer(empty_scene, mocap_dir, tmp_path, simplify, gaps):
+    # Our armature -> FBX (Blender's exporter) -> Blender's FBX importer -> sequence: the same
+    # world joint positions. A simplified FBX has sparse keys: read it with gaps="evaluate".
+    path = mocap_dir / "07_01.bvh"
+    import_ours(path)
+    bpy.ops.export_scene.fbx(filepath=str(tmp_path / "walk.fbx"), object_types={"ARMATURE"}, bake_anim=True,
+                             add_leaf_bones=False, bake_anim_use_all_actions=False,
+                             bake_anim_use_nla_strips=False, bake_anim_simplify_factor=simplify)
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    bpy.ops.import_scene.fbx(filepath=str(tmp_path / "walk.fbx"), automatic_bone_orientation=True)
+    arm = next(o for o in bpy.data.objects if o.type == "ARMATURE")
+    seq, frames = action_to_sequence(arm, 120.0, gaps=gaps)
+    src = read_bvh(path)
+    assert seq.n_frames == src.n_frames and not np.isnan(seq.angles).any()
+    _, P = forward_kinematics(seq.skeleton, local_rotations(seq.skeleton, seq), seq.root_position)
+    mw = np.array(arm.matrix_world)
+    P = (P @ BVH_TO_BLENDER.T) @ mw[:3, :3].T + mw[:3, 3]
+    _, Q = forward_kinematics(src.skeleton, local_rotations(src.skeleton, src), src.root_position)
+    order = [seq.skeleton.index(n) for n in src.skeleton.names]
+    tol = 1e-4 if simplify == 0 else 5e-3  # simplification is lossy by design
+    assert np.abs(P[:, order] - Q @ BVH_TO_BLENDER.T).max() < tol
