@@ -6,9 +6,11 @@ are registered from one tuple and unregistered in reverse.
 
 import bpy
 
-from . import ops_import, panels
+from . import ops_footage, ops_import, ops_model, ops_walk, panels, properties
 
-classes = ops_import.classes + panels.classes
+classes = properties.classes + ops_import.classes + ops_model.classes + ops_walk.classes + panels.classes
+# Sub-panels after the main panel they belong to.
+classes += ops_footage.classes
 
 _cli_handle = None
 
@@ -25,6 +27,7 @@ def register():
     global _cli_handle
     for cls in classes:
         bpy.utils.register_class(cls)
+    properties.register_properties()
     bpy.types.TOPBAR_MT_file_import.append(ops_import.menu_import)
     _cli_handle = bpy.utils.register_cli_command("cyclic_motion", cli_command)
 
@@ -36,5 +39,6 @@ def unregister():
         bpy.utils.unregister_cli_command(_cli_handle)
         _cli_handle = None
     bpy.types.TOPBAR_MT_file_import.remove(ops_import.menu_import)
+    properties.unregister_properties()
     for cls in reversed(classes):
         bpy.utils.unregister_class(cls)

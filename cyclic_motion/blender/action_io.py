@@ -43,7 +43,14 @@ def _sample(curves, prop, frames, evaluate=False):
     return out
 
 
-def action_to_sequence(obj, fps, gaps="missing"):
+def keys_fps(action, scene):
+    """Frames per second of an action's keys: the rate it was keyed at by this add-on
+    (one key per file frame keeps the file's rate), else the scene's."""
+    fps = action.get("cyclic_motion_fps") if action is not None else None
+    return float(fps) if fps else scene.render.fps / scene.render.fps_base
+
+
+def action_to_sequence(obj, fps, gaps="missing", action=None):
     """The motion of an armature's assigned action as a sequence.
 
     Parameters
@@ -58,6 +65,9 @@ def action_to_sequence(obj, fps, gaps="missing"):
         whole frame from the first key to the last, read from the F-curves as
         Blender interpolates them (for sparse, hand-keyed or simplified actions,
         e.g. from FBX files).
+    action : bpy.types.Action, optional
+        Read this action (through the armature's rest pose) instead of the
+        assigned one.
 
     Returns
     -------
@@ -73,16 +83,18 @@ def action_to_sequence(obj, fps, gaps="missing"):
     SequenceError
         If the object has no action or the action keys no bone.
     """
-    bag = channelbag_of(obj)
+    bag = channelbag_of(obj, action)
     if bag is None:
-        raise SequenceError(f"armature {obj.name!r} has no action")
+        raise SequenceError(f"armature {obj.name!r} has no action" if action is None
+                            else f"action {action.name!r} has no channels for an object")
+    action = action or obj.animation_data.action
     rig = rig_rest(obj)
     modes = [obj.pose.bones[n].rotation_mode for n in rig.names]
     skel = skeleton_from_rig(rig, modes)
     curves = pose_curves(bag)
     keyed = [read_curve(fc)[0] for name in skel.names for fc in curves.get(name, {}).values()]
     if not keyed:
-        raise SequenceError(f"action {obj.animation_data.action.name!r} keys no bone of {obj.name!r}")
+        raise SequenceError(f"action {action.name!r} keys no bone of {obj.name!r}")
     frames = np.unique(np.round(np.concatenate(keyed), 3))
     if gaps == "evaluate":
         frames = np.arange(np.floor(frames[0]), np.ceil(frames[-1]) + 1)
@@ -113,7 +125,6 @@ def action_to_sequence(obj, fps, gaps="missing"):
             channels.append(channel_name(name, axis))
             columns.append(e[:, k])
     angles = np.column_stack(columns) if columns else np.zeros((T, 0))
-    action = obj.animation_data.action
     seq = MotionSequence(angles=angles, channels=tuple(channels), fps=fps, root_position=root_position,
                          root_rotation=root_rotation, rotation_order=skel.orders[0], skeleton=skel,
                          source=action.name)

@@ -41,14 +41,26 @@ def new_action(obj, name):
     return action, channelbag
 
 
-def channelbag_of(obj):
-    """The channelbag of ``obj``'s assigned action and slot, or None."""
+def channelbag_of(obj, action=None):
+    """The channelbag of ``obj``'s assigned action and slot, or None.
+
+    With ``action``, that action's channelbag for the slot ``obj`` would use: its
+    assigned slot if the action has it, else the action's first object slot.
+    """
     ad = obj.animation_data
-    if ad is None or ad.action is None or ad.action_slot is None:
-        return None
-    for layer in ad.action.layers:
+    if action is None:
+        if ad is None or ad.action is None or ad.action_slot is None:
+            return None
+        action, slot = ad.action, ad.action_slot
+    else:
+        slot = ad.action_slot if ad is not None and ad.action == action else None
+        if slot is None:
+            slot = next((s for s in action.slots if s.target_id_type == "OBJECT"), None)
+        if slot is None:
+            return None
+    for layer in action.layers:
         for strip in layer.strips:
-            cb = strip.channelbag(ad.action_slot)
+            cb = strip.channelbag(slot)
             if cb is not None:
                 return cb
     return None

@@ -76,78 +76,172 @@ def import_mocap(context, filepath, target="NEW", source_map=None, target_map=No
     seq = read_sequence(filepath, scale=scale, trim=trim)
     if fps_mode == "RESAMPLE":
         seq = resample(seq, scene_fps(scene))
-    created = []
+    obj = None
     if target == "ACTIVE":
         obj = context.view_layer.objects.active
         if obj is None or obj.type != "ARMATURE":
             raise RetargetError("target 'active armature': the active object is not an armature")
+    stem = os.path.splitext(os.path.basename(filepath))[0]
+    obj, action, n_keyed, n_bones = key_sequence(
+        context, seq, obj, stem, source_map=source_map, target_map=target_map, frame_start=frame_start,
+        align_rest=align_rest, scale_root=scale_root, rotation_mode=rotation_mode)
+    if fps_mode == "SCENE":
+        fps = seq.fps
+        scene.render.fps = max(1, int(round(fps)))
+        scene.render.fps_base = scene.render.fps / fps
+    if update_scene:
+        scene.frame_end = max(scene.frame_end, frame_start + seq.n_frames - 1)
+    obj["cyclic_motion_source"] = {"file": os.path.basename(filepath), "fps": float(seq.fps),
+                                   "unit_scale": float(seq.skeleton.unit_scale), "frames": int(seq.n_frames)}
+    summary = (f"Imported {os.path.basename(filepath)}: {seq.n_frames} frames at {seq.fps:g} fps, "
+               f"{n_keyed} of {n_bones} bones keyed, action '{action.name}' on '{obj.name}'")
+    if seq.notes:
+        summary += " (" + "; ".join(seq.notes) + ")"
+    return obj, action, summary
+
+
+def key_sequence(context, seq, obj, name, source_map=None, target_map=None, frame_start=1, align_rest=True,
+                 scale_root=True, rotation_mode="NATIVE", keyframe_type=None, in_place=False):
+    """Key a motion sequence onto an armature as a new action.
+
+    Parameters
+    ----------
+    context : bpy.types.Context
+    seq : MotionSequence
+    obj : bpy.types.Object or None
+        Target armature (retargeted by bone names), or None for a new armature
+        built from ``seq.skeleton``.
+    name : str
+        Name of the new action (and of a new armature).
+    source_map, target_map, frame_start, align_rest, scale_root, rotation_mode
+        As :func:`import_mocap`.
+    keyframe_type : ndarray of str, shape (T, m), optional
+        Keyframe type per frame and channel (e.g. ``'GENERATED'`` for filled
+        values); a bone's keys at a frame take the first non-'KEYFRAME' type of
+        its channels.
+    in_place : bool
+        Key no root translation.
+
+    Returns
+    -------
+    obj : bpy.types.Object
+    action : bpy.types.Action
+    n_keyed : int
+        Bones that got keys.
+    n_bones : int
+
+    Raises
+    ------
+    CyclicMotionError
+        Nothing is created or changed in that case.
+    """
+    created = []
+    if obj is not None:
         rig = rig_rest(obj)
         if seq.skeleton is None:
-            # An NPZ without skeleton is taken to be in this rig's own terms.
+            # A sequence without skeleton (an NPZ) is taken to be in this rig's own terms.
             seq.skeleton = skeleton_from_rig(rig, [obj.pose.bones[n].rotation_mode for n in rig.names])
         names = correspondence(seq.skeleton.names, rig.names, source_map, target_map)
     else:
         if seq.skeleton is None:
-            raise RetargetError(f"{os.path.basename(filepath)}: has no skeleton; import it onto an existing armature (target 'active armature')")
+            raise RetargetError(f"{seq.source or name}: has no skeleton; import it onto an existing armature (target 'active armature')")
         long = [n for n in seq.skeleton.names if len(n.encode()) > MAX_BONE_NAME]
         if long:
-            raise RetargetError(f"{os.path.basename(filepath)}: joint name {long[0][:20]!r}... longer than Blender's {MAX_BONE_NAME} bytes")
-        obj = None
-    skel = seq.skeleton
-    G, P, rest = source_world_pose(skel, nan_as_rest(seq))
-    tails = skel.rest_tails() @ BVH_TO_BLENDER.T
-    stem = os.path.splitext(os.path.basename(filepath))[0]
+            raise RetargetError(f"{seq.source or name}: joint name {long[0][:20]!r}... longer than Blender's {MAX_BONE_NAME} bytes")
+    target_is_new = obj is None
     try:
         if obj is None:
-            obj = build_armature(context, skel, stem, rotation_mode=rotation_mode)
+            obj = build_armature(context, seq.skeleton, name, rotation_mode=rotation_mode)
             created.append(obj.data)
             created.append(obj)
             rig = rig_rest(obj)
-            names = {n: n for n in skel.names}
+            names = {n: n for n in seq.skeleton.names}
             # Built from this skeleton: its rest directions are the source's up to
             # float32 rounding, which an alignment would only turn into noise.
             align_rest = False
-        mapping = {rig.names.index(t): skel.index(s) for t, s in names.items()}
-        root_scale = 1.0
-        if target == "ACTIVE" and scale_root:
-            src_h = leg_height(rest, skel.parents, tails)
-            tgt_h = leg_height(rig.matrices[:, :3, 3], rig.parents, rig.tails)
-            if src_h > 1e-6 and tgt_h > 1e-6:
-                root_scale = tgt_h / src_h
-        root_pos = P[:, 0]
-        basis, _ = retarget(rig, mapping, G, root_pos, rest, skel.parents, tails, align_rest=align_rest,
-                            root_scale=root_scale)
-        missing = missing_mask(skel, seq, rig, mapping)
-        action, bag = new_action(obj, stem)
+        channels = pose_channels(seq, obj, rig, names, align_rest=align_rest,
+                                 scale_root=scale_root and not target_is_new, in_place=in_place,
+                                 keyframe_type=keyframe_type)
+        action, bag = new_action(obj, name)
         created.append(action)
         frames = frame_start + np.arange(seq.n_frames, dtype=np.float64)
-        root_bone = next((b for b, j in mapping.items() if j == 0), None)
-        for b in sorted(mapping):
-            name = rig.names[b]
-            pb = obj.pose.bones[name]
-            prop, values = basis_to_channels(basis[:, b, :3, :3], pb.rotation_mode)
-            values[missing[:, b]] = np.nan
-            write_curves(bag, bone_path(name, prop), frames, values, group=name)
-            if b == root_bone and seq.root_position is not None:
-                loc = basis[:, b, :3, 3].copy()
-                loc[missing[:, b]] = np.nan
-                write_curves(bag, bone_path(name, "location"), frames, loc, group=name)
+        for bone, prop, values, types in channels:
+            write_curves(bag, bone_path(bone, prop), frames, values, group=bone, keyframe_type=types)
+        # The keys' own rate: with one key per file frame it is the file's, not the scene's.
+        action["cyclic_motion_fps"] = float(seq.fps)
     except BaseException:
         for idb in reversed(created):
             collection = bpy.data.actions if isinstance(idb, bpy.types.Action) else (
                 bpy.data.objects if isinstance(idb, bpy.types.Object) else bpy.data.armatures)
             collection.remove(idb)
         raise
-    if fps_mode == "SCENE":
-        fps = seq.fps
-        scene.render.fps = max(1, int(round(fps)))
-        scene.render.fps_base = scene.render.fps / fps
-    if update_scene:
-        scene.frame_end = max(scene.frame_end, int(frames[-1]))
-    obj["cyclic_motion_source"] = {"file": os.path.basename(filepath), "fps": float(seq.fps),
-                                   "unit_scale": float(skel.unit_scale), "frames": int(seq.n_frames)}
-    summary = (f"Imported {os.path.basename(filepath)}: {seq.n_frames} frames at {seq.fps:g} fps, "
-               f"{len(mapping)} of {len(rig.names)} bones keyed, action '{action.name}' on '{obj.name}'")
-    if seq.notes:
-        summary += " (" + "; ".join(seq.notes) + ")"
-    return obj, action, summary
+    return obj, action, len(names), len(rig.names)
+
+
+def pose_channels(seq, obj, rig, names, align_rest=True, scale_root=True, in_place=False, keyframe_type=None):
+    """The F-curve values that make ``obj`` perform ``seq``.
+
+    Parameters
+    ----------
+    seq : MotionSequence
+        With a skeleton.
+    obj : bpy.types.Object
+        The armature (for its bones' rotation modes).
+    rig : RigRest
+        ``obj``'s rest pose.
+    names : dict of str to str
+        Target bone -> source joint.
+    align_rest, scale_root, in_place, keyframe_type
+        As :func:`key_sequence`.
+
+    Returns
+    -------
+    list of (str, str, ndarray, ndarray or None)
+        (bone, property, values (T, k) with NaN where missing, keyframe types (T,) or None).
+    """
+    skel = seq.skeleton
+    G, P, rest = source_world_pose(skel, nan_as_rest(seq))
+    tails = skel.rest_tails() @ BVH_TO_BLENDER.T
+    mapping = {rig.names.index(t): skel.index(s) for t, s in names.items()}
+    root_scale = 1.0
+    if scale_root:
+        src_h = leg_height(rest, skel.parents, tails)
+        tgt_h = leg_height(rig.matrices[:, :3, 3], rig.parents, rig.tails)
+        if src_h > 1e-6 and tgt_h > 1e-6:
+            root_scale = tgt_h / src_h
+    basis, _ = retarget(rig, mapping, G, P[:, 0], rest, skel.parents, tails, align_rest=align_rest,
+                        root_scale=root_scale)
+    missing = missing_mask(skel, seq, rig, mapping)
+    bone_types = None
+    if keyframe_type is not None:
+        bone_types = _bone_keyframe_types(seq, skel, rig, mapping, np.asarray(keyframe_type))
+    root_bone = next((b for b, j in mapping.items() if j == 0), None)
+    out = []
+    for b in sorted(mapping):
+        bone = rig.names[b]
+        prop, values = basis_to_channels(basis[:, b, :3, :3], obj.pose.bones[bone].rotation_mode)
+        values[missing[:, b]] = np.nan
+        kt = None if bone_types is None else bone_types[:, b]
+        out.append((bone, prop, values, kt))
+        if b == root_bone and seq.root_position is not None and not in_place:
+            loc = basis[:, b, :3, 3].copy()
+            loc[missing[:, b]] = np.nan
+            out.append((bone, "location", loc, kt))
+    return out
+
+
+def _bone_keyframe_types(seq, skel, rig, mapping, channel_types):
+    """(T, B) keyframe type per target bone from per-channel types."""
+    from ..core.sequence import split_channel
+
+    T = seq.n_frames
+    out = np.full((T, len(rig.names)), "KEYFRAME", dtype=object)
+    by_joint = {}
+    for i, c in enumerate(seq.channels):
+        by_joint.setdefault(skel.index(split_channel(c)[0]), []).append(i)
+    for b, j in mapping.items():
+        cols = by_joint.get(j, [])
+        for i in cols:
+            special = channel_types[:, i] != "KEYFRAME"
+            out[special, b] = channel_types[special, i]
+    return out

@@ -100,6 +100,7 @@ def load_bone_map(path):
     bones = data.get("bones") if isinstance(data, dict) else None
     if not isinstance(bones, dict) or not all(isinstance(k, str) and isinstance(v, str) for k, v in bones.items()):
         raise RetargetError(f"{path}: a bone map needs \"bones\": {{canonical name: rig bone name}}")
+    bones = {k: v for k, v in bones.items() if v}  # an empty name leaves the joint unmapped
     rig = list(bones.values())
     dup = sorted({v for v in rig if rig.count(v) > 1})
     if dup:

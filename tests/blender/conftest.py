@@ -1,7 +1,10 @@
 """Blender tier: the add-on registered once in this bpy process; each test starts from an empty scene."""
 
 import bpy
+import numpy as np
 import pytest
+
+from cyclic_motion.core.retarget import BVH_TO_BLENDER
 
 import cyclic_motion
 
@@ -31,3 +34,60 @@ def _data_counts():
 def data_counts():
     """A function returning the numbers of the data-blocks an operator could leave behind."""
     return _data_counts
+
+
+def _build_mixamo(context, skel, rolls, arm_down=0.0):
+    """A Mixamo-named armature on the CMU skeleton's joints, with its own rolls (and A-pose arms)."""
+    from cyclic_motion.core.bone_maps import presets
+    from cyclic_motion.core.rotations import axis_rotation
+
+    names = presets()["mixamo"].bones  # canonical -> mixamorig:...
+    heads = skel.rest_positions() @ BVH_TO_BLENDER.T
+    chain = {"mixamorig:Hips": None}
+    arm = bpy.data.armatures.new("MixamoRig")
+    obj = bpy.data.objects.new("MixamoRig", arm)
+    context.collection.objects.link(obj)
+    context.view_layer.objects.active = obj
+    bpy.ops.object.mode_set(mode="EDIT")
+    canon_parent = {}
+    for j, n in enumerate(skel.names):
+        if n in names:
+            p = skel.parents[j]
+            while p >= 0 and skel.names[p] not in names:
+                p = skel.parents[p]
+            canon_parent[n] = skel.names[p] if p >= 0 else None
+    child_of = {}
+    for n, p in canon_parent.items():
+        if p is not None:
+            child_of.setdefault(p, []).append(n)
+    pos = {n: heads[skel.index(n)].copy() for n in canon_parent}
+    if arm_down:
+        for side, sgn in (("Left", 1), ("Right", -1)):
+            pivot = pos[side + "Arm"]
+            R = axis_rotation("Y", sgn * arm_down)
+            for n in (side + "ForeArm", side + "Hand"):
+                pos[n] = pivot + R @ (pos[n] - pivot)
+    ebs = {}
+    for k, (n, p) in enumerate(canon_parent.items()):
+        eb = arm.edit_bones.new(names[n])
+        eb.head = pos[n]
+        kids = child_of.get(n, [])
+        main = {"Hips": "LowerBack", "Spine1": "Neck"}.get(n, kids[0] if kids else None)
+        eb.tail = pos[main] if main else pos[n] + (pos[n] - pos[p]) * 0.5
+        if (eb.tail - eb.head).length < 1e-3:  # Blender deletes zero-length bones
+            eb.tail = eb.head + type(eb.head)((0.0, 0.0, 0.05))
+        eb.roll = rolls[k]
+        if p is not None:
+            eb.parent = ebs[p]
+        ebs[n] = eb
+    bpy.ops.object.mode_set(mode="OBJECT")
+    for pb in obj.pose.bones:
+        pb.rotation_mode = "QUATERNION"
+    return obj, canon_parent, names
+
+
+@pytest.fixture
+def mixamo_rig():
+    """Build a Mixamo-named armature on a CMU skeleton: ``mixamo_rig(context, skeleton, rolls, arm_down=0)``
+    returns (object, canonical parent of each mapped joint, canonical -> Mixamo names)."""
+    return _build_mixamo

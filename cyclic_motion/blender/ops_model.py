@@ -1,0 +1,160 @@
+"""Operators on models: learn (modal, with progress and ESC), export/import .npz, show plots."""
+
+import bpy
+from bpy.props import StringProperty
+from bpy_extras.io_utils import ExportHelper, ImportHelper
+
+from ..core.errors import CyclicMotionError
+from ..core.model import CyclicMotionModel
+from .learning import learn_steps
+from .model_store import has_model, load_model, store_model
+
+
+class CYCLIC_MOTION_OT_learn_model(bpy.types.Operator):
+    """Learn an eigen-walk model from the selected armatures' actions (or the action list) and store it on the active armature"""
+
+    bl_idname = "cyclic_motion.learn_model"
+    bl_label = "Learn Model"
+    bl_options = {"REGISTER", "UNDO"}
+
+    _timer = None
+    _steps = None
+
+    @classmethod
+    def poll(cls, context):
+        return context.view_layer.objects.active is not None
+
+    def _start(self, context):
+        return learn_steps(context, context.scene.cyclic_motion_learn, context.view_layer.objects.active)
+
+    def execute(self, context):
+        # The whole job at once: background mode and scripts (no event loop for a modal).
+        try:
+            message = ""
+            for fraction, message in self._start(context):
+                print(f"cyclic_motion learn: {100 * fraction:5.1f}% {message}")
+        except CyclicMotionError as exc:
+            self.report({"ERROR"}, str(exc))
+            return {"CANCELLED"}
+        self.report({"INFO"}, message)
+        return {"FINISHED"}
+
+    def invoke(self, context, event):
+        try:
+            self._steps = self._start(context)
+        except CyclicMotionError as exc:
+            self.report({"ERROR"}, str(exc))
+            return {"CANCELLED"}
+        wm = context.window_manager
+        wm.progress_begin(0, 100)
+        self._timer = wm.event_timer_add(0.05, window=context.window)
+        wm.modal_handler_add(self)
+        return {"RUNNING_MODAL"}
+
+    def _finish(self, context):
+        wm = context.window_manager
+        wm.event_timer_remove(self._timer)
+        wm.progress_end()
+
+    def modal(self, context, event):
+        if event.type == "ESC":
+            self._steps.close()  # nothing is stored before the last step
+            self._finish(context)
+            self.report({"WARNING"}, "Learning cancelled; nothing was changed")
+            return {"CANCELLED"}
+        if event.type != "TIMER":
+            return {"PASS_THROUGH"}
+        try:
+            fraction, message = next(self._steps)
+        except StopIteration:
+            self._finish(context)
+            return {"FINISHED"}
+        except CyclicMotionError as exc:
+            self._finish(context)
+            self.report({"ERROR"}, str(exc))
+            return {"CANCELLED"}
+        context.window_manager.progress_update(int(100 * fraction))
+        context.workspace.status_text_set(f"Learning: {message}")
+        if fraction >= 1.0:
+            context.workspace.status_text_set(None)
+            self._finish(context)
+            self.report({"INFO"}, message)
+            return {"FINISHED"}
+        return {"RUNNING_MODAL"}
+
+
+class CYCLIC_MOTION_OT_export_model(bpy.types.Operator, ExportHelper):
+    """Save the active armature's model as .npz (the file the command line reads and writes)"""
+
+    bl_idname = "cyclic_motion.export_model"
+    bl_label = "Export Model"
+    filename_ext = ".npz"
+    filter_glob: StringProperty(default="*.npz", options={"HIDDEN"})
+
+    @classmethod
+    def poll(cls, context):
+        return has_model(context.view_layer.objects.active)
+
+    def execute(self, context):
+        try:
+            load_model(context.view_layer.objects.active).save(bpy.path.abspath(self.filepath))
+        except CyclicMotionError as exc:
+            self.report({"ERROR"}, str(exc))
+            return {"CANCELLED"}
+        self.report({"INFO"}, f"Saved model to {self.filepath}")
+        return {"FINISHED"}
+
+
+class CYCLIC_MOTION_OT_import_model(bpy.types.Operator, ImportHelper):
+    """Load a model .npz onto the active armature"""
+
+    bl_idname = "cyclic_motion.import_model"
+    bl_label = "Import Model"
+    bl_options = {"REGISTER", "UNDO"}
+    filename_ext = ".npz"
+    filter_glob: StringProperty(default="*.npz", options={"HIDDEN"})
+
+    def execute(self, context):
+        obj = context.view_layer.objects.active
+        if obj is None or obj.type != "ARMATURE":
+            self.report({"ERROR"}, "make the armature that will hold the model active")
+            return {"CANCELLED"}
+        try:
+            model = CyclicMotionModel.load(bpy.path.abspath(self.filepath))
+            bones = set(obj.data.bones.keys())
+            unknown = sorted({c.rpartition(":")[0] for c in model.channels_} - bones)
+            if len(unknown) == len({c.rpartition(":")[0] for c in model.channels_}):
+                # Not one bone of the model exists here: almost surely the wrong rig.
+                raise CyclicMotionError(f"no bone of {obj.name!r} is in the model (model bones start {unknown[:3]})")
+            store_model(obj, model)
+        except CyclicMotionError as exc:
+            self.report({"ERROR"}, str(exc))
+            return {"CANCELLED"}
+        self.report({"INFO"}, f"Loaded a {model.n_components_}-component model onto {obj.name}")
+        return {"FINISHED"}
+
+
+class CYCLIC_MOTION_OT_show_plot(bpy.types.Operator):
+    """Show a model plot in an Image Editor (or a new window if there is none)"""
+
+    bl_idname = "cyclic_motion.show_plot"
+    bl_label = "Show Plot"
+    image: StringProperty()
+
+    def execute(self, context):
+        image = bpy.data.images.get(self.image)
+        if image is None:
+            self.report({"ERROR"}, f"no image {self.image!r}")
+            return {"CANCELLED"}
+        screen = context.screen
+        area = next((a for a in screen.areas if a.type == "IMAGE_EDITOR"), None) if screen else None
+        if area is None:
+            bpy.ops.wm.window_new()
+            area = context.window_manager.windows[-1].screen.areas[0]
+            area.type = "IMAGE_EDITOR"
+        area.spaces.active.image = image
+        return {"FINISHED"}
+
+
+classes = (CYCLIC_MOTION_OT_learn_model, CYCLIC_MOTION_OT_export_model, CYCLIC_MOTION_OT_import_model,
+           CYCLIC_MOTION_OT_show_plot)

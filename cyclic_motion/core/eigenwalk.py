@@ -1,0 +1,47 @@
+"""One exactly periodic cycle of an eigen-walk, sampled for keyframes."""
+
+import numpy as np
+
+from .errors import ModelError
+from .sequence import MotionSequence
+
+
+def walk_cycle(model, coeffs_sigma, n_frames, root_motion=True):
+    """A cycle of the model's walk sampled at ``n_frames + 1`` phases ``k / n_frames``.
+
+    The last sample equals the first (phase 1 = phase 0), so keys at frames
+    0..n_frames under a Cycles modifier loop without a jump.
+
+    Parameters
+    ----------
+    model : CyclicMotionModel
+    coeffs_sigma : array_like, shape (k,)
+        Coefficients of the first k components in sigma units.
+    n_frames : int
+        Frames per cycle (the speed).
+    root_motion : bool
+        Move the root forward (+Z, file axes) by the learnt stride over the cycle;
+        otherwise only the learnt root height.
+
+    Returns
+    -------
+    MotionSequence
+        ``n_frames + 1`` frames, the model's skeleton.
+    """
+    if int(n_frames) < 2:
+        raise ModelError(f"a cycle needs at least 2 frames, got {n_frames}")
+    n_frames = int(n_frames)
+    c = np.zeros(model.n_components_)
+    given = np.asarray(coeffs_sigma, dtype=np.float64).ravel()[: model.n_components_]
+    c[: given.size] = given
+    phase = np.arange(n_frames + 1) / n_frames
+    angles = model.evaluate(phase, c * model.sigma_)
+    angles[-1] = angles[0]  # exact periodicity, not round-off
+    root = np.zeros((n_frames + 1, 3))
+    if np.isfinite(model.root_height_):
+        root[:, 1] = model.root_height_
+    if root_motion and np.isfinite(model.stride_length_):
+        root[:, 2] = phase * model.stride_length_
+    fps = float(n_frames / model.period_seconds_)
+    return MotionSequence(angles, model.channels_, fps, root_position=root, root_rotation=np.zeros((n_frames + 1, 3)),
+                          rotation_order=model.rotation_order_, skeleton=model.skeleton_, source="eigen-walk")

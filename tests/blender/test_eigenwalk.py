@@ -1,0 +1,256 @@
+"""Eigen-walks in Blender: learn from actions, the model in custom properties across save
+and reload, plots read off their pixels, cyclic bake, live preview, retarget, fill, refusals."""
+
+import subprocess
+import sys
+
+import bpy
+import numpy as np
+import pytest
+
+from cyclic_motion.blender.action_io import action_to_sequence
+from cyclic_motion.blender.actions import channelbag_of, pose_curves, read_curve
+from cyclic_motion.blender.model_store import load_model
+from cyclic_motion.core.bvh import read_bvh
+from cyclic_motion.core.model import CyclicMotionModel
+from cyclic_motion.core.retarget import BVH_TO_BLENDER, toward
+from cyclic_motion.core.skeleton import forward_kinematics, local_rotations
+
+WALKS = ("07_01", "07_02", "07_03", "07_06")
+
+
+@pytest.fixture
+def learnt(empty_scene, mocap_dir):
+    """Four CMU walks imported onto armatures and a model learnt onto the first."""
+    for name in WALKS:
+        assert bpy.ops.cyclic_motion.import_mocap(filepath=str(mocap_dir / f"{name}.bvh")) == {"FINISHED"}
+    for o in bpy.data.objects:
+        o.select_set(True)
+    holder = bpy.data.objects[WALKS[0]]
+    bpy.context.view_layer.objects.active = holder
+    assert bpy.ops.cyclic_motion.learn_model() == {"FINISHED"}
+    return holder
+
+
+def test_learn_stores_model_that_survives_save_and_reload(learnt, tmp_path):
+    model = load_model(learnt)
+    assert model.converged_ and len(model.sources_) == 4 and set(model.sources_) == set(WALKS)
+    # The walks are about 130-146 frames per cycle at 120 fps (the keys' rate, not the scene's 24).
+    assert np.all((model.periods_ > 120) & (model.periods_ < 155))
+    model.save(tmp_path / "before.npz")
+    blend = tmp_path / "learnt.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(blend))
+    code = ("import bpy, sys; from cyclic_motion.blender.model_store import load_model; "
+            f"bpy.ops.wm.open_mainfile(filepath={str(blend)!r}); "
+            f"load_model(bpy.data.objects[{WALKS[0]!r}]).save({str(tmp_path / 'after.npz')!r}); "
+            "import os; sys.stdout.flush(); os._exit(0)")
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300,
+                         cwd=str(tmp_path.parent if False else __import__("pathlib").Path(__file__).parents[2]))
+    assert run.returncode == 0, run.stderr
+    a, b = np.load(tmp_path / "before.npz"), np.load(tmp_path / "after.npz")
+    assert set(a.files) == set(b.files)
+    for k in a.files:
+        if a[k].dtype.kind == "f":
+            np.testing.assert_array_equal(a[k], b[k], err_msg=k)
+        else:
+            assert (a[k] == b[k]).all(), k
+
+
+def test_snr_plot_peak_column_is_the_detected_period(learnt):
+    model = load_model(learnt)
+    image = bpy.data.images["CM SNR"]
+    w, h = image.size
+    px = np.empty(w * h * 4, np.float32)
+    image.pixels.foreach_get(px)
+    rgb = px.reshape(h, w, 4)[..., :3]
+    x0, x1 = image["cm_x_data"]
+    u0, u1 = image["cm_x_pixel"]
+    # The first sequence's curve is drawn in the first palette colour; its highest pixel is the peak.
+    colour = np.array([31, 119, 180]) / 255.0
+    mask = np.abs(rgb - colour).max(axis=2) < 0.08
+    rows, cols = np.nonzero(mask)
+    assert len(cols) > 100  # the curve is really there
+    top = rows.max()  # Blender rows count from the bottom
+    peak_col = cols[rows >= top - 1].mean()
+    period_from_pixels = x0 + (peak_col - u0) / (u1 - u0) * (x1 - x0)
+    assert abs(period_from_pixels - model.periods_[list(model.sources_).index(WALKS[0])]) < 2.0
+
+
+def test_baked_walk_at_zero_is_the_mean_cycle_and_loops(learnt):
+    model = load_model(learnt)
+    w = learnt.cyclic_motion_walk
+    w.cycle_frames = 40
+    w.n_cycles = 3
+    old = learnt.animation_data.action
+    assert bpy.ops.cyclic_motion.bake_eigenwalk() == {"FINISHED"}
+    action = learnt.animation_data.action
+    assert action != old and old.name in bpy.data.actions and old.use_fake_user
+    curves = pose_curves(channelbag_of(learnt))
+    fc = curves["LeftUpLeg"][("rotation_euler", 0)]
+    assert len(fc.keyframe_points) == 41 and fc.modifiers[0].type == "CYCLES"
+    start = bpy.context.scene.frame_start
+    seq, frames = action_to_sequence(learnt, 24.0, gaps="evaluate")
+    assert frames[0] == start and frames[-1] == start + 40
+    truth = model.evaluate((frames - start) / 40.0)
+    got = seq.select(model.channels_).angles
+    assert np.abs(got - truth).max() < 1e-5
+    # As Blender plays it (Cycles modifier included) over three cycles: the cycle repeats, and
+    # the step across the loop (frame 39 -> 40 = 0) is no bigger than the steps within a cycle.
+    for path in (("LeftUpLeg", ("rotation_euler", 0)), ("RightLeg", ("rotation_euler", 0)), ("Hips", ("location", 1))):
+        curve = curves[path[0]][path[1]]
+        vals = np.array([curve.evaluate(f) for f in np.arange(start, start + 120)])
+        np.testing.assert_allclose(vals[40:80] - vals[40], vals[:40] - vals[0], atol=1e-5)
+        steps = np.abs(np.diff(vals[:40]))
+        assert abs(vals[40] - vals[39]) <= 1.2 * steps.max() + 1e-9, path
+
+
+def test_live_preview_updates_in_place_and_restores_the_users_action(learnt):
+    own = learnt.animation_data.action
+    w = learnt.cyclic_motion_walk
+    w.live_preview = True
+    preview = learnt.animation_data.action
+    assert preview != own and "Preview" in preview.name
+    fc = pose_curves(channelbag_of(learnt))["LeftUpLeg"][("rotation_euler", 0)]
+    before = read_curve(fc)[1].copy()
+    n_actions = len(bpy.data.actions)
+    w.coeffs[0] = 2.0
+    after = read_curve(pose_curves(channelbag_of(learnt))["LeftUpLeg"][("rotation_euler", 0)])[1]
+    assert len(bpy.data.actions) == n_actions and learnt.animation_data.action == preview  # updated in place
+    assert np.abs(after - before).max() > 1e-3
+    preview_name = preview.name
+    w.live_preview = False
+    assert learnt.animation_data.action == own and preview_name not in bpy.data.actions
+
+
+def test_retarget_eigenwalk_onto_mixamo_keeps_world_directions(learnt, mixamo_rig):
+    learnt.cyclic_motion_walk.cycle_frames = 30
+    assert bpy.ops.cyclic_motion.bake_eigenwalk() == {"FINISHED"}
+    skel = load_model(learnt).skeleton_
+    rig, canon_parent, names = mixamo_rig(bpy.context, skel, np.random.default_rng(7).uniform(-3, 3, 40))
+    for o in bpy.data.objects:
+        o.select_set(o in (learnt, rig))
+    bpy.context.view_layer.objects.active = rig
+    assert bpy.ops.cyclic_motion.retarget() == {"FINISHED"}
+    assert rig.animation_data.action.name.endswith("on MixamoRig")
+    src_seq, _ = action_to_sequence(learnt, 24.0)
+    src_seq = src_seq.select(skel.channels())
+    src_seq.skeleton = skel
+    _, P = forward_kinematics(skel, local_rotations(skel, src_seq), src_seq.root_position)
+    P = P @ BVH_TO_BLENDER.T
+    rest = skel.rest_positions()
+    worst, checked = 0.0, 0
+    scene = bpy.context.scene
+    for i in range(0, 30, 3):
+        scene.frame_set(scene.frame_start + i)
+        for canon, parent in canon_parent.items():
+            kids = [c for c, p in canon_parent.items() if p == canon]
+            if len(kids) != 1:
+                continue
+            j = skel.index(canon)
+            s = P[i, toward(skel.parents, rest, j, skel.index(kids[0]))] - P[i, j]
+            if np.linalg.norm(s) < 0.01:
+                continue
+            t = np.array(rig.pose.bones[names[kids[0]]].head) - np.array(rig.pose.bones[names[canon]].head)
+            worst = max(worst, np.degrees(np.arctan2(np.linalg.norm(np.cross(s, t)), s @ t)))
+            checked += 1
+    assert checked > 50 and worst < 1.0, worst
+
+
+def test_fill_gaps_makes_a_new_action_with_generated_keys(learnt, mocap_dir):
+    target = bpy.data.objects["07_02"]
+    bpy.context.view_layer.objects.active = target
+    original = target.animation_data.action
+    curves = pose_curves(channelbag_of(target))
+    truth_seq, _ = action_to_sequence(target, 120.0)
+    # Delete the knee's keys over a quarter of a cycle: they become missing.
+    for i in range(3):
+        fc = curves["LeftLeg"][("rotation_euler", i)]
+        for k in reversed(range(100, 135)):
+            fc.keyframe_points.remove(fc.keyframe_points[k])
+    gappy, _ = action_to_sequence(target, 120.0)
+    assert np.isnan(gappy.angles).sum() == 35 * 3
+    bpy.context.scene.cyclic_motion_learn  # the model lives on another armature
+    assert bpy.ops.cyclic_motion.fill_gaps(model_object=learnt.name) == {"FINISHED"}
+    filled_action = target.animation_data.action
+    assert filled_action != original and original.name in bpy.data.actions
+    fc = pose_curves(channelbag_of(target))["LeftLeg"][("rotation_euler", 0)]
+    types = [k.type for k in fc.keyframe_points]
+    assert types.count("GENERATED") == 35 and len(types) == truth_seq.n_frames
+    filled, _ = action_to_sequence(target, 120.0)
+    cols = list(truth_seq.bone_channels("LeftLeg")[0])
+    err = np.abs(filled.angles[100:135, cols] - truth_seq.angles[100:135, cols]).mean()
+    lin = np.abs(np.column_stack([np.interp(np.arange(100, 135), [99, 135], truth_seq.angles[[99, 135], c])
+                                  for c in cols]) - truth_seq.angles[100:135, cols]).mean()
+    assert err < lin  # the model knows the knee's cycle; a straight line does not
+
+
+def test_export_import_model_round_trip(learnt, tmp_path):
+    path = tmp_path / "m.npz"
+    assert bpy.ops.cyclic_motion.export_model(filepath=str(path)) == {"FINISHED"}
+    other = bpy.data.objects["07_03"]
+    bpy.context.view_layer.objects.active = other
+    assert bpy.ops.cyclic_motion.import_model(filepath=str(path)) == {"FINISHED"}
+    a, b = load_model(learnt), load_model(other)
+    np.testing.assert_array_equal(a.components_coef_, b.components_coef_)
+    assert CyclicMotionModel.load(path).channels_ == a.channels_
+
+
+def test_undo_restores_after_each_operator(learnt, data_counts):
+    for op in (bpy.ops.cyclic_motion.bake_eigenwalk,):
+        before = (data_counts(), learnt.animation_data.action.name)
+        bpy.ops.ed.undo_push(message="before")
+        assert op() == {"FINISHED"}
+        bpy.ops.ed.undo_push(message="after")
+        bpy.ops.ed.undo()
+        obj = bpy.data.objects[WALKS[0]]
+        assert (data_counts(), obj.animation_data.action.name) == before
+
+
+def test_undo_removes_a_learnt_model(empty_scene, mocap_dir):
+    bpy.ops.cyclic_motion.import_mocap(filepath=str(mocap_dir / "07_01.bvh"))
+    bpy.ops.cyclic_motion.import_mocap(filepath=str(mocap_dir / "07_02.bvh"))
+    for o in bpy.data.objects:
+        o.select_set(True)
+    bpy.ops.ed.undo_push(message="before learn")
+    assert bpy.ops.cyclic_motion.learn_model() == {"FINISHED"}
+    bpy.ops.ed.undo_push(message="after learn")
+    bpy.ops.ed.undo()
+    assert all("cyclic_motion_model" not in o.keys() for o in bpy.data.objects)
+
+
+def test_refusals_change_nothing(empty_scene, mocap_dir, data_counts):
+    before = data_counts()
+    with pytest.raises(RuntimeError, match="select armatures with actions"):
+        arm = bpy.data.objects.new("Lonely", bpy.data.armatures.new("Lonely"))
+        bpy.context.collection.objects.link(arm)
+        bpy.context.view_layer.objects.active = arm
+        bpy.ops.cyclic_motion.learn_model()
+    with pytest.raises(RuntimeError, match="holds no model"):
+        bpy.ops.cyclic_motion.bake_eigenwalk()
+    with pytest.raises(RuntimeError, match="holds no model"):
+        bpy.ops.cyclic_motion.fill_gaps()
+    empty = bpy.data.objects.new("NotArm", None)
+    bpy.context.collection.objects.link(empty)
+    bpy.context.view_layer.objects.active = empty
+    for op in (bpy.ops.cyclic_motion.bake_eigenwalk, bpy.ops.cyclic_motion.fill_gaps, bpy.ops.cyclic_motion.retarget):
+        with pytest.raises(RuntimeError, match="make an armature active"):
+            op()
+    after = data_counts()
+    assert after["actions"] == before["actions"] and after["armatures"] == before["armatures"] + 1
+
+
+def test_model_on_an_armature_whose_bones_do_not_match(learnt, tmp_path, data_counts):
+    path = tmp_path / "m.npz"
+    bpy.ops.cyclic_motion.export_model(filepath=str(path))
+    arm = bpy.data.armatures.new("Other")
+    obj = bpy.data.objects.new("Other", arm)
+    bpy.context.collection.objects.link(obj)
+    bpy.context.view_layer.objects.active = obj
+    bpy.ops.object.mode_set(mode="EDIT")
+    eb = arm.edit_bones.new("Bone")
+    eb.tail = (0, 0, 1)
+    bpy.ops.object.mode_set(mode="OBJECT")
+    before = data_counts()
+    with pytest.raises(RuntimeError, match="no bone of 'Other' is in the model"):
+        bpy.ops.cyclic_motion.import_model(filepath=str(path))
+    assert "cyclic_motion_model" not in obj.keys() and data_counts() == before
