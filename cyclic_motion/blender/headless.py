@@ -67,3 +67,43 @@ def import_files(files, out, target_rig=None, trim=True, frame_start=1, fps_mode
         lines.append(summary)
     save_blend(out)
     return lines
+
+
+def ensure_registered():
+    """Register the add-on in a bare ``bpy`` module (``python -m``); a no-op inside Blender."""
+    if not hasattr(bpy.types, "CYCLIC_MOTION_OT_import_mocap"):
+        from .. import register
+
+        register()
+
+
+def open_blend(path):
+    """Open a .blend for a headless command (errors name the file)."""
+    if not os.path.isfile(path):
+        raise CyclicMotionError(f"{path}: file not found")
+    try:
+        bpy.ops.wm.open_mainfile(filepath=os.path.abspath(path))
+    except RuntimeError as exc:
+        raise CyclicMotionError(f"{path}: cannot open as a .blend ({str(exc).strip()})") from None
+    ensure_registered()
+
+
+def armature(name):
+    """The armature object ``name`` of the open file; made active and selected."""
+    obj = bpy.data.objects.get(name)
+    if obj is None or obj.type != "ARMATURE":
+        names = [o.name for o in bpy.data.objects if o.type == "ARMATURE"]
+        raise CyclicMotionError(f"no armature {name!r} in the file (armatures: {names[:8]})")
+    bpy.context.view_layer.objects.active = obj
+    obj.select_set(True)
+    return obj
+
+
+def run_operator(op, **kw):
+    """Call an operator; turn its error report into the domain error the CLI prints."""
+    try:
+        result = op(**kw)
+    except RuntimeError as exc:
+        raise CyclicMotionError(str(exc).strip().removeprefix("Error: ")) from None
+    if "FINISHED" not in result:
+        raise CyclicMotionError(f"{op.idname()} did not finish")

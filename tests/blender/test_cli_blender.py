@@ -37,3 +37,34 @@ def test_python_m_import_writes_a_blend_with_the_motion(tmp_path, mocap_dir):
                           "--out", str(out)], capture_output=True, text=True, cwd=mocap_dir.parents[1], timeout=300)
     assert run.returncode == 2 and "exists" in run.stderr and out.stat().st_size == size
     assert sorted(p.name for p in tmp_path.iterdir()) == ["scene.blend"]
+
+
+def _cli(*args, cwd):
+    return subprocess.run([sys.executable, "-m", "cyclic_motion", *map(str, args)], capture_output=True, text=True,
+                          cwd=cwd, timeout=300)
+
+
+def test_headless_eigenwalk_commands(tmp_path, mocap_dir):
+    repo = mocap_dir.parents[1]
+    walks = [mocap_dir / f"07_0{i}.bvh" for i in (1, 2, 3)]
+    assert _cli("import", *walks, "--out", tmp_path / "walks.blend", cwd=repo).returncode == 0
+    run = _cli("blend-learn", tmp_path / "walks.blend", "--holder", "07_01", "--out", tmp_path / "learnt.blend",
+               "--model-out", tmp_path / "m.npz", cwd=repo)
+    assert run.returncode == 0, run.stderr
+    run = _cli("blend-bake", tmp_path / "learnt.blend", "--armature", "07_01", "--coeffs", "1.5,-1",
+               "--cycle-frames", "32", "--out", tmp_path / "baked.blend", cwd=repo)
+    assert run.returncode == 0, run.stderr
+    bpy.ops.wm.open_mainfile(filepath=str(tmp_path / "baked.blend"))
+    action = bpy.data.objects["07_01"].animation_data.action
+    assert action.name == "07_01 EigenWalk" and list(action["cyclic_motion_eigenwalk"]["coeffs_sigma"])[:2] == [1.5, -1.0]
+    assert "07_01" in bpy.data.actions  # the imported action is kept
+    # Bad input: one line on stderr, exit 2, nothing written.
+    run = _cli("blend-bake", tmp_path / "learnt.blend", "--armature", "07_01", "--coeffs", "9",
+               "--out", tmp_path / "bad.blend", cwd=repo)
+    assert run.returncode == 2 and run.stderr.strip().count("\n") == 0 and "-3..3 sigma" in run.stderr
+    run = _cli("blend-fill", tmp_path / "walks.blend", "--armature", "07_02", "--model", tmp_path / "m.npz",
+               "--out", tmp_path / "bad.blend", cwd=repo)
+    assert run.returncode == 2 and "no missing keys" in run.stderr
+    run = _cli("blend-bake", tmp_path / "walks.blend", "--armature", "07_02", "--out", tmp_path / "bad.blend", cwd=repo)
+    assert run.returncode == 2 and "holds no model" in run.stderr
+    assert not (tmp_path / "bad.blend").exists()
