@@ -20,7 +20,7 @@ REQ := requirements/blender-$(BLENDER).txt
 DEMO_OUT ?= demo_output
 PYTEST_ARGS ?=
 
-.PHONY: env demo test test-core test-blender bench clean
+.PHONY: env demo test test-core test-blender bench clean extension test-extension
 
 $(STAMP): $(REQ)
 	test -x $(PY) || $(PYTHON_BOOT) -m venv $(VENV)
@@ -48,3 +48,28 @@ bench: env
 
 clean:
 	rm -rf $(DEMO_OUT) .pytest_cache
+
+# The extension zip(s): every platform the manifest claims (dist/cyclic_motion-*.zip).
+extension: env
+	$(PY) tools/build_extension.py
+
+# Install the linux-x64 zip as Blender does, into bpy-only environments of both
+# Blender versions (no scipy/cv2 of their own), and use the installed add-on.
+EXT45 := .venv-ext-4.5/bin/python
+EXT52 := .venv-ext-5.2/bin/python
+
+$(EXT45): requirements/extension-4.5.txt
+	test -x $@ || $(shell command -v python3.11 || echo python3) -m venv .venv-ext-4.5
+	$@ -m pip install --quiet --disable-pip-version-check -r $<
+	touch $@
+
+$(EXT52): requirements/extension-5.2.txt
+	test -x $@ || env PYENV_VERSION=3.13.0 $(shell command -v python3.13 || echo python3.13) -m venv .venv-ext-5.2
+	$@ -m pip install --quiet --disable-pip-version-check -r $<
+	touch $@
+
+test-extension: env $(EXT45) $(EXT52)
+	$(PY) tools/build_extension.py --platforms linux-x64
+	CM_EXT_ZIP="$$(ls $(abspath dist)/cyclic_motion-*-linux_x64.zip)" \
+	CM_EXT_PYTHONS="$(abspath $(EXT45)) $(abspath $(EXT52))" \
+	$(PY) -m pytest tests/extension/extension_install_test.py -q

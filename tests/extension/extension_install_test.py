@@ -1,0 +1,42 @@
+"""The built extension zip, installed as Blender installs it, works on each Blender version.
+
+Run by ``make test-extension`` (not part of ``make test``: it needs the zip and
+bpy-only environments). CM_EXT_PYTHONS lists Pythons whose bpy has no scipy/cv2;
+CM_EXT_ZIP is the linux-x64 zip.
+"""
+
+import json
+import os
+import pathlib
+import subprocess
+
+import pytest
+
+HERE = pathlib.Path(__file__).resolve().parent
+ROOT = HERE.parents[1]
+PYTHONS = os.environ.get("CM_EXT_PYTHONS", "").split()
+ZIP = os.environ.get("CM_EXT_ZIP", "")
+
+
+def test_configured():
+    assert PYTHONS and os.path.isfile(ZIP), "run through `make test-extension`"
+
+
+@pytest.mark.parametrize("python", PYTHONS)
+def test_installed_zip_learns_and_synthesises(tmp_path, python):
+    user = tmp_path / "user_resources"
+    user.mkdir()
+    env = dict(os.environ, BLENDER_USER_RESOURCES=str(user))
+    run = subprocess.run([python, str(HERE / "install_check.py"), ZIP, str(user), str(ROOT / "sample_scenes" / "mocap")],
+                         capture_output=True, text=True, env=env, timeout=600)
+    line = next((l for l in run.stdout.splitlines() if l.startswith("RESULT ")), None)
+    assert line is not None, run.stdout[-2000:] + run.stderr[-2000:]
+    r = json.loads(line[len("RESULT "):])
+    # The environment had no scipy/cv2: what the add-on imports is what the zip brought.
+    assert not r["scipy_before_install"] and not r["cv2_before_install"]
+    site = str(user / "extensions" / ".local" / "lib")
+    assert r["scipy_file"].startswith(site) and r["cv2_file"].startswith(site)
+    assert r["package"] == "bl_ext.user_default.cyclic_motion"
+    assert r["converged"] and all(120 < p < 155 for p in r["periods"])
+    assert r["synth_frames"] > 200 and r["synth_finite"]
+    assert r["imported_action"] == "07_01"

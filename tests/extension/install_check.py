@@ -1,0 +1,51 @@
+"""Install the built extension zip as Blender does and use it (run by test_installed_extension.py).
+
+    python install_check.py ZIP USER_RESOURCES_DIR MOCAP_DIR
+
+Runs in a Python whose bpy has no scipy or OpenCV of its own, with
+BLENDER_USER_RESOURCES pointing at a fresh directory, so the bundled wheels are
+the only scipy/cv2 that can be imported. Prints one JSON line of findings.
+"""
+
+import glob
+import importlib
+import json
+import os
+import sys
+
+zip_path, user_dir, mocap_dir = sys.argv[1:4]
+assert os.environ.get("BLENDER_USER_RESOURCES") == user_dir
+import bpy  # noqa: E402
+
+out = {"blender": bpy.app.version_string}
+for mod in ("scipy", "cv2"):
+    try:
+        importlib.import_module(mod)
+        out[f"{mod}_before_install"] = True
+    except ImportError:
+        out[f"{mod}_before_install"] = False
+bpy.ops.extensions.package_install_files(filepath=zip_path, repo="user_default", enable_on_install=True)
+pkg = importlib.import_module("bl_ext.user_default.cyclic_motion")
+out["package"] = pkg.__name__
+core_model = importlib.import_module("bl_ext.user_default.cyclic_motion.cyclic_motion.core.model")
+mocap_io = importlib.import_module("bl_ext.user_default.cyclic_motion.cyclic_motion.core.mocap_io")
+import scipy  # noqa: E402
+import cv2  # noqa: E402
+
+out["scipy_file"] = scipy.__file__
+out["cv2_file"] = cv2.__file__
+out["numpy"] = __import__("numpy").__version__
+files = sorted(glob.glob(os.path.join(mocap_dir, "07_0*.bvh")))
+seqs = [mocap_io.read_sequence(f) for f in files]
+model = core_model.CyclicMotionModel().fit(seqs)
+walk = model.synthesize(coeffs=[1.0], n_cycles=2)
+out["periods"] = [float(p) for p in model.periods_]
+out["converged"] = bool(model.converged_)
+out["synth_frames"] = int(walk.n_frames)
+out["synth_finite"] = bool(__import__("numpy").isfinite(walk.angles).all())
+# The operators are registered by the installed add-on.
+bpy.ops.cyclic_motion.import_mocap(filepath=files[0])
+out["imported_action"] = bpy.context.view_layer.objects.active.animation_data.action.name
+print("RESULT " + json.dumps(out))
+sys.stdout.flush()
+os._exit(0)
