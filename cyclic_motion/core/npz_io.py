@@ -63,6 +63,18 @@ def load_npz_arrays(path, what="NPZ"):
     """
     path = os.fspath(path)
     try:
+        with open(path, "rb") as fh:
+            magic = fh.read(4)
+    except FileNotFoundError:
+        raise MocapFormatError("file not found", path) from None
+    except IsADirectoryError:
+        raise MocapFormatError(f"is a directory, not an {what} file", path) from None
+    except PermissionError:
+        raise MocapFormatError("permission denied", path) from None
+    if magic != b"PK\x03\x04":
+        # np.load would take anything else for a pickle; say what it really is.
+        raise MocapFormatError(f"not a valid {what} file (no zip signature)", path)
+    try:
         with np.load(path, allow_pickle=False) as z:
             return {k: z[k] for k in z.files}
     except FileNotFoundError:
