@@ -1,7 +1,9 @@
 """``demo --out DIR``: the whole pipeline on the shipped sample data, ending in a report.
 
-Steps so far: import every sample mocap file into one Blender scene and summarise
-it. Later steps (learn, render, track, evaluate) append to the same report.
+Steps so far: summarise the sample mocap; learn a model from the subject-07 walks
+with the command line (model.npz, learn.json, the Figure 1 plots); in Blender,
+import every sample, learn the same model from the armatures' actions, bake an
+eigen-walk, and save it all in scene.blend. Each step appends to report.md.
 The output is built in a temporary folder beside DIR and moved into place only
 when every step succeeded, so a failed run never leaves a half-written DIR.
 """
@@ -27,10 +29,11 @@ def sample_mocap():
     return files
 
 
-def step_import(work, report):
-    """Import the samples into a .blend and summarise each file."""
-    from ..blender.headless import import_files
+TRAINING = ("07_01", "07_02", "07_03", "07_06", "07_12")
 
+
+def step_summary(work, report):
+    """Per-file summary of the shipped mocap."""
     files = sample_mocap()
     report.append("## Sample motion capture\n")
     report.append("| file | frames | fps | seconds | joints | notes |\n|---|---|---|---|---|---|")
@@ -38,15 +41,70 @@ def step_import(work, report):
         s = sequence_summary(f, read_sequence(f))
         print(format_summary(s))
         report.append(f"| {s['file']} | {s['frames']} | {s['fps']:g} | {s['seconds']:.2f} | {s['joints']} | {'; '.join(s['notes'])} |")
+
+
+def step_learn(work, report):
+    """The command line's learn on the subject-07 walks (bpy-free path)."""
+    import json
+
+    from ..cli import main
+
+    files = [str(SAMPLE_DIR / "mocap" / f"{n}.bvh") for n in TRAINING]
     t = time.perf_counter()
-    lines = import_files([str(f) for f in files], str(work / "mocap.blend"))
+    code = main(["learn", *files, "--out", str(work / "model.npz"), "--json", str(work / "learn.json"),
+                 "--plot-dir", str(work / "plots")])
+    if code:
+        raise CyclicMotionError("learn failed")
+    seconds = time.perf_counter() - t
+    r = json.loads((work / "learn.json").read_text())
+    m = r["model"]
+    report.append("## Learning (command line)\n")
+    report.append(f"`learn` on {len(files)} walks of subject 07 in {seconds:.2f} s: {m['n_components']} components "
+                  f"explaining {100 * sum(m['explained_variance_ratio'][: m['n_components']]):.1f} % of the variance, "
+                  f"FPCA {'converged' if m['converged'] else 'not converged'} in {m['iterations']} iterations.\n")
+    report.append("| file | period (frames) | offset | cycles | missing |\n|---|---|---|---|---|")
+    for s in r["sequences"]:
+        report.append(f"| {os.path.basename(s['file'])} | {s['period']:.2f} | {s['offset']:.2f} | {s['n_cycles']} | "
+                      f"{100 * s['missing_fraction']:.1f} % |")
+    plots = sorted(p.name for p in (work / "plots").glob("*.png"))
+    report.append("\nFigure 1 of the paper: " + ", ".join(f"`plots/{p}`" for p in plots) + "\n")
+
+
+def step_blender(work, report):
+    """Import every sample into Blender, learn from the 07 armatures, bake an eigen-walk."""
+    import bpy
+
+    from ..blender.headless import ensure_registered, import_files, run_operator, save_blend
+    from ..blender.model_store import load_model
+
+    files = sample_mocap()
+    t = time.perf_counter()
+    lines = import_files([str(f) for f in files], str(work / "scene.blend"))
     seconds = time.perf_counter() - t
     for line in lines:
         print(line)
-    report.append(f"\nImported all {len(files)} files onto new armatures in {seconds:.2f} s: `mocap.blend`.\n")
+    report.append(f"\nImported all {len(files)} files onto new armatures in {seconds:.2f} s.\n")
+    ensure_registered()
+    for o in bpy.data.objects:
+        o.select_set(o.name in TRAINING)
+    holder = bpy.data.objects[TRAINING[0]]
+    bpy.context.view_layer.objects.active = holder
+    t = time.perf_counter()
+    run_operator(bpy.ops.cyclic_motion.learn_model)
+    learn_s = time.perf_counter() - t
+    model = load_model(holder)
+    holder.cyclic_motion_walk.coeffs[0] = 1.0
+    run_operator(bpy.ops.cyclic_motion.bake_eigenwalk)
+    save_blend(work / "scene.blend")
+    report.append("## In Blender\n")
+    report.append(f"*Learn Model* on the armatures {', '.join(TRAINING)} in {learn_s:.2f} s: {model.n_components_} "
+                  f"components, periods {', '.join(f'{p:.1f}' for p in model.periods_)} frames; the model is stored "
+                  f"on `{holder.name}` with its plots ({', '.join(holder['cyclic_motion_plots'])}). "
+                  f"*Bake Eigen-walk* at +1 sigma on component 1: action `{holder.animation_data.action.name}` "
+                  "(one cycle, Cycles modifier). Everything is in `scene.blend`.\n")
 
 
-STEPS = (step_import,)
+STEPS = (step_summary, step_learn, step_blender)
 
 
 def run_demo(args):
