@@ -72,4 +72,4 @@ test-extension: env $(EXT45) $(EXT52)
 	$(PY) tools/build_extension.py --platforms linux-x64
 	CM_EXT_ZIP="$$(ls $(abspath dist)/cyclic_motion-*-linux_x64.zip)" \
 	CM_EXT_PYTHONS="$(abspath $(EXT45)) $(abspath $(EXT52))" \
-	$(PY) -m pytest tests/extension/extension_install_test.py -q
+	$(PY) -m pytest tests/extension/check_installed_extension.py -q
