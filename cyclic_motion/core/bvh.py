@@ -17,6 +17,7 @@ import os
 import numpy as np
 
 from .errors import MocapFormatError
+from .files import read_bytes
 from .rotations import nan_unwrap
 from .sequence import MotionSequence, channel_name
 from .skeleton import Skeleton
@@ -30,7 +31,6 @@ _TYPICAL_HEIGHT_M = 1.7
 _POSITION = {"Xposition": "X", "Yposition": "Y", "Zposition": "Z"}
 _ROTATION = {"Xrotation": "X", "Yrotation": "Y", "Zrotation": "Z"}
 _MAX_JOINTS = 10000
-_MAX_BYTES = 1 << 30
 
 
 class _Joint:
@@ -444,18 +444,7 @@ def parse_bvh(text, path="<string>", scale=None, trim=True):
 def read_bvh(path, scale=None, trim=True):
     """Read a BVH file; see :func:`parse_bvh` for the parameters and result."""
     path = os.fspath(path)
-    try:
-        size = os.path.getsize(path)
-        if size > _MAX_BYTES:
-            raise MocapFormatError(f"file is {size} bytes; larger than {_MAX_BYTES}", path)
-        with open(path, "rb") as fh:
-            data = fh.read()
-    except FileNotFoundError:
-        raise MocapFormatError("file not found", path) from None
-    except IsADirectoryError:
-        raise MocapFormatError("is a directory, not a BVH file", path) from None
-    except PermissionError:
-        raise MocapFormatError("permission denied", path) from None
+    data = read_bytes(path, "BVH")
     if not data.strip():
         raise MocapFormatError("empty file", path)
     return parse_bvh(_decode(data, path), path=path, scale=scale, trim=trim)

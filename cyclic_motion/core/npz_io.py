@@ -13,6 +13,7 @@ import numpy as np
 
 from .atomic import atomic_write
 from .errors import MocapFormatError, SequenceError
+from .files import read_bytes
 from .sequence import MotionSequence
 from .skeleton import Skeleton
 
@@ -62,27 +63,13 @@ def load_npz_arrays(path, what="NPZ"):
     dict of str to ndarray
     """
     path = os.fspath(path)
-    try:
-        with open(path, "rb") as fh:
-            magic = fh.read(4)
-    except FileNotFoundError:
-        raise MocapFormatError("file not found", path) from None
-    except IsADirectoryError:
-        raise MocapFormatError(f"is a directory, not an {what} file", path) from None
-    except PermissionError:
-        raise MocapFormatError("permission denied", path) from None
-    if magic != b"PK\x03\x04":
+    data = read_bytes(path, what)
+    if data[:4] != b"PK\x03\x04":
         # np.load would take anything else for a pickle; say what it really is.
         raise MocapFormatError(f"not a valid {what} file (no zip signature)", path)
     try:
-        with np.load(path, allow_pickle=False) as z:
+        with np.load(io.BytesIO(data), allow_pickle=False) as z:
             return {k: z[k] for k in z.files}
-    except FileNotFoundError:
-        raise MocapFormatError("file not found", path) from None
-    except IsADirectoryError:
-        raise MocapFormatError(f"is a directory, not an {what} file", path) from None
-    except PermissionError:
-        raise MocapFormatError("permission denied", path) from None
     except ValueError as exc:
         if "pickle" in str(exc):
             raise MocapFormatError(f"{what} holds Python objects (pickles), which are not read", path) from None

@@ -91,3 +91,40 @@ def mixamo_rig():
     """Build a Mixamo-named armature on a CMU skeleton: ``mixamo_rig(context, skeleton, rolls, arm_down=0)``
     returns (object, canonical parent of each mapped joint, canonical -> Mixamo names)."""
     return _build_mixamo
+
+
+def _direction_errors(rig, canon_parent, names, skel, sequence, rows, scene_frames):
+    """Worst angle (degrees) between the rig's mapped bones and the source's, and how many
+    bone-frames were compared.
+
+    Each mapped bone with one mapped child is compared with the source joint's own segment
+    (towards the next joint on the way to that child: CMU has Neck -> Neck1 -> Head where
+    Mixamo has Neck -> Head); coincident source joints have no direction and are skipped.
+    """
+    from cyclic_motion.core.retarget import toward
+    from cyclic_motion.core.skeleton import forward_kinematics, local_rotations
+
+    _, P = forward_kinematics(skel, local_rotations(skel, sequence), sequence.root_position)
+    P = P @ BVH_TO_BLENDER.T
+    rest = skel.rest_positions()
+    worst, checked = 0.0, 0
+    for row, frame in zip(rows, scene_frames):
+        bpy.context.scene.frame_set(int(frame))
+        for canon in canon_parent:
+            kids = [c for c, p in canon_parent.items() if p == canon]
+            if len(kids) != 1:
+                continue
+            j = skel.index(canon)
+            s = P[row, toward(skel.parents, rest, j, skel.index(kids[0]))] - P[row, j]
+            if np.linalg.norm(s) < 0.01:
+                continue
+            t = np.array(rig.pose.bones[names[kids[0]]].head) - np.array(rig.pose.bones[names[canon]].head)
+            worst = max(worst, np.degrees(np.arctan2(np.linalg.norm(np.cross(s, t)), s @ t)))
+            checked += 1
+    return worst, checked
+
+
+@pytest.fixture
+def direction_errors():
+    """``direction_errors(rig, canon_parent, names, skeleton, sequence, rows, scene_frames)`` -> (worst deg, n)."""
+    return _direction_errors

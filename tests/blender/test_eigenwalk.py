@@ -13,8 +13,6 @@ from cyclic_motion.blender.actions import channelbag_of, pose_curves, read_curve
 from cyclic_motion.blender.model_store import load_model
 from cyclic_motion.core.bvh import read_bvh
 from cyclic_motion.core.model import CyclicMotionModel
-from cyclic_motion.core.retarget import BVH_TO_BLENDER, toward
-from cyclic_motion.core.skeleton import forward_kinematics, local_rotations
 
 WALKS = ("07_01", "07_02", "07_03", "07_06")
 
@@ -122,7 +120,7 @@ def test_live_preview_updates_in_place_and_restores_the_users_action(learnt):
     assert learnt.animation_data.action == own and preview_name not in bpy.data.actions
 
 
-def test_retarget_eigenwalk_onto_mixamo_keeps_world_directions(learnt, mixamo_rig):
+def test_retarget_eigenwalk_onto_mixamo_keeps_world_directions(learnt, mixamo_rig, direction_errors):
     learnt.cyclic_motion_walk.cycle_frames = 30
     assert bpy.ops.cyclic_motion.bake_eigenwalk() == {"FINISHED"}
     skel = load_model(learnt).skeleton_
@@ -135,24 +133,9 @@ def test_retarget_eigenwalk_onto_mixamo_keeps_world_directions(learnt, mixamo_ri
     src_seq, _ = action_to_sequence(learnt, 24.0)
     src_seq = src_seq.select(skel.channels())
     src_seq.skeleton = skel
-    _, P = forward_kinematics(skel, local_rotations(skel, src_seq), src_seq.root_position)
-    P = P @ BVH_TO_BLENDER.T
-    rest = skel.rest_positions()
-    worst, checked = 0.0, 0
-    scene = bpy.context.scene
-    for i in range(0, 30, 3):
-        scene.frame_set(scene.frame_start + i)
-        for canon, parent in canon_parent.items():
-            kids = [c for c, p in canon_parent.items() if p == canon]
-            if len(kids) != 1:
-                continue
-            j = skel.index(canon)
-            s = P[i, toward(skel.parents, rest, j, skel.index(kids[0]))] - P[i, j]
-            if np.linalg.norm(s) < 0.01:
-                continue
-            t = np.array(rig.pose.bones[names[kids[0]]].head) - np.array(rig.pose.bones[names[canon]].head)
-            worst = max(worst, np.degrees(np.arctan2(np.linalg.norm(np.cross(s, t)), s @ t)))
-            checked += 1
+    rows = np.arange(0, 30, 3)
+    worst, checked = direction_errors(rig, canon_parent, names, skel, src_seq, rows,
+                                      bpy.context.scene.frame_start + rows)
     assert checked > 50 and worst < 1.0, worst
 
 

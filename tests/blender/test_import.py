@@ -10,7 +10,7 @@ from cyclic_motion.blender.action_io import action_to_sequence
 from cyclic_motion.blender.actions import channelbag_of, pose_curves, read_curve
 from cyclic_motion.core.bvh import read_bvh
 from cyclic_motion.core.npz_io import write_npz
-from cyclic_motion.core.retarget import BVH_TO_BLENDER, toward
+from cyclic_motion.core.retarget import BVH_TO_BLENDER
 from cyclic_motion.core.skeleton import forward_kinematics, local_rotations
 
 
@@ -104,7 +104,7 @@ def test_nan_gaps_survive_npz_action_npz(empty_scene, mocap_dir, tmp_path):
 
 
 @pytest.mark.parametrize("arm_down", [0.0, 0.5])
-def test_retarget_onto_mixamo_rig_keeps_world_bone_directions(mixamo_rig, data_counts, empty_scene, mocap_dir, arm_down):
+def test_retarget_onto_mixamo_rig_keeps_world_bone_directions(mixamo_rig, direction_errors, data_counts, empty_scene, mocap_dir, arm_down):
     src = read_bvh(mocap_dir / "07_01.bvh").frames(0, 80)
     skel = src.skeleton
     rng = np.random.default_rng(5)
@@ -114,27 +114,8 @@ def test_retarget_onto_mixamo_rig_keeps_world_bone_directions(mixamo_rig, data_c
     before = data_counts()
     assert bpy.ops.cyclic_motion.import_mocap(filepath=str(mocap_dir / "07_01.bvh"), target="ACTIVE") == {"FINISHED"}
     assert data_counts()["actions"] == before["actions"] + 1 and data_counts()["objects"] == before["objects"]
-    _, P = forward_kinematics(skel, local_rotations(skel, src), src.root_position)
-    P = P @ BVH_TO_BLENDER.T
-    scene = bpy.context.scene
-    rest = skel.rest_positions()
-    worst, checked = 0.0, 0
-    for f in range(0, 80, 4):
-        scene.frame_set(f + 1)
-        for canon, kids in ((n, [c for c, p in canon_parent.items() if p == n]) for n in canon_parent):
-            if len(kids) != 1:
-                continue
-            pb, pk = obj.pose.bones[names[canon]], obj.pose.bones[names[kids[0]]]
-            tgt = np.array(pk.head) - np.array(pb.head)
-            # The source bone: from the joint to the next joint on its way to the child's
-            # (CMU has Neck -> Neck1 -> Head where Mixamo has Neck -> Head).
-            j = skel.index(canon)
-            end = toward(skel.parents, rest, j, skel.index(kids[0]))
-            s = P[f, end] - P[f, j]
-            if np.linalg.norm(s) < 0.01:  # coincident joints (CMU Spine1 -> Neck) have no direction
-                continue
-            worst = max(worst, np.degrees(np.arctan2(np.linalg.norm(np.cross(s, tgt)), s @ tgt)))
-            checked += 1
+    rows = np.arange(0, 80, 4)
+    worst, checked = direction_errors(obj, canon_parent, names, skel, src, rows, rows + 1)
     assert worst < 1.0, worst
     assert checked >= 20 * 12
 
