@@ -16,7 +16,7 @@ import sys
 from .core.errors import CyclicMotionError
 
 #: Modules of cyclic_motion.commands, in help order.
-COMMAND_MODULES = ("mocap", "learning", "walks", "footage", "demo")
+COMMAND_MODULES = ("mocap", "learning", "walks", "footage", "tracking", "demo")
 
 
 def build_parser():

@@ -6,9 +6,11 @@ are registered from one tuple and unregistered in reverse.
 
 import bpy
 
-from . import ops_import, ops_model, ops_walk, panels, properties
+from . import ops_footage, ops_import, ops_model, ops_walk, panels, properties
 
 classes = properties.classes + ops_import.classes + ops_model.classes + ops_walk.classes + panels.classes
+# Sub-panels after the main panel they belong to.
+classes += ops_footage.classes
 
 _cli_handle = None
 

@@ -47,3 +47,7 @@ class RetargetError(CyclicMotionError):
 
 class ModelError(CyclicMotionError):
     """A model file or model operation that cannot be used."""
+
+
+class TrackingError(CyclicMotionError):
+    """Footage, initialisation or tracker settings that cannot be used."""

@@ -1,0 +1,43 @@
+"""Time the ``render`` command: 90 frames of 07_03.bvh (the longest shipped walk) at 320x240 with Workbench (mp4).
+
+Run: ``.venv/bin/python benchmarks/bench_render.py [--frames 90 --resolution 320x240]``.
+Prints the wall-clock time of the whole command and of the rendering and encoding alone.
+"""
+
+import argparse
+import os
+import pathlib
+import sys
+import tempfile
+import time
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--frames", type=int, default=90)
+    ap.add_argument("--resolution", default="320x240")
+    ap.add_argument("--engine", default="workbench")
+    ap.add_argument("--mocap", default=str(ROOT / "sample_scenes" / "mocap" / "07_03.bvh"))
+    a = ap.parse_args()
+    import bpy
+
+    from cyclic_motion.blender.footage import FootageOptions, render_footage
+
+    w, h = (int(v) for v in a.resolution.split("x"))
+    with tempfile.TemporaryDirectory() as tmp:
+        bpy.ops.wm.read_factory_settings(use_empty=True)
+        t = time.perf_counter()
+        info = render_footage(a.mocap, os.path.join(tmp, "out"), FootageOptions(
+            resolution=(w, h), frames=a.frames, engine=a.engine), scene=bpy.context.scene, log=lambda m: None)
+        total = time.perf_counter() - t
+    print(f"bench_render: {info['frames']} frames {w}x{h} {a.engine}: total {total:.1f} s "
+          f"(render + encode {info['seconds_render']:.1f} s, {info['frames'] / info['seconds_render']:.1f} frames/s) "
+          f"on {os.cpu_count()} cores, bpy {bpy.app.version_string}", flush=True)
+
+
+if __name__ == "__main__":
+    main()
+    os._exit(0)  # a bpy process sometimes hangs at interpreter exit

@@ -1,0 +1,157 @@
+"""What synthetic footage will show, computed before Blender builds anything.
+
+From a motion sequence and the footage options: the frames to render (the
+mocap resampled to the footage fps), the body model, the ground-truth joints
+and body surface, and the camera framing. Everything here is numpy, so bad
+options fail before a scene exists, and the truth does not depend on Blender.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .body import BodyModel
+from .camera import frame_trajectory
+from .errors import CyclicMotionError, SequenceError
+from .joints import evaluation_joints
+from .kinematics import Kinematics
+from .resample import resample
+from .retarget import BVH_TO_BLENDER, nan_as_rest
+
+
+@dataclass(frozen=True, eq=False)
+class FootagePlan:
+    """The content of a piece of synthetic footage.
+
+    Parameters
+    ----------
+    sequence : MotionSequence
+        The F footage frames (resampled to the footage fps), with skeleton.
+    start : int
+        Index of the first footage frame in the resampled mocap.
+    source_times : ndarray, shape (F,)
+        Seconds since the mocap's first kept frame.
+    body : BodyModel
+    joint_names : tuple of str, length 15
+    joints : ndarray, shape (F, 15, 3)
+        World positions (Blender axes, Z up), metres.
+    surface : ndarray, shape (F, L, S, 3)
+        World positions of the body's surface samples.
+    framing : Framing
+    floor : float
+        Height of the floor (the lowest body point), metres.
+    """
+
+    sequence: object
+    start: int
+    source_times: np.ndarray
+    body: BodyModel
+    joint_names: tuple
+    joints: np.ndarray
+    surface: np.ndarray
+    framing: object
+    floor: float
+
+    @property
+    def n_frames(self):
+        """int: F."""
+        return self.sequence.n_frames
+
+    @property
+    def camera(self):
+        """PinholeCamera: the planned camera."""
+        return self.framing.camera
+
+
+def footage_frames(sequence, fps, frames=None, start=0):
+    """The resampled frames footage shows.
+
+    Parameters
+    ----------
+    sequence : MotionSequence
+    fps : float
+    frames : int, optional
+        Number of frames; all from ``start`` when omitted.
+    start : int
+        First frame, counted in the resampled sequence (0-based).
+
+    Returns
+    -------
+    sub : MotionSequence
+    source_times : ndarray, shape (F,)
+
+    Raises
+    ------
+    SequenceError
+        For a start or frame count outside the motion.
+    """
+    name = sequence.source or "mocap"
+    if not (np.isfinite(fps) and fps > 0):
+        raise SequenceError(f"fps must be positive, got {fps}")
+    res = resample(sequence, fps)
+    n = res.n_frames
+    if start < 0 or start >= n:
+        raise SequenceError(f"{name}: --start {start} is outside the motion's {n} frames at {fps:g} fps")
+    if frames is None:
+        frames = n - start
+    if frames < 1:
+        raise SequenceError(f"{name}: the number of frames must be at least 1, got {frames}")
+    if start + frames > n:
+        raise SequenceError(f"{name}: {frames} frames from frame {start} need {start + frames}, "
+                            f"the motion has {n} at {fps:g} fps")
+    return res.frames(start, start + frames), (start + np.arange(frames)) / fps
+
+
+def plan_footage(sequence, fps=30.0, frames=None, start=0, resolution=(640, 480), azimuth=None, distance=None,
+                 n_points=40):
+    """Plan footage of a motion: frames, truth and camera.
+
+    Parameters
+    ----------
+    sequence : MotionSequence
+        With its skeleton (a BVH file, or an NPZ that stores one).
+    fps, frames, start
+        See :func:`footage_frames`.
+    resolution : tuple of int
+        (width, height).
+    azimuth, distance : float, optional
+        Camera placement, see :func:`~cyclic_motion.core.camera.frame_trajectory`.
+    n_points : int
+        Surface samples per limb.
+
+    Returns
+    -------
+    FootagePlan
+
+    Raises
+    ------
+    CyclicMotionError
+        For a sequence without skeleton or root motion, bad options, a
+        skeleton without the body's joints.
+    """
+    name = sequence.source or "mocap"
+    if sequence.skeleton is None:
+        raise SequenceError(f"{name}: has no skeleton, footage needs one (a BVH file)")
+    w, h = resolution
+    if w < 16 or h < 16:
+        raise CyclicMotionError(f"resolution {w}x{h} is too small (at least 16x16)")
+    sub, times = footage_frames(sequence, fps, frames, start)
+    if sub.root_position is None:
+        raise SequenceError(f"{name}: has no root translation")
+    # Missing values would render as a rest pose; the truth says so too.
+    posed = nan_as_rest(sub)
+    body = BodyModel(sub.skeleton, n_points=n_points)
+    ev = evaluation_joints(sub.skeleton)
+    kin = Kinematics(sub.skeleton, sub.channels, sub.rotation_order,
+                     joints=list(body.joints) + list(ev.joints), axes=BVH_TO_BLENDER, dtype=np.float64)
+    pose = kin.sequence(posed)
+    joints = ev.positions(pose)
+    surface, _ = body.place(pose)
+    # The walker faces (left hip - right hip) x up.
+    left = joints[:, ev.names.index("left_hip")] - joints[:, ev.names.index("right_hip")]
+    facing = np.cross(left.mean(axis=0), (0.0, 0.0, 1.0))
+    framing = frame_trajectory(surface.reshape(sub.n_frames, -1, 3), (w, h), azimuth=azimuth, distance=distance,
+                               facing=facing)
+    # Feet (a limb's lowest sample) touch the floor at their lowest.
+    floor = float(surface[..., 2].min())
+    return FootagePlan(sub, int(start), times, body, ev.names, joints, surface, framing, floor)

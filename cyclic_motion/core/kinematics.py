@@ -1,0 +1,258 @@
+"""Forward kinematics of many poses at once (particles), in float32.
+
+:func:`cyclic_motion.core.skeleton.forward_kinematics` is the reference: clear,
+float64, one (N, 3, 3) matrix product per joint. A particle filter evaluates
+10^4 poses per frame, where that costs tens of milliseconds, mostly in numpy's
+small-matrix products. :class:`Kinematics` precomputes, for one skeleton and one
+channel list, which joints are needed (only the chains up to the joints asked
+for) and stores rotations as ``(K, 3, 3, N)``: each Euler channel then turns two
+columns of the parent's matrix as elementwise operations on contiguous
+N-vectors, and 10^4 CMU poses take about 10 ms.
+
+Output axes: the skeleton's file axes (BVH: Y up) are mapped to world axes by
+``axes`` (default :data:`~cyclic_motion.core.retarget.BVH_TO_BLENDER`, Blender's
+BVH importer convention with the armature object at identity), so positions
+are where Blender puts the bone heads.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import SequenceError
+from .retarget import BVH_TO_BLENDER
+from .sequence import split_channel
+
+_AXIS = {"X": 0, "Y": 1, "Z": 2}
+
+
+def _turn(M, axis, angle):
+    """``M @ R_axis(angle)`` in place, for M of shape (3, 3, N) and angles (N,).
+
+    Right-multiplying by an axis rotation only mixes two columns of M; doing
+    that on N-vectors is several times faster than a general 3x3 product.
+    """
+    i = _AXIS[axis]
+    j, k = (i + 1) % 3, (i + 2) % 3
+    c, s = np.cos(angle), np.sin(angle)
+    mj, mk = M[:, j].copy(), M[:, k]
+    M[:, j] = mj * c + mk * s
+    M[:, k] = mk * c - mj * s
+    return M
+
+
+def _apply(A, local):
+    """Linear maps A (L, 3, 3, N) applied to local vectors (L, S, 3): (N, L, S, 3)."""
+    # One batched matmul over contiguous (N, L) blocks is ~4x faster than einsum here.
+    At = np.ascontiguousarray(A.transpose(3, 0, 2, 1))
+    return np.matmul(np.asarray(local, dtype=A.dtype)[None], At)
+
+
+@dataclass(frozen=True, eq=False)
+class PoseBatch:
+    """Posed bones of N poses, for the joints a :class:`Kinematics` evaluates.
+
+    Parameters
+    ----------
+    joints : tuple of int, length K
+        Skeleton joint indices, parents before children.
+    linear : ndarray, shape (K, 3, 3, N)
+        Maps a vector given in the joint's rest frame (file axes) to world axes:
+        ``axes @ G_j`` with ``G_j`` the joint's world rotation in file axes.
+    origin : ndarray, shape (K, 3, N)
+        World position of each joint (its bone head).
+    axes : ndarray, shape (3, 3)
+        File axes to world axes.
+    """
+
+    joints: tuple
+    linear: np.ndarray
+    origin: np.ndarray
+    axes: np.ndarray
+
+    @property
+    def n_poses(self):
+        """int: N."""
+        return self.linear.shape[-1]
+
+    def slot(self, joint):
+        """Position of skeleton joint ``joint`` in :attr:`joints`."""
+        return self.joints.index(joint)
+
+    def rotations(self):
+        """World rotations relative to rest, in world axes.
+
+        Returns
+        -------
+        ndarray, shape (N, K, 3, 3)
+            ``axes @ G_j @ axes.T``, the rotation Blender's pose bone has relative
+            to its rest matrix (``pose.bones[b].matrix = R @ bone.matrix_local``).
+        """
+        R = np.einsum("kijn,jl->nkil", self.linear, self.axes.T.astype(self.linear.dtype))
+        return R
+
+    def positions(self):
+        """ndarray, shape (N, K, 3): world joint positions."""
+        return np.moveaxis(self.origin, -1, 0)
+
+    def transforms(self):
+        """Homogeneous world transforms relative to rest.
+
+        Returns
+        -------
+        ndarray, shape (N, K, 4, 4)
+            Rotation :meth:`rotations`, translation the joint position.
+        """
+        N, K = self.n_poses, len(self.joints)
+        M = np.zeros((N, K, 4, 4), dtype=self.linear.dtype)
+        M[..., :3, :3] = self.rotations()
+        M[..., :3, 3] = self.positions()
+        M[..., 3, 3] = 1.0
+        return M
+
+    def place(self, joint_slots, local, camera_R=None, camera_t=None):
+        """Points rigidly attached to joints, in world (or camera) coordinates.
+
+        Parameters
+        ----------
+        joint_slots : ndarray of int, shape (L,)
+            Slot in :attr:`joints` of the joint each group of points moves with.
+        local : ndarray, shape (L, S, 3)
+            Point offsets from each joint's head, in its rest frame (file axes).
+        camera_R : ndarray, shape (3, 3), optional
+            World-to-camera rotation; with ``camera_t`` the result is in camera
+            coordinates (cheaper than transforming world points afterwards).
+        camera_t : ndarray, shape (3,), optional
+
+        Returns
+        -------
+        ndarray, shape (N, L, S, 3)
+        """
+        A = self.linear[joint_slots]
+        o = self.origin[joint_slots]
+        if camera_R is not None:
+            Rc = np.asarray(camera_R, dtype=A.dtype)
+            A = np.einsum("ij,ljkn->likn", Rc, A)
+            o = np.einsum("ij,ljn->lin", Rc, o) + np.asarray(camera_t, dtype=A.dtype)[None, :, None]
+        out = _apply(A, local)
+        out += np.moveaxis(o, -1, 0)[:, :, None, :]
+        return out
+
+    def directions(self, joint_slots, local, camera_R=None):
+        """Like :meth:`place` for direction vectors (normals): rotation only.
+
+        Returns
+        -------
+        ndarray, shape (N, L, S, 3)
+        """
+        A = self.linear[joint_slots]
+        if camera_R is not None:
+            A = np.einsum("ij,ljkn->likn", np.asarray(camera_R, dtype=A.dtype), A)
+        return _apply(A, local)
+
+
+class Kinematics:
+    """Vectorised forward kinematics of one skeleton driven by one channel list.
+
+    Parameters
+    ----------
+    skeleton : Skeleton
+    channels : sequence of str, length m
+        ``"<joint>:<axis>rotation"``; a joint's channels in composition order.
+        Joints without channels keep their rest orientation.
+    rotation_order : str
+        Axis order of the root rotation (``MotionSequence.rotation_order``).
+    joints : iterable of int or str, optional
+        Joints whose poses are wanted; their ancestors are evaluated too.
+        All joints when omitted.
+    axes : ndarray, shape (3, 3)
+        File axes to world axes.
+    dtype : numpy dtype
+        float32 for speed, float64 for reference comparisons.
+
+    Raises
+    ------
+    SequenceError
+        If a channel names a joint the skeleton lacks.
+    """
+
+    def __init__(self, skeleton, channels, rotation_order="ZYX", joints=None, axes=BVH_TO_BLENDER,
+                 dtype=np.float32):
+        self.skeleton = skeleton
+        self.channels = tuple(channels)
+        self.rotation_order = rotation_order
+        self.axes = np.asarray(axes, dtype=np.float64)
+        self.dtype = np.dtype(dtype)
+        if joints is None:
+            wanted = set(range(skeleton.n_joints))
+        else:
+            wanted = {skeleton.index(j) if isinstance(j, str) else int(j) for j in joints}
+        needed = set()
+        for j in wanted:
+            while j >= 0 and j not in needed:
+                needed.add(j)
+                j = int(skeleton.parents[j])
+        self.joints = tuple(sorted(needed))
+        slot = {j: k for k, j in enumerate(self.joints)}
+        self._parent_slot = [slot[int(skeleton.parents[j])] if j else -1 for j in self.joints]
+        self._offsets = skeleton.offsets[list(self.joints)].astype(self.dtype)
+        cols = {}
+        for i, c in enumerate(self.channels):
+            bone, axis = split_channel(c)
+            skeleton.index(bone)  # raises for an unknown joint
+            cols.setdefault(bone, []).append((i, axis))
+        self._joint_cols = [cols.get(skeleton.names[j], []) if j else [] for j in self.joints]
+
+    def __call__(self, angles, root_position=None, root_rotation=None):
+        """Pose N angle vectors.
+
+        Parameters
+        ----------
+        angles : ndarray, shape (N, m)
+            Radians, columns as :attr:`channels`.
+        root_position : ndarray, shape (N, 3), optional
+            File axes, metres; the root's rest offset if omitted.
+        root_rotation : ndarray, shape (N, 3), optional
+            Radians in :attr:`rotation_order`; identity if omitted.
+
+        Returns
+        -------
+        PoseBatch
+        """
+        angles = np.asarray(angles)
+        if angles.ndim != 2 or angles.shape[1] != len(self.channels):
+            raise SequenceError(f"angles must be (N, {len(self.channels)}), got shape {angles.shape}")
+        N, dt = angles.shape[0], self.dtype
+        A = angles.T.astype(dt)
+        K = len(self.joints)
+        lin = np.empty((K, 3, 3, N), dtype=dt)
+        org = np.empty((K, 3, N), dtype=dt)
+        lin[0] = self.axes.astype(dt)[:, :, None]
+        if root_rotation is not None:
+            rr = np.asarray(root_rotation).T.astype(dt)
+            for k, axis in enumerate(self.rotation_order):
+                _turn(lin[0], axis, rr[k])
+        rp = self.skeleton.offsets[0][None] if root_position is None else np.asarray(root_position)
+        org[0] = np.broadcast_to((rp @ self.axes.T).T.astype(dt), (3, N))
+        for k in range(1, K):
+            p = self._parent_slot[k]
+            lin[k] = lin[p]
+            for i, axis in self._joint_cols[k]:
+                _turn(lin[k], axis, A[i])
+            o = self._offsets[k]
+            org[k] = org[p] + lin[p][:, 0] * o[0] + lin[p][:, 1] * o[1] + lin[p][:, 2] * o[2]
+        return PoseBatch(self.joints, lin, org, self.axes)
+
+    def sequence(self, sequence):
+        """Pose every frame of a :class:`~cyclic_motion.core.sequence.MotionSequence`.
+
+        Its channels must be :attr:`channels`, in order. NaN angles give NaN poses.
+
+        Returns
+        -------
+        PoseBatch
+        """
+        if tuple(sequence.channels) != self.channels or sequence.rotation_order != self.rotation_order:
+            raise SequenceError(f"{sequence.source or 'sequence'}: channels or root rotation order differ "
+                                "from the kinematics'")
+        return self(sequence.angles, sequence.root_position, sequence.root_rotation)

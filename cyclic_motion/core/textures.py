@@ -1,0 +1,82 @@
+"""Procedural textures for synthetic footage, from a seeded generator (numpy + scipy only).
+
+Texture is what makes image motion visible to the tracker's likelihood, so
+every texture has structure at several scales (blobs, stripes or tiles, fine
+noise), and each limb has its own hue so that limbs can be told apart.
+"""
+
+import colorsys
+
+import numpy as np
+from scipy.ndimage import gaussian_filter
+
+_GOLDEN_RATIO = 0.618033988749895
+
+
+def _noise(rng, size, sigma):
+    n = gaussian_filter(rng.standard_normal((size, size)), sigma, mode="wrap")
+    return (n - n.mean()) / (n.std() + 1e-12)
+
+
+def _hsv(h, s, v):
+    return np.array(colorsys.hsv_to_rgb(h % 1.0, s, v))
+
+
+def limb_texture(rng, index, size=128):
+    """A texture for limb ``index``: its own hue, stripes and blobs.
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+    index : int
+        Limb index; hues are spread by the golden ratio so neighbours differ.
+    size : int
+
+    Returns
+    -------
+    ndarray, shape (size, size, 3)
+        float32 RGB in [0, 1]; rows from the top (image order).
+    """
+    hue = index * _GOLDEN_RATIO + rng.uniform(-0.05, 0.05)
+    a, b = _hsv(hue, 0.75, 0.85), _hsv(hue + 0.5, 0.6, 0.35)
+    y, x = np.mgrid[0:size, 0:size] / size
+    # Stripes across the limb (along v) and around it (along u), with a random count each.
+    stripes = np.sin(2 * np.pi * (rng.integers(3, 7) * x + rng.uniform())) * np.sin(
+        2 * np.pi * (rng.integers(2, 5) * y + rng.uniform()))
+    mix = 0.5 + 0.35 * np.sign(stripes) * np.abs(stripes) ** 0.5 + 0.25 * _noise(rng, size, size / 16)
+    img = a * np.clip(mix, 0, 1)[..., None] + b * (1 - np.clip(mix, 0, 1))[..., None]
+    img *= (1 + 0.08 * _noise(rng, size, 1.0))[..., None]
+    return np.clip(img, 0, 1).astype(np.float32)
+
+
+def clutter_texture(rng, size=128, kind="wall"):
+    """A background texture: ``"wall"`` (posters and stains), ``"floor"`` (tiles) or ``"object"``.
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+    size : int
+    kind : {"wall", "floor", "object"}
+
+    Returns
+    -------
+    ndarray, shape (size, size, 3)
+        float32 RGB in [0, 1].
+    """
+    base = _hsv(rng.uniform(), rng.uniform(0.1, 0.35), rng.uniform(0.45, 0.75))
+    img = np.broadcast_to(base, (size, size, 3)).copy()
+    img *= (1 + 0.18 * _noise(rng, size, size / 24))[..., None]
+    if kind == "floor":
+        y, x = np.mgrid[0:size, 0:size]
+        n = int(rng.integers(4, 9))
+        tile = ((x * n // size) + (y * n // size)) % 2
+        img *= (0.75 + 0.35 * tile)[..., None]
+        grout = ((x * n) % size < 2) | ((y * n) % size < 2)
+        img[grout] *= 0.4
+    else:
+        for _ in range(int(rng.integers(4, 12) if kind == "wall" else rng.integers(2, 6))):
+            h, w = rng.integers(size // 10, size // 3, size=2)
+            r, c = rng.integers(0, size - h), rng.integers(0, size - w)
+            img[r:r + h, c:c + w] = _hsv(rng.uniform(), rng.uniform(0.4, 0.9), rng.uniform(0.3, 0.95))
+    img *= (1 + 0.06 * _noise(rng, size, 1.0))[..., None]
+    return np.clip(img, 0, 1).astype(np.float32)
