@@ -79,9 +79,12 @@ def _write(path, data):
         fh.write(data)
 
 
-def _check_output(path, allowed):
+def _check_output(path, allowed=None):
+    """Fail before any work if an output cannot be written where asked."""
+    if path is None:
+        return
     ext = os.path.splitext(path)[1].lower()
-    if ext not in allowed:
+    if allowed is not None and ext not in allowed:
         raise CyclicMotionError(f"{path}: output must end in {' or '.join(allowed)}")
     directory = os.path.dirname(os.path.abspath(path))
     if not os.path.isdir(directory):
@@ -92,6 +95,7 @@ def run_periods(args):
     """``periods``: cycle length per file."""
     from ..core.period import estimate_period
 
+    _check_output(args.json)
     if args.plot:
         _check_output(args.plot, (".png",))
     seqs = _read_all(args.files)
@@ -119,6 +123,7 @@ def run_learn(args):
     from ..core.model import CyclicMotionModel
 
     _check_output(args.out, (".npz",))
+    _check_output(args.json)
     if args.plot_dir and os.path.exists(args.plot_dir) and not os.path.isdir(args.plot_dir):
         raise CyclicMotionError(f"{args.plot_dir}: exists and is not a directory")
     start = time.perf_counter()

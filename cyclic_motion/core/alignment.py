@@ -125,9 +125,14 @@ def fit_periodic_spline(phase, values, valid, n_knots, ridge=1e-9, design=None):
     n = phase.size
     # every angle has its own missing pattern, hence its own Gram matrix:
     # pair products of the 4 local basis values, scattered by (col_j, col_l)
-    pair_vals = (data[:, :, None] * data[:, None, :]).reshape(n, -1)
-    pair_cols = (cols[:, :, None] * n_knots + cols[:, None, :]).reshape(n, -1)
-    gram = np.asarray(_csr(pair_vals, pair_cols, n_knots**2).T @ valid).T.reshape(-1, n_knots, n_knots)
+    # (only the 10 pairs j <= l; the Gram matrix is symmetric)
+    j, l = np.triu_indices(DEGREE + 1)
+    pair_vals = data[:, j] * data[:, l]
+    pair_cols = cols[:, j] * n_knots + cols[:, l]
+    upper = np.asarray(_csr(pair_vals, pair_cols, n_knots**2).T @ valid).T.reshape(-1, n_knots, n_knots)
+    gram = upper + upper.transpose(0, 2, 1)
+    idx = np.arange(n_knots)
+    gram[:, idx, idx] *= 0.5
     rhs = np.asarray(_csr(data, cols, n_knots).T @ (values * valid)).T
     scale = np.maximum(np.trace(gram, axis1=1, axis2=2) / n_knots, 1e-300)
     gram = gram + (ridge * scale)[:, None, None] * np.eye(n_knots)
@@ -268,7 +273,8 @@ def align(sequences, periods, n_knots=24, tol=1e-6, max_iter=50, phase_channel=N
         return spline, np.add.reduceat(resid, starts)
 
     longest = int(np.argmax([z.shape[0] for z in zs]))
-    reference = fit_periodic_spline(_phases(zs[longest].shape[0], periods[longest], 0.0), zs[longest], vs[longest], n_knots)
+    first_phase = _phases(zs[longest].shape[0], periods[longest], 0.0)
+    reference = fit_periodic_spline(first_phase, zs[longest], vs[longest], n_knots)
     errors, converged, it, seq_err = [], False, 0, [None] * n
     for it in range(1, max_iter + 1):
         for i in range(n):

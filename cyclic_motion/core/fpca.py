@@ -26,6 +26,7 @@ iteration stops when its relative decrease is below ``tol``.
 from dataclasses import dataclass, field
 
 import numpy as np
+import scipy.sparse as sp
 from scipy.linalg import eigh
 
 from . import fourier
@@ -155,25 +156,28 @@ def choose_components(spectrum, variance_target=0.9, max_components=10, total=No
     return max(1, min(q, max_components, spectrum.size))
 
 
-def top_singular(centred, q, start=None, rtol=1e-11, max_steps=100):
+def top_singular(centred, q, start=None, rtol=1e-8, max_steps=50, oversample=8):
     """Top-q singular triplets of a (N, d) matrix.
 
     Without ``start``: eigendecomposition of the smaller Gram matrix (scipy
     ``eigh`` with ``subset_by_index``), several times cheaper than
-    ``numpy.linalg.svd`` of the whole matrix. With ``start`` (the right
-    singular vectors of a nearby matrix, as in consecutive iterations of
+    ``numpy.linalg.svd`` of the whole matrix. With ``start`` (a block of
+    right singular vectors of a nearby matrix, as in consecutive iterations of
     :func:`fpca`): block Krylov steps with Rayleigh-Ritz extraction on
-    ``[V, C'C V]`` until the eigen-residual is below ``rtol`` of the leading
-    eigenvalue, which costs a few products with C instead of a d x d
-    decomposition; the result is the same subspace to that tolerance.
+    ``[V, C'C V]`` for a block oversampled by ``oversample`` vectors, until the
+    eigen-residual of the leading q is below ``rtol`` of the largest
+    eigenvalue. That costs a few products with C instead of a d x d
+    decomposition, and gives the same subspace to that tolerance.
 
     Parameters
     ----------
     centred : ndarray, shape (N, d)
     q : int
-    start : ndarray, shape (q, d), optional
+    start : ndarray, shape (b, d), optional
+        Warm-start block (b >= q), e.g. the ``block`` returned by a previous call.
     rtol : float
     max_steps : int
+    oversample : int
 
     Returns
     -------
@@ -184,57 +188,97 @@ def top_singular(centred, q, start=None, rtol=1e-11, max_steps=100):
     vt : ndarray, shape (q, d)
     total : float
         Squared Frobenius norm (sum of all squared singular values).
+    block : ndarray, shape (b, d)
+        The oversampled block, to warm-start the next call.
     """
     n, d = centred.shape
     small = min(n, d)
     q = min(q, small)
+    b = min(q + oversample, small)
     total = float(np.einsum("ij,ij->", centred, centred))
     # small Gram matrices decompose faster than Krylov steps converge
-    if start is not None and small > max(200, 4 * q):
+    if start is not None and small > max(200, 4 * b):
         v = start.T
+        cv = centred @ v
         for _ in range(max_steps):
-            basis_, _ = np.linalg.qr(np.hstack([v, centred.T @ (centred @ v)]))
+            basis_, _ = np.linalg.qr(np.hstack([v, centred.T @ cv]))
             proj = centred @ basis_
             w, u = np.linalg.eigh(proj.T @ proj)
-            w, u = w[::-1][:q], u[:, ::-1][:, :q]
-            v = basis_ @ u
-            cv = centred @ v
-            resid = centred.T @ cv - v * w
+            w, u = w[::-1][:b], u[:, ::-1][:, :b]
+            v, cv = basis_ @ u, proj @ u  # C v without another product with C
+            resid = centred.T @ cv[:, :q] - v[:, :q] * w[:q]
             if np.sqrt((resid**2).sum()) <= rtol * max(w[0], 1e-300):
                 break
-        s = np.sqrt(np.maximum(w, 0.0))
-        return cv, s, v.T, total
+        return cv[:, :q], np.sqrt(np.maximum(w[:q], 0.0)), v[:, :q].T, total, v.T
     gram = centred.T @ centred if d <= n else centred @ centred.T
-    w, vecs = eigh(gram, subset_by_index=[small - q, small - 1], driver="evx")
+    w, vecs = eigh(gram, subset_by_index=[small - b, small - 1], driver="evx")
     w, vecs = np.maximum(w[::-1], 0.0), vecs[:, ::-1]
     s = np.sqrt(w)
-    if d <= n:
-        return centred @ vecs, s, vecs.T, total
-    vt = (centred.T @ vecs / np.where(s > 0, s, 1.0)).T
-    return vecs * s, s, vt, total
+    if d > n:
+        vecs = centred.T @ vecs / np.where(s > 0, s, 1.0)
+    return centred @ vecs[:, :q], s[:q], vecs[:, :q].T, total, vecs.T
 
 
 def _iterate(x, observed, q, analysis, synthesis, tol, max_iter):
-    """Steps 3-9 at fixed rank q; ``x`` (N, m, Ts), C-contiguous, is filled in place."""
+    """Steps 3-9 at fixed rank q; ``x`` (N, m, Ts) is filled in place.
+
+    Everything but the missing entries is fixed, so the iteration runs in
+    coefficient space: the coefficients of the filled matrix are those of the
+    observed part (computed once) plus the fill's, a sparse product; the
+    reconstruction X4 is needed only at the missing entries; and by
+    orthonormality of the basis the residual is
+    ``||X||**2 - Ts ||C||**2 + Ts ||C - C4||**2`` (out-of-band energy plus the
+    in-band misfit), with no pass over the grid.
+
+    Step 8 is over-relaxed: the fill moves ``omega`` times the EM step, omega
+    growing by 1.5 per accepted step; a step that raises the residual is
+    rejected and replaced by the plain EM fill, so the recorded residuals
+    never increase. ``it`` counts every projection, rejected ones included.
+    """
     n_rows, m, n_samples = x.shape
-    assert x.flags.c_contiguous
     residuals, converged = [], False
-    flat = x.reshape(-1, n_samples)
-    missing = np.flatnonzero(~observed.ravel())
-    vt = None
+    flat_obs = observed.reshape(-1, n_samples)
+    x_flat = x.reshape(-1, n_samples)
+    row, col = np.nonzero(~flat_obs)
+    zero_filled = np.where(flat_obs, x_flat, 0.0)
+    coef_obs = zero_filled @ analysis
+    energy_obs = float((zero_filled**2).sum())
+    fill = x_flat[row, col].copy()
+    fill_op = sp.csr_matrix((fill, (row, col)), shape=x_flat.shape)
+    order = np.lexsort((col, row))  # csr stores entries row-major: keep fill aligned with .data
+    row, col, fill = row[order], col[order], fill[order]
+    synth_at = synthesis.T[col]                              # (n_missing, nf)
+    block = None
+    omega, plain = 1.0, None
+    it = 0
     for it in range(1, max_iter + 1):
-        coef = (flat @ analysis).reshape(n_rows, m, -1)    # step 4
-        mean = coef.mean(axis=0)                           # step 3, in coefficient space
+        fill_op.data[:] = fill
+        coef = (coef_obs + fill_op @ analysis).reshape(n_rows, m, -1)  # step 4
+        mean = coef.mean(axis=0)                             # step 3, in coefficient space
         centred = (coef - mean).reshape(n_rows, -1)
-        scores, s, vt, total = top_singular(centred, q, vt)  # step 5
-        low = (scores @ vt).reshape(n_rows, m, -1) + mean  # step 6
-        x4 = low.reshape(-1, low.shape[2]) @ synthesis     # step 7
-        x.ravel()[missing] = x4.ravel()[missing]           # step 8
-        # after step 8 the missing entries agree, so this is the observed residual
-        residuals.append(float(np.linalg.norm(flat - x4)))  # step 9
-        if it > 1 and residuals[-2] - residuals[-1] <= tol * max(residuals[-2], 1e-300):
+        scores, s, vt, total, block = top_singular(centred, q, block)  # step 5
+        low = ((scores @ vt).reshape(n_rows, m, -1) + mean).reshape(-1, coef.shape[2])  # step 6
+        new_fill = np.einsum("kf,kf->k", low[row], synth_at)  # step 7, at the missing entries
+        # step 9: observed residual of X4 (the filled X minus its missing part)
+        coef2 = coef.reshape(-1, coef.shape[2])
+        r2 = (energy_obs + (fill**2).sum() - n_samples * (coef2**2).sum()
+              + n_samples * ((coef2 - low) ** 2).sum() - ((fill - new_fill) ** 2).sum())
+        r = float(np.sqrt(max(r2, 0.0)))
+        if omega > 1.0 and residuals and r > residuals[-1]:
+            # the over-relaxed fill did not pay: back to the plain step-8 fill
+            fill, omega = plain, 1.0
+            continue
+        residuals.append(r)
+        if len(residuals) > 1 and residuals[-2] - residuals[-1] <= tol * max(residuals[-2], 1e-300):
             converged = True
+            fill = new_fill
             break
+        # step 8, over-relaxed (Salakhutdinov & Roweis 2003): move the fill
+        # omega times as far as plain EM would; omega grows while it pays
+        plain = new_fill
+        fill = fill + omega * (new_fill - fill)
+        omega = min(omega * 1.5, 16.0)
+    x_flat[row, col] = fill
     return mean, scores, s, vt, total, residuals, it, converged
 
 
@@ -248,7 +292,8 @@ def fpca(design, n_components=None, n_fourier=20, tol=1e-6, max_iter=2000, varia
         Cycles on the reference grid, NaN where missing.
     n_components : int, optional
         Rank q; default the smallest explaining ``variance_target``, capped at
-        ``max_components`` (chosen after a first run at the cap).
+        ``max_components`` (read from the spectrum after at most 10 iterations
+        at the cap).
     n_fourier : int
         Fourier coefficients per angle.
     tol : float
@@ -284,17 +329,17 @@ def fpca(design, n_components=None, n_fourier=20, tol=1e-6, max_iter=2000, varia
         col_mean = np.nanmean(np.where(observed, x, np.nan), axis=0)
     angle_mean = np.nanmean(np.where(observed, x, np.nan), axis=(0, 2))
     col_mean = np.where(np.isnan(col_mean), angle_mean[:, None], col_mean)
-    # C order: the iteration fills x through a flat view
     x = np.ascontiguousarray(np.where(observed, x, col_mean[None]))
     if n_components is None:
-        # q from the spectrum of a short run at the cap: the choice needs the
-        # variance profile, not a converged fill
+        # q from the spectrum after a short run (at most 10 iterations) at the
+        # cap: the choice needs the variance profile, not a converged fill
         q_cap = min(max_components, rank_cap)
-        _, _, s_cap, _, total_cap, _, first_iter, _ = _iterate(x.copy(), observed, q_cap, analysis, synthesis, 1e-3, 20)
+        _, _, s_cap, _, total_cap, _, first_iter, _ = _iterate(x.copy(), observed, q_cap, analysis, synthesis, 1e-3, 10)
         q = choose_components(s_cap**2, variance_target, q_cap, total_cap)
     else:
         q, first_iter = int(n_components), 0
-    mean, scores, s, vt, total, residuals, n_iter, converged = _iterate(x, observed, q, analysis, synthesis, tol, max_iter)
+    out = _iterate(x, observed, q, analysis, synthesis, tol, max_iter)
+    mean, scores, s, vt, total, residuals, n_iter, converged = out
     spectrum = s**2
     return FPCAResult(
         mean_coef=mean,

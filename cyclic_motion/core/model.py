@@ -13,6 +13,7 @@ import json
 import os
 
 import numpy as np
+from scipy.optimize import minimize_scalar
 
 from . import fourier
 from .alignment import PHASE_CHANNEL, PHASE_EXTREMUM, align, best_offset
@@ -133,6 +134,39 @@ class CyclicMotionModel:
     min_cycle_observed : float
         Cycles of the dissection (step 1) with a smaller observed fraction
         (the slivers at the ends of a sequence) are left out of the design matrix.
+
+    Attributes
+    ----------
+    channels_ : tuple of str, length m
+    n_components_ : int
+        q.
+    mean_coef_ : ndarray, shape (m, n_fourier)
+        Fourier coefficients of mu.
+    components_coef_ : ndarray, shape (q, m, n_fourier)
+        Of v_k, orthonormal in L2 summed over angles.
+    sigma_ : ndarray, shape (q,)
+        Prior standard deviations of c.
+    singular_values_, explained_variance_ratio_ : ndarray, shape (q,)
+    noise_variance_ : float
+        Mean squared residual per observed design entry (MAP projection).
+    periods_, offsets_, fps_ : ndarray, shape (n,)
+        Per training sequence, in its frames.
+    sources_ : tuple of str
+    n_cycles_ : ndarray of int, shape (n,)
+        Cycles of each sequence in the design matrix.
+    missing_fraction_ : ndarray, shape (n,)
+    n_iter_, converged_ : int, bool
+        Of the functional PCA.
+    period_seconds_, stride_length_, root_height_ : float
+        Mean cadence, forward root travel per cycle (m), root height (m); NaN if unknown.
+    skeleton_ : Skeleton or None
+        Of the first training sequence.
+    stn_curves_ : list of StnCurve or None
+        Not saved.
+    alignment_ : AlignmentResult
+        Not saved.
+    fpca_ : FPCAResult
+        With the imputed design matrix; not saved.
     """
 
     def __init__(self, n_components=None, n_fourier=20, n_samples=64, variance_target=0.9, max_components=10,
@@ -174,6 +208,19 @@ class CyclicMotionModel:
         -------
         self
         """
+        for _ in self.iter_fit(sequences, periods):
+            pass
+        return self
+
+    def iter_fit(self, sequences, periods=None):
+        """:meth:`fit` as a generator of progress, for a UI that must stay responsive.
+
+        Yields
+        ------
+        fraction : float
+            Work done, 0 to 1 (the last item is 1.0 and the model is fitted).
+        message : str
+        """
         fourier.check_resolution(self.n_fourier, self.n_samples)
         if self.phase_extremum not in ("min", "max"):
             raise ModelError(f"phase_extremum must be 'min' or 'max', got {self.phase_extremum!r}")
@@ -182,7 +229,8 @@ class CyclicMotionModel:
         names = [s.source or f"sequence {i}" for i, s in enumerate(seqs)]
         if periods is None:
             self.stn_curves_, est = [], []
-            for s, name in zip(seqs, names):
+            for i, (s, name) in enumerate(zip(seqs, names)):
+                yield 0.4 * i / len(seqs), f"cycle length of {name}"
                 e = estimate_period(s.angles, s.fps, self.min_period, self.max_period, channels=channels, name=name)
                 self.stn_curves_.append(e.curve)
                 est.append(e.period)
@@ -193,6 +241,7 @@ class CyclicMotionModel:
             if periods.shape != (len(seqs),) or not np.all(periods >= 2):
                 raise SequenceError(f"periods must be {len(seqs)} values of at least 2 frames, got {periods}")
         phase_index = channels.index(self.phase_channel) if self.phase_channel in channels else None
+        yield 0.4, "aligning the sequences"
         self.alignment_ = align([s.angles for s in seqs], periods, self.n_knots, self.align_tol,
                                 phase_channel=phase_index, extremum=self.phase_extremum)
         blocks, counts = [], []
@@ -204,8 +253,13 @@ class CyclicMotionModel:
             blocks.append(cycles[keep])
             counts.append(int(keep.sum()))
         design = np.concatenate(blocks)
-        self.fpca_ = res = fpca(design, self.n_components, self.n_fourier, self.tol, self.max_iter, self.variance_target,
-                                self.max_components)
+        empty = ~(~np.isnan(design)).any(axis=(0, 2))
+        if empty.any():
+            raise SequenceError(f"channel {channels[int(np.flatnonzero(empty)[0])]} has no valid value in the "
+                                "cycles kept for learning")
+        yield 0.7, "functional PCA"
+        self.fpca_ = res = fpca(design, self.n_components, self.n_fourier, self.tol, self.max_iter,
+                                self.variance_target, self.max_components)
         self.channels_ = tuple(channels)
         self.n_components_ = res.components_coef.shape[0]
         self.mean_coef_ = res.mean_coef
@@ -217,7 +271,8 @@ class CyclicMotionModel:
         scores = res.scores[good] if good.sum() >= 2 else res.scores
         self.sigma_ = np.maximum(scores.std(axis=0, ddof=1), 1e-12)
         resid = np.where(res.observed, res.design - self._grid_reconstruction(res), 0.0)
-        self.noise_variance_ = float((resid**2).sum() / max(res.observed.sum(), 1))
+        # floored so that the MAP projection stays regular on noise-free data
+        self.noise_variance_ = max(float((resid**2).sum() / max(res.observed.sum(), 1)), 1e-12)
         self.n_iter_, self.converged_ = res.n_iter, res.converged
         self.periods_ = periods
         self.offsets_ = self.alignment_.offsets
@@ -231,7 +286,7 @@ class CyclicMotionModel:
         self.root_height_ = float(np.nanmean(stats[:, 1])) if np.isfinite(stats[:, 1]).any() else float("nan")
         self.rotation_order_ = seqs[0].rotation_order
         self.skeleton_ = seqs[0].skeleton
-        return self
+        yield 1.0, f"learnt {self.n_components_} components from {int(self.n_cycles_.sum())} cycles"
 
     @staticmethod
     def _grid_reconstruction(res):
@@ -366,7 +421,8 @@ class CyclicMotionModel:
         pose : array_like, shape (m,)
             Angles in model channel order; NaN = unknown.
         n_phase : int
-            Phase grid of the search (refined by a parabola through the best three).
+            Phase grid of the search, refined by a bounded Brent search
+            within one grid step of the best point.
 
         Returns
         -------
@@ -380,17 +436,19 @@ class CyclicMotionModel:
         valid = ~np.isnan(pose)
         if not valid.any():
             raise ModelError("pose has no valid angle")
+        def cost(psi):
+            mu, comp = self._component_values(np.array([psi]))
+            c = self._map_coefficients((pose - mu[0])[None], comp[0][None], valid[None])
+            r = np.where(valid, pose - mu[0] - c @ comp[0], 0.0)
+            return (r**2).sum() / self.noise_variance_ + ((c / self.sigma_) ** 2).sum(), c
+
         grid = np.arange(n_phase) / n_phase
-        mu, comp = self._component_values(grid)
-        best = (np.inf, None, None)
-        costs = np.empty(n_phase)
-        for i in range(n_phase):
-            c = self._map_coefficients((pose - mu[i])[None], comp[i][None], valid[None])
-            r = np.where(valid, pose - mu[i] - c @ comp[i], 0.0)
-            costs[i] = (r**2).sum() / self.noise_variance_ + ((c / self.sigma_) ** 2).sum()
-            if costs[i] < best[0]:
-                best = (costs[i], c, grid[i])
-        return best[1], float(best[2])
+        costs = [cost(psi)[0] for psi in grid]
+        start = grid[int(np.argmin(costs))]
+        res = minimize_scalar(lambda psi: cost(psi)[0], bounds=(start - 1.0 / n_phase, start + 1.0 / n_phase),
+                              method="bounded", options={"xatol": 1e-6})
+        psi = float(res.x) if res.fun < min(costs) else float(start)
+        return cost(psi)[1], psi % 1.0
 
     def project(self, sequence):
         """Project a sequence onto per-cycle coefficients and per-frame phase.
@@ -446,10 +504,11 @@ class CyclicMotionModel:
     def fill(self, sequence, blend=True):
         """Fill the missing values of the model channels of a sequence.
 
-        Each frame gets ``theta(psi_t; c_t)`` from :meth:`project`. With
-        ``blend`` the model's error at the observed frames bordering a gap is
-        carried across it (linear between the two borders, decaying over a
-        quarter cycle at the ends), so a fill meets the data without a jump.
+        Each frame gets ``theta(psi_t; c_t)`` plus the sequence's own style
+        curve from :meth:`project`. With ``blend`` the model's error at the
+        observed frames bordering a gap is carried into it (mixed linearly
+        between the two borders, each fading over about an eighth of a cycle), so
+        a fill meets the data without a jump and long gaps follow the model.
 
         Parameters
         ----------
@@ -466,7 +525,7 @@ class CyclicMotionModel:
         mu, comp = self._component_values(proj["phase"])
         pred = mu + np.einsum("tq,tqm->tm", proj["coeffs"], comp) + proj["style"]
         if blend:
-            pred = pred + _gap_correction(z, pred, proj["period"] / 4.0)
+            pred = pred + _gap_correction(z, pred, proj["period"] / 8.0)
         filled = np.where(np.isnan(z), pred, z)
         out = sequence.copy()
         index = {c: i for i, c in enumerate(sequence.channels)}
@@ -636,7 +695,14 @@ def _style_curves(resid, valid, basis, ridge=1e-6):
 
 
 def _gap_correction(z, pred, tau):
-    """Per-channel residual carried across gaps (see :meth:`CyclicMotionModel.fill`).
+    """Per-channel residual carried into gaps (see :meth:`CyclicMotionModel.fill`).
+
+    Inside a gap the model's errors at the two bordering observed frames are
+    mixed linearly (as interpolation would) and each decays like a Gaussian
+    ``exp(-(d / tau)**2)`` of the distance d from its border, so short gaps are
+    bridged like linear interpolation of the residual (an exponential decay
+    lost ~3 % RMSE against interpolation on isolated missing frames) while long
+    gaps fall back to the model.
 
     Parameters
     ----------
@@ -644,25 +710,26 @@ def _gap_correction(z, pred, tau):
         Data, NaN = missing.
     pred : ndarray, shape (T, m)
     tau : float
-        Decay length (frames) beyond the first/last observation.
+        Decay length in frames.
 
     Returns
     -------
     ndarray, shape (T, m)
         Zero at observed frames.
     """
-    n_frames, m = z.shape
-    t = np.arange(n_frames, dtype=np.float64)
-    out = np.zeros_like(z)
-    for a in range(m):
-        ok = ~np.isnan(z[:, a])
-        if ok.all() or not ok.any():
-            continue
-        idx = np.flatnonzero(ok)
-        e = z[idx, a] - pred[idx, a]
-        corr = np.interp(t, idx, e)
-        before, after = t < idx[0], t > idx[-1]
-        corr[before] *= np.exp(-(idx[0] - t[before]) / tau)
-        corr[after] *= np.exp(-(t[after] - idx[-1]) / tau)
-        out[:, a] = np.where(ok, 0.0, corr)
-    return out
+    n_frames = z.shape[0]
+    frame = np.arange(n_frames)
+    ok = ~np.isnan(z)
+    resid = np.where(ok, z - pred, 0.0)
+    prev = np.maximum.accumulate(np.where(ok, frame[:, None], -1), axis=0)
+    nxt = np.minimum.accumulate(np.where(ok, frame[:, None], n_frames)[::-1], axis=0)[::-1]
+    has_p, has_n = prev >= 0, nxt < n_frames
+    cols = np.arange(z.shape[1])[None, :]
+    e_p = np.where(has_p, resid[np.clip(prev, 0, n_frames - 1), cols], 0.0)
+    e_n = np.where(has_n, resid[np.clip(nxt, 0, n_frames - 1), cols], 0.0)
+    d_p = np.where(has_p, frame[:, None] - prev, np.inf)
+    d_n = np.where(has_n, nxt - frame[:, None], np.inf)
+    with np.errstate(invalid="ignore"):
+        lam = np.where(has_p & has_n, d_p / (d_p + d_n), np.where(has_p, 0.0, 1.0))
+    corr = (1 - lam) * e_p * np.exp(-((d_p / tau) ** 2)) + lam * e_n * np.exp(-((d_n / tau) ** 2))
+    return np.where(ok, 0.0, np.nan_to_num(corr))

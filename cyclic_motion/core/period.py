@@ -23,9 +23,12 @@ Decisions (docs/LEARNING.md):
   admissible one when that limit comes from coverage rather than from
   ``max_period`` (the criterion still rising there means the true cycle does
   not fit twice): SequenceError otherwise.
+* **Multiples.** The refined peak is compared with its halves and thirds scored
+  at their exact fractional values; a better sub-multiple wins (integer folds
+  of a long sequence favour multiples of a fractional period).
 * **Sub-frame refinement.** Real periods are scored by a fractional fold:
   phase ``(t mod p) / p`` cut into ``floor(p)`` equal bins, which equals the
-  ordinary fold for integer p. The integer peak is refined on ``[p0 - 1, p0 + 1]``
+  ordinary fold for integer p. The integer peak is refined within ``p0 +- 1``
   by a coarse grid and a bounded Brent search.
 """
 
@@ -33,6 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import minimize_scalar
+from scipy.signal import find_peaks
 
 from .errors import SequenceError
 
@@ -109,7 +113,8 @@ def usable_channels(angles, rtol=1e-9):
     valid = ~np.isnan(angles)
     counts = valid.sum(axis=0)
     with np.errstate(invalid="ignore"):
-        spread = np.nanmax(np.where(valid, angles, -np.inf), axis=0) - np.nanmin(np.where(valid, angles, np.inf), axis=0)
+        top = np.max(np.where(valid, angles, -np.inf), axis=0)
+        spread = top - np.min(np.where(valid, angles, np.inf), axis=0)
     scale = np.maximum(1.0, np.nanmax(np.abs(np.where(valid, angles, 0.0)), axis=0))
     return (counts >= 3) & (spread > rtol * scale)
 
@@ -173,21 +178,26 @@ def stn_curve(angles, periods, min_coverage=0.5, channels=None, name="sequence")
     StnCurve
     """
     x, valid, used = _prepare(angles, name)
+    return _curve(x, valid, used, periods, min_coverage, channels)
+
+
+def _curve(x, valid, used, periods, min_coverage, channels):
     periods = np.asarray(periods, dtype=np.int64)
     n_frames, m_used = x.shape
     pmax = int(periods.max())
     # values and validity side by side, zero-padded: padding adds neither sum
-    # nor count, so a reshape folds exactly
+    # nor count, so a reshape folds exactly (a matrix-vector product with ones
+    # is the fastest sum over cycles)
     padded = np.zeros((n_frames + pmax, 2 * m_used))
     padded[:n_frames, :m_used], padded[:n_frames, m_used:] = x, valid
+    flat = padded.reshape(-1)
     starts = np.concatenate([[0], np.cumsum(periods)])
     folded = np.empty((starts[-1], 2 * m_used))
     for i, p in enumerate(periods):
         k = -(-n_frames // p)
-        folded[starts[i]: starts[i + 1]] = padded[: k * p].reshape(k, p, 2 * m_used).sum(axis=0)
+        folded[starts[i]: starts[i + 1]] = (np.ones(k) @ flat[: k * p * 2 * m_used].reshape(k, -1)).reshape(p, -1)
     sums, counts = folded[:, :m_used], folded[:, m_used:]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ratio = np.where(counts > 0, sums**2 / counts, 0.0)
+    ratio = sums**2 / np.maximum(counts, 1.0)  # sums are 0 where counts are
     between_raw = np.add.reduceat(ratio, starts[:-1], axis=0)
     groups = np.add.reduceat((counts > 0).astype(np.float64), starts[:-1], axis=0)
     two_plus = np.add.reduceat((counts >= 2).astype(np.float64), starts[:-1], axis=0)
@@ -235,10 +245,10 @@ def _fractional(x, valid, period):
 def refine_period(angles, period, name="sequence"):
     """Refine an integer peak to sub-frame precision within ``period +- 1``.
 
-    Five-point grid (step 0.5) of the fractional fold, then bounded Brent
-    search (``scipy.optimize.minimize_scalar``) within half a frame of the best
-    grid point; the best value seen is returned, so refinement never lowers
-    the criterion.
+    Three-point grid (step 0.5) of the fractional fold around ``period``, then
+    bounded Brent search (``scipy.optimize.minimize_scalar``) within half a
+    frame of the best grid point; the best value seen is returned, so
+    refinement never lowers the criterion.
 
     Returns
     -------
@@ -246,8 +256,12 @@ def refine_period(angles, period, name="sequence"):
     stn : float
     """
     x, valid, _ = _prepare(angles, name)
+    return _refine(x, valid, period)
+
+
+def _refine(x, valid, period):
     score = lambda p: _fractional(x, valid, p)  # noqa: E731
-    grid = [p for p in period + np.arange(-1.0, 1.01, 0.5) if p >= 2.0]
+    grid = [p for p in (period - 0.5, period, period + 0.5) if p >= 2.0]
     values = [score(p) for p in grid]
     best_p, best_s = grid[int(np.argmax(values))], max(values)
     res = minimize_scalar(lambda p: -score(p), bounds=(max(2.0, best_p - 0.5), best_p + 0.5),
@@ -297,9 +311,11 @@ def estimate_period(angles, fps, min_period=None, max_period=None, min_coverage=
     n_frames = np.shape(angles)[0]
     if n_frames < 2 * candidates[0]:
         raise SequenceError(
-            f"{name}: {n_frames} frames are fewer than two cycles of the shortest candidate period ({candidates[0]} frames)"
+            f"{name}: {n_frames} frames are fewer than two cycles of the shortest candidate period "
+            f"({candidates[0]} frames)"
         )
-    curve = stn_curve(angles, candidates, min_coverage, channels, name)
+    x, valid, used = _prepare(angles, name)
+    curve = _curve(x, valid, used, candidates, min_coverage, channels)
     if not curve.admissible.any():
         raise SequenceError(
             f"{name}: {n_frames} frames hold fewer than two observed cycles of any period in [{lo:g}, {hi:g}] frames"
@@ -313,9 +329,67 @@ def estimate_period(angles, fps, min_period=None, max_period=None, min_coverage=
         )
     period, peak = float(candidates[best]), float(curve.total[best])
     if refine:
-        period, peak = refine_period(angles, period, name)
+        period, peak = _refine(x, valid, period)
+        # On long sequences an integer fold smears a fractional period P (drift
+        # of |p - P| frames per cycle) more than it smears 2P or 3P, so the
+        # integer peak can sit on a multiple. Scored at the exact fraction, the
+        # true period wins (F halves per extra cycle folded together).
+        for k in (2, 3):
+            sub = period / k
+            if sub >= lo and _fractional(x, valid, sub) > peak:
+                period, peak = _refine(x, valid, sub)
+                break
     if n_frames < 2 * period:
         raise SequenceError(
             f"{name}: {n_frames} frames hold fewer than two cycles of the best period ({period:.1f} frames)"
         )
     return PeriodEstimate(period, peak, curve)
+
+
+def knee_event_period(angles, channels, fps, legs=("LeftLeg:Xrotation", "RightLeg:Xrotation")):
+    """An estimate of the cycle length independent of eq. (1), from gait events.
+
+    Swing-phase knee flexion (the largest peak of each knee's flexion angle,
+    located to sub-frame precision by a parabola) happens once per cycle per
+    leg. One common period is fitted by least squares to all peak times, with
+    a separate phase per leg. Used to cross-check :func:`estimate_period` on
+    real walks (tests, benchmarks); it needs at least two peaks of one leg.
+
+    Parameters
+    ----------
+    angles : ndarray, shape (T, m)
+    channels : sequence of str
+    fps : float
+    legs : tuple of str
+        Knee flexion channels (positive = flexion, CMU/BVH convention).
+
+    Returns
+    -------
+    float
+        Period in frames.
+
+    Raises
+    ------
+    SequenceError
+        A knee channel is absent or fewer than two peaks were found.
+    """
+    rows, times = [], []
+    for leg, channel in enumerate(legs):
+        if channel not in channels:
+            raise SequenceError(f"knee channel {channel} not present")
+        x = angles[:, list(channels).index(channel)]
+        peaks, _ = find_peaks(x, distance=int(0.5 * fps), prominence=0.5 * np.ptp(x))
+        peaks = peaks[(peaks > 0) & (peaks < len(x) - 1)]
+        a, b, c = x[peaks - 1], x[peaks], x[peaks + 1]
+        t = peaks + 0.5 * (a - c) / np.where(a - 2 * b + c < 0, a - 2 * b + c, -np.inf)
+        if t.size < 2:
+            continue
+        k = np.round((t - t[0]) / np.median(np.diff(t)))
+        rows += [(leg, kk) for kk in k]
+        times += list(t)
+    if not times:
+        raise SequenceError("fewer than two knee-flexion peaks: no event-based period")
+    design = np.zeros((len(times), len(legs) + 1))
+    for r, (leg, k) in enumerate(rows):
+        design[r, leg], design[r, -1] = 1.0, k
+    return float(np.linalg.lstsq(design, np.array(times), rcond=None)[0][-1])

@@ -77,7 +77,8 @@ def test_offsets_recovered_with_stated_phase_origin():
     assert res.converged
     # phase 0 of the reference is the maximum of channel 0
     grid = np.arange(1000) / 1000
-    assert abs(grid[np.argmax(res.reference(grid)[:, 0])] - 0.0) < 2e-3 or grid[np.argmax(res.reference(grid)[:, 0])] > 0.998
+    peak = grid[np.argmax(res.reference(grid)[:, 0])]
+    assert min(peak, 1.0 - peak) < 2e-3
     np.testing.assert_allclose(res.reference(grid), prototype(np.mod(grid + ORIGIN, 1.0)), atol=0.03)
 
 

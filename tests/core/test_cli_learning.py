@@ -145,6 +145,16 @@ def test_bad_inputs_fail_cleanly_and_write_nothing(tmp_path, capsys):
     assert proc.returncode == 2 and not out.exists()
 
 
+def test_synth_bvh_needs_a_skeleton(tmp_path, capsys):
+    files = [_npz(tmp_path, f"w{i}.npz", _walk(600, 120.0 + 7 * i)) for i in range(2)]
+    model = tmp_path / "m.npz"
+    assert main(["learn", *files, "--out", str(model), "--components", "1"]) == 0
+    assert "skeleton" in main_err(["synth", str(model), "--out", str(tmp_path / "w.bvh")], capsys)
+    assert not (tmp_path / "w.bvh").exists()
+    assert main(["synth", str(model), "--out", str(tmp_path / "w.npz"), "--coeffs", "2"]) == 0
+    assert "coeffs" in main_err(["synth", str(model), "--out", str(tmp_path / "x.npz"), "--coeffs", "a,b"], capsys)
+
+
 def main_err(argv, capsys):
     assert main(argv) == 2
     return capsys.readouterr().err

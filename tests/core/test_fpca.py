@@ -95,7 +95,8 @@ def test_residual_decreases_monotonically_and_flags_convergence():
     r = np.array(res.residuals)
     assert r.size > 3
     assert np.all(np.diff(r) <= 1e-10 * r[0])
-    assert res.converged and res.n_iter == r.size
+    # n_iter also counts over-relaxed steps that were rejected (not recorded)
+    assert res.converged and r.size <= res.n_iter <= 2 * r.size
     capped = fpca(x, n_components=2, n_fourier=NF, tol=0.0, max_iter=5)
     assert not capped.converged and capped.n_iter == 5
 
@@ -138,9 +139,9 @@ def test_default_rank_explains_ninety_percent():
 def test_warm_started_krylov_matches_direct_decomposition():
     rng = np.random.default_rng(15)
     a = rng.standard_normal((400, 250)) @ np.diag(np.exp(-np.arange(250) / 20))
-    scores, s, vt, total = top_singular(a, 4)
-    start = vt + 0.01 * rng.standard_normal(vt.shape)
-    scores2, s2, vt2, _ = top_singular(a, 4, start=np.linalg.qr(start.T)[0].T)
+    scores, s, vt, total, block = top_singular(a, 4)
+    start = block + 0.01 * rng.standard_normal(block.shape)
+    scores2, s2, vt2, _, _ = top_singular(a, 4, start=np.linalg.qr(start.T)[0].T)
     np.testing.assert_allclose(s2, s, rtol=1e-8)
     np.testing.assert_allclose(np.abs(vt2 @ vt.T), np.eye(4), atol=1e-6)
     np.testing.assert_allclose(total, (a**2).sum())

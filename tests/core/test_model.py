@@ -116,16 +116,16 @@ def test_synthesize_period_fps_and_coefficients(synthetic):
 def test_project_pose_recovers_coefficients_and_phase(synthetic):
     model, _ = synthetic
     c = np.array([0.1, -0.03])
-    pose = model.evaluate([0.3125], c)[0]
+    pose = model.evaluate([0.3131], c)[0]  # between grid points
     c_hat, psi = model.project_pose(pose)
-    assert abs(psi - 0.3125) < 1e-9
+    assert abs(psi - 0.3131) < 1e-3
     # MAP: the prior shrinks what one pose determines weakly; the pose itself is reproduced
     assert abs(c_hat[0] - c[0]) < 0.25 * model.sigma_[0]
     noise = np.sqrt(model.noise_variance_)
     assert np.abs(model.evaluate([psi], c_hat)[0] - pose).max() < 3 * noise
     pose[2] = np.nan
     c_nan, psi_nan = model.project_pose(pose)
-    assert abs(psi_nan - 0.3125) < 0.02
+    assert abs(psi_nan - 0.3131) < 0.02
 
 
 def test_fill_beats_linear_interpolation_on_contiguous_gaps(synthetic):
@@ -195,6 +195,16 @@ def test_unfitted_and_bad_training_sets():
         CyclicMotionModel().fit([a, short])
 
 
+def test_iter_fit_reports_progress_and_fits():
+    seqs = [walk(s)[0] for s in (5, 6)]
+    model = CyclicMotionModel(n_components=1, n_fourier=NF)
+    steps = list(model.iter_fit(seqs))
+    fractions = [f for f, _ in steps]
+    assert fractions == sorted(fractions) and fractions[-1] == 1.0
+    assert all(isinstance(msg, str) and msg for _, msg in steps)
+    assert model.n_components_ == 1
+
+
 def test_channel_order_may_differ_between_sequences():
     a, _, _, _, _ = walk(3)
     b, _, _, _, _ = walk(4)
@@ -222,6 +232,11 @@ def test_cmu_walks_learn_and_converge(cmu_model):
     grid = np.arange(400) / 400
     idx = int(np.argmin(m.evaluate(grid)[:, j]))
     assert min(idx, 400 - idx) <= 8
+    # the skeleton travels through the plain-dict form (Blender custom properties)
+    again = CyclicMotionModel.from_dict(json.loads(json.dumps(m.to_dict())))
+    assert again.skeleton_.names == m.skeleton_.names
+    walk_ = again.synthesize([1.0], n_cycles=1)
+    assert walk_.skeleton is not None and walk_.channels == m.channels_
 
 
 @pytest.mark.parametrize("name", ["07_12", "02_01"])

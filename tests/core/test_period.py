@@ -4,8 +4,8 @@ import os
 
 import numpy as np
 import pytest
-from scipy.signal import find_peaks
 
+from cyclic_motion.core import period
 from cyclic_motion.core.errors import SequenceError
 from cyclic_motion.core.period import default_period_range, estimate_period, fractional_stn, stn_curve
 
@@ -29,29 +29,8 @@ def gait_signal(n_frames, period, m=6, noise=0.1, missing=0.0, seed=0):
 
 
 def knee_event_period(seq):
-    """Independent period estimate: spacing of knee-flexion peaks of both legs.
-
-    Swing-phase knee flexion (the largest peak of ``LeftLeg:Xrotation`` /
-    ``RightLeg:Xrotation``, sub-frame by a parabola) happens once per cycle per
-    leg; one common period is fitted to all peak times by least squares with a
-    separate phase per leg.
-    """
-    rows, times = [], []
-    for leg, channel in enumerate(("LeftLeg:Xrotation", "RightLeg:Xrotation")):
-        x = seq.angles[:, seq.channels.index(channel)]
-        peaks, _ = find_peaks(x, distance=int(0.5 * seq.fps), prominence=0.5 * np.ptp(x))
-        peaks = peaks[(peaks > 0) & (peaks < len(x) - 1)]
-        a, b, c = x[peaks - 1], x[peaks], x[peaks + 1]
-        t = peaks + 0.5 * (a - c) / (a - 2 * b + c)
-        if t.size < 2:
-            continue
-        n = np.round((t - t[0]) / np.median(np.diff(t)))
-        rows += [(leg, k) for k in n]
-        times += list(t)
-    design = np.zeros((len(times), 3))
-    for r, (leg, k) in enumerate(rows):
-        design[r, leg], design[r, 2] = 1.0, k
-    return float(np.linalg.lstsq(design, np.array(times), rcond=None)[0][2])
+    """The independent gait-event estimate for a MotionSequence."""
+    return period.knee_event_period(seq.angles, seq.channels, seq.fps)
 
 
 def test_white_noise_scores_about_one_everywhere():
@@ -77,6 +56,15 @@ def test_refinement_is_sub_frame_on_long_sequences():
     est = estimate_period(z, 120.0)
     assert abs(est.period - 126.37) < 0.05
     assert est.stn_peak >= np.nanmax(est.curve.total)
+
+
+def test_long_sequence_with_fractional_period_does_not_pick_a_multiple():
+    # 57 cycles of 123.4 frames: the integer fold at 123 drifts 23 frames over the
+    # sequence, the fold at 247 only 6, so the integer curve peaks at 2P
+    z = gait_signal(7000, 123.4, missing=0.2, seed=12)
+    curve = stn_curve(z, np.arange(50, 251))
+    assert curve.periods[np.nanargmax(curve.total)] > 240
+    assert abs(estimate_period(z, 120.0).period - 123.4) < 0.1
 
 
 def test_fractional_fold_equals_ordinary_fold_at_integer_period():
