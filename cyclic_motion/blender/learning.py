@@ -54,11 +54,12 @@ def learn_steps(context, settings, target):
         raise CyclicMotionError("make the armature that will hold the model active")
     pairs = training_sources(context, settings)
     sequences = []
+    # Reading takes a fifth of the bar, fitting (the model's own progress) most of the rest.
     for i, (arm, action) in enumerate(pairs):
         seq, _ = action_to_sequence(arm, keys_fps(action, context.scene), action=action)
         seq.source = action.name
         sequences.append(seq)
-        yield (i + 1) / (len(pairs) + 2), f"read {action.name}"
+        yield 0.2 * (i + 1) / len(pairs), f"read {action.name}"
     channels = set(sequences[0].channels)
     for s in sequences[1:]:
         if set(s.channels) != channels:
@@ -69,8 +70,9 @@ def learn_steps(context, settings, target):
         n_fourier=settings.n_fourier,
         min_period=settings.min_period or None,
         max_period=settings.max_period or None,
-    ).fit(sequences)
-    yield (len(pairs) + 1) / (len(pairs) + 2), "fitted"
+    )
+    for fraction, message in model.iter_fit(sequences):
+        yield 0.2 + 0.75 * fraction, message
     store_model(target, model)
     images = [plot_images.snr_image(model), plot_images.aligned_image(model, sequences),
               plot_images.eigencurve_image(model), plot_images.scores_image(model)]
