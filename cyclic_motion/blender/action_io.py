@@ -43,6 +43,68 @@ def _sample(curves, prop, frames, evaluate=False):
     return out
 
 
+def basis_to_sequence(rig, skel, basis, root_location, fps, source):
+    """A sequence from pose-basis rotations of the skeleton's bones.
+
+    Parameters
+    ----------
+    rig : RigRest
+    skel : Skeleton
+        ``skeleton_from_rig(rig, ...)``: its joints are bones of ``rig``.
+    basis : ndarray, shape (T, J, 3, 3)
+        Pose-basis rotation of each joint's bone, NaN where missing.
+    root_location : ndarray, shape (T, 3)
+        The root bone's pose location.
+    fps : float
+    source : str
+
+    Returns
+    -------
+    MotionSequence
+    """
+    C = BVH_TO_BLENDER
+    index = {n: i for i, n in enumerate(rig.names)}
+    channels, columns = [], []
+    root_rotation = root_position = None
+    for j, name in enumerate(skel.names):
+        b = index[name]
+        A = rig.matrices[b, :3, :3]
+        # BVH-style local rotation (world-aligned rest frames): A B A^-1, back in file axes.
+        e = nan_unwrap(matrix_to_euler(C.T @ (A @ basis[:, j] @ A.T) @ C, skel.orders[j]))
+        if j == 0:
+            root_rotation = e
+            root_position = ((A @ root_location.T).T + rig.matrices[b, :3, 3]) @ C
+            continue
+        for k, axis in enumerate(skel.orders[j]):
+            channels.append(channel_name(name, axis))
+            columns.append(e[:, k])
+    angles = np.column_stack(columns) if columns else np.zeros((basis.shape[0], 0))
+    return MotionSequence(angles=angles, channels=tuple(channels), fps=fps, root_position=root_position,
+                          root_rotation=root_rotation, rotation_order=skel.orders[0], skeleton=skel, source=source)
+
+
+def current_pose(obj, fps=30.0):
+    """The armature's pose as Blender shows it now (after ``frame_set``), as a one-frame sequence.
+
+    Parameters
+    ----------
+    obj : bpy.types.Object
+        Armature.
+    fps : float
+
+    Returns
+    -------
+    MotionSequence
+        One frame, in armature space.
+    """
+    rig = rig_rest(obj)
+    modes = [obj.pose.bones[n].rotation_mode for n in rig.names]
+    skel = skeleton_from_rig(rig, modes)
+    basis = np.array([[np.array(obj.pose.bones[n].matrix_basis)[:3, :3] for n in skel.names]])
+    loc = np.array([tuple(obj.pose.bones[skel.names[0]].location)])
+    return basis_to_sequence(rig, skel, basis, loc, fps, f"{obj.name} pose")
+
+
 def keys_fps(action, scene):
     """Frames per second of an action's keys: the rate it was keyed at by this add-on
     (one key per file frame keeps the file's rate), else the scene's."""
@@ -101,31 +163,11 @@ def action_to_sequence(obj, fps, gaps="missing", action=None):
     elif gaps != "missing":
         raise SequenceError(f"gaps must be 'missing' or 'evaluate', got {gaps!r}")
     evaluate = gaps == "evaluate"
-    T = len(frames)
-    C = BVH_TO_BLENDER
     index = {n: i for i, n in enumerate(rig.names)}
-    channels, columns = [], []
-    root_rotation = root_position = None
+    basis = np.empty((len(frames), len(skel.names), 3, 3))
     for j, name in enumerate(skel.names):
-        b = index[name]
-        mode = modes[b]
-        bone_curves = curves.get(name, {})
-        values = _sample(bone_curves, rotation_property(mode), frames, evaluate)
-        A = rig.matrices[b, :3, :3]
-        R = C.T @ (A @ channels_to_basis(values, mode) @ A.T) @ C
-        order = skel.orders[j]
-        e = nan_unwrap(matrix_to_euler(R, order))
-        if j == 0:
-            root_rotation = e
-            loc = _sample(bone_curves, "location", frames, evaluate)
-            root_position = (rig.matrices[b, :3, :3] @ loc.T).T + rig.matrices[b, :3, 3]
-            root_position = root_position @ C
-            continue
-        for k, axis in enumerate(order):
-            channels.append(channel_name(name, axis))
-            columns.append(e[:, k])
-    angles = np.column_stack(columns) if columns else np.zeros((T, 0))
-    seq = MotionSequence(angles=angles, channels=tuple(channels), fps=fps, root_position=root_position,
-                         root_rotation=root_rotation, rotation_order=skel.orders[0], skeleton=skel,
-                         source=action.name)
+        mode = modes[index[name]]
+        basis[:, j] = channels_to_basis(_sample(curves.get(name, {}), rotation_property(mode), frames, evaluate), mode)
+    root_loc = _sample(curves.get(skel.names[0], {}), "location", frames, evaluate)
+    seq = basis_to_sequence(rig, skel, basis, root_loc, fps, action.name)
     return seq, frames
