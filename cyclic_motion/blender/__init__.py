@@ -6,11 +6,11 @@ are registered from one tuple and unregistered in reverse.
 
 import bpy
 
-from . import ops_footage, ops_import, ops_model, ops_walk, panels, properties
+from . import ops_footage, ops_import, ops_model, ops_track, ops_walk, panels, properties
 
 classes = properties.classes + ops_import.classes + ops_model.classes + ops_walk.classes + panels.classes
 # Sub-panels after the main panel they belong to.
-classes += ops_footage.classes
+classes += ops_footage.classes + ops_track.classes
 
 _cli_handle = None
 
@@ -28,6 +28,7 @@ def register():
     for cls in classes:
         bpy.utils.register_class(cls)
     properties.register_properties()
+    ops_track.register_properties()
     bpy.types.TOPBAR_MT_file_import.append(ops_import.menu_import)
     _cli_handle = bpy.utils.register_cli_command("cyclic_motion", cli_command)
 
@@ -39,6 +40,7 @@ def unregister():
         bpy.utils.unregister_cli_command(_cli_handle)
         _cli_handle = None
     bpy.types.TOPBAR_MT_file_import.remove(ops_import.menu_import)
+    ops_track.unregister_properties()
     properties.unregister_properties()
     for cls in reversed(classes):
         bpy.utils.unregister_class(cls)

@@ -1,9 +1,12 @@
 """``demo --out DIR``: the whole pipeline on the shipped sample data, ending in a report.
 
-Steps so far: summarise the sample mocap; learn a model from the subject-07 walks
-with the command line (model.npz, learn.json, the Figure 1 plots); in Blender,
-import every sample, learn the same model from the armatures' actions, bake an
-eigen-walk, and save it all in scene.blend. Each step appends to report.md.
+Steps: summarise the sample mocap; learn a model from the subject-07 walks with
+the command line (model.npz, learn.json, the Figure 1 plots); in Blender, import
+every sample, learn the same model from the armatures' actions, bake an
+eigen-walk (scene.blend); render footage of a held-out walker (subject 02) with
+ground truth; track it with the model and with the prior-only baseline and
+evaluate both; track it again with the Blender operator and bake (tracked.blend).
+Each step appends to report.md.
 The output is built in a temporary folder beside DIR and moved into place only
 when every step succeeded, so a failed run never leaves a half-written DIR.
 """
@@ -104,7 +107,78 @@ def step_blender(work, report):
                   "(one cycle, Cycles modifier). Everything is in `scene.blend`.\n")
 
 
-STEPS = (step_summary, step_learn, step_blender)
+HELD_OUT = "02_01"  # subject 02: not in the training set
+
+
+def step_footage(work, report):
+    """Render footage of the held-out walker with ground truth (default 640x480, 30 fps)."""
+    from ..cli import main
+
+    t = time.perf_counter()
+    if main(["render", str(SAMPLE_DIR / "mocap" / f"{HELD_OUT}.bvh"), "--out", str(work / "footage")]):
+        raise CyclicMotionError("render failed")
+    import numpy as np
+
+    truth = np.load(work / "footage" / "truth.npz")
+    report.append("## Synthetic footage\n")
+    report.append(f"`render {HELD_OUT}.bvh` (subject 02, not in the training set): {len(truth['joints'])} frames at "
+                  f"{int(truth['resolution'][0])}x{int(truth['resolution'][1])}, {float(truth['fps']):g} fps, in "
+                  f"{time.perf_counter() - t:.1f} s: `footage/footage.mp4`, `footage/truth.npz`, `footage/scene.blend`.\n")
+
+
+def step_track(work, report):
+    """Track the footage (the tracker and the prior-only baseline, same N and seed) and evaluate."""
+    import json
+
+    from ..cli import main
+
+    runs = [("tracker", []), ("prior-only baseline", ["--baseline", "prior-only", "--no-overlay"])]
+    rows = []
+    for label, extra in runs:
+        rdir = work / ("track" if not extra else "track_prior_only")
+        if main(["track", str(work / "footage"), "--model", str(work / "model.npz"), "--out", str(rdir),
+                 "--seed", "0", "--quiet", *extra]):
+            raise CyclicMotionError(f"track ({label}) failed")
+        if main(["evaluate", str(rdir), str(work / "footage"), "--json", str(rdir / "evaluation.json")]):
+            raise CyclicMotionError(f"evaluate ({label}) failed")
+        rows.append((label, json.loads((rdir / "evaluation.json").read_text())))
+    report.append("## Tracking (N = 10^4 particles, seed 0)\n")
+    report.append("| run | MPJPE (mm) | root-relative MPJPE (mm) | angle error (deg) | reprojection (px) | "
+                  "frames | tracking fps |\n|---|---|---|---|---|---|---|")
+    for label, e in rows:
+        report.append(f"| {label} | {e['mpjpe_mm']:.1f} | {e['mpjpe_root_relative_mm']:.1f} | "
+                      f"{e['angle_error_deg']:.2f} | {e['reprojection_px']:.1f} | {e['frames']} | "
+                      f"{e['tracking_fps']:.1f} |")
+    report.append("\nThe same command with the same seed reproduces these figures. `track/overlay.mp4` shows "
+                  "the posterior mean over the footage.\n")
+
+
+def step_blender_track(work, report):
+    """The Track operator on the footage's scene: bake onto a new action, overlay strip, save."""
+    import bpy
+
+    from ..blender.headless import ensure_registered, run_operator, save_blend
+    from ..blender.model_store import store_model
+    from ..core.model import CyclicMotionModel
+
+    bpy.ops.wm.open_mainfile(filepath=str(work / "footage" / "scene.blend"))
+    ensure_registered()
+    arm = next(o for o in bpy.data.objects if o.type == "ARMATURE")
+    store_model(arm, CyclicMotionModel.load(work / "model.npz"))
+    strip = next(st for st in bpy.context.scene.sequence_editor.strips_all if st.type == "MOVIE")
+    s = bpy.context.scene.cyclic_motion_track
+    s.strip, s.armature, s.seed = strip.name, arm, 0
+    t = time.perf_counter()
+    run_operator(bpy.ops.cyclic_motion.track)
+    save_blend(work / "tracked.blend")
+    report.append("## Tracking in Blender\n")
+    report.append(f"The *Track* operator on strip `{strip.name}` of `footage/scene.blend`, initialised from the "
+                  f"armature's pose at the strip's first frame, in {time.perf_counter() - t:.1f} s: action "
+                  f"`{arm.animation_data.action.name}` (the source action is kept), a `tracking_spread` "
+                  "confidence curve, and the overlay strip above the footage; saved as `tracked.blend`.\n")
+
+
+STEPS = (step_summary, step_learn, step_blender, step_footage, step_track, step_blender_track)
 
 
 def run_demo(args):

@@ -1,0 +1,201 @@
+"""Tracking a Video Sequencer strip with the particle filter, in Blender.
+
+The steps the Track operator drives (modal with ESC in the UI, all at once in
+background mode): read the strip's footage, initialise from the armature's pose
+at the strip's first frame (projected onto the model by the tracker), run the
+filter one frame per step, bake the posterior mean onto a new action with the
+per-frame spread as an F-curve, and add the overlay movie above the strip.
+"""
+
+import os
+import tempfile
+
+import bpy
+import numpy as np
+
+from ..core.errors import CyclicMotionError, TrackingError
+from ..core.retarget import BVH_TO_BLENDER
+from ..core.sequence import MotionSequence
+from ..tracking.filter import ParticleFilter, TrackerOptions
+from ..tracking.inputs import load_problem
+from .action_io import current_pose
+from .actions import bone_path, channelbag_of, write_curves
+from .camera_io import pinhole_from_blender
+from .mocap_import import key_sequence, scene_fps
+from .model_store import load_model
+from .strips import strip_length, strip_start
+
+SPREAD_PROP = "tracking_spread"
+
+
+def strip_footage(strip):
+    """The file or image folder a strip plays, checked.
+
+    Raises
+    ------
+    TrackingError
+        Not a movie or image strip, or its file is missing.
+    """
+    if strip is None:
+        raise TrackingError("choose the movie or image-sequence strip to track")
+    if strip.type == "MOVIE":
+        path = bpy.path.abspath(strip.filepath)
+        if not os.path.isfile(path):
+            raise TrackingError(f"strip {strip.name!r}: its movie {path} is missing")
+        return path
+    if strip.type == "IMAGE":
+        folder = bpy.path.abspath(strip.directory)
+        if not os.path.isdir(folder):
+            raise TrackingError(f"strip {strip.name!r}: its image folder {folder} is missing")
+        return folder
+    raise TrackingError(f"strip {strip.name!r} is a {strip.type.lower()} strip; choose a movie or image strip")
+
+
+def init_arrays(context, armature, camera_obj, frame):
+    """The tracker's init file content from the armature's pose at ``frame`` and the camera.
+
+    The pose is taken in world space (the object's transform included) and
+    expressed in the file axes the tracker uses (world = file @ BVH_TO_BLENDER.T).
+
+    Returns
+    -------
+    dict of str to ndarray
+    """
+    scene = context.scene
+    keep = scene.frame_current
+    scene.frame_set(frame)
+    try:
+        pose = current_pose(armature, scene_fps(scene))
+    finally:
+        scene.frame_set(keep)
+    cam = pinhole_from_blender(scene, camera_obj)
+    C = BVH_TO_BLENDER
+    M = np.array(armature.matrix_world)
+    Rw = C.T @ M[:3, :3] @ C  # the object's rotation in file axes
+    from ..core.rotations import euler_to_matrix, matrix_to_euler
+
+    order = pose.rotation_order
+    root = (M[:3, :3] @ (C @ pose.root_position[0]) + M[:3, 3]) @ C
+    rot = matrix_to_euler(Rw @ euler_to_matrix(pose.root_rotation[0], order), order)
+    arrays = {"angles": pose.angles[0], "channels": np.array(pose.channels, dtype=str), "root_position": root,
+              "root_rotation": rot, "rotation_order": np.array(order), "fps": np.float64(scene_fps(scene)),
+              **cam.to_arrays(), **pose.skeleton.to_arrays()}
+    return arrays
+
+
+def _world_to_armature(armature, root, rotation, order):
+    """Tracker root (file axes, world) back into the armature object's space."""
+    from ..core.rotations import euler_to_matrix, matrix_to_euler
+
+    C = BVH_TO_BLENDER
+    M = np.array(armature.matrix_world)
+    Minv = np.linalg.inv(M)
+    Rw = C.T @ M[:3, :3] @ C
+    local_root = ((root @ C.T) @ Minv[:3, :3].T + Minv[:3, 3]) @ C
+    local_rot = matrix_to_euler(Rw.T @ euler_to_matrix(rotation, order), order)
+    return local_root, local_rot
+
+
+class RecordingFilter(ParticleFilter):
+    """The particle filter, keeping what it has estimated so far (for a cancelled run)."""
+
+    partial = None
+
+    def _store(self, out, *args):
+        super()._store(out, *args)
+        self.partial = out
+
+    def partial_result(self):
+        """The result of the frames done so far (None before the first)."""
+        if not self.partial or not self.partial["angles"]:
+            return None
+        return self._finish(self.partial, [])
+
+
+def check_settings(context, settings):
+    """Validate the Track panel's settings before any work; return (strip, armature, camera, model, footage)."""
+    scene = context.scene
+    ed = scene.sequence_editor
+    strip = ed.strips_all.get(settings.strip) if ed is not None and settings.strip else None
+    footage = strip_footage(strip)
+    arm = settings.armature
+    if arm is None or arm.type != "ARMATURE":
+        raise TrackingError("choose the armature to track (it must hold a learned model)")
+    model = load_model(arm)
+    cam = settings.camera or scene.camera
+    if cam is None or cam.type != "CAMERA":
+        raise TrackingError("the scene has no camera: choose the camera the footage was shot with")
+    n = settings.frames or strip_length(strip)
+    if n < 2 or n > strip_length(strip):
+        raise TrackingError(f"frame range: {n} frames asked, strip {strip.name!r} has {strip_length(strip)}")
+    if settings.particles <= 0:
+        raise TrackingError(f"particles must be positive, got {settings.particles}")
+    return strip, arm, cam, model, footage, n
+
+
+def track_steps(context, settings, state):
+    """Track, bake and add the overlay; a generator of (fraction, message).
+
+    ``state`` (a dict) receives ``filter`` as soon as the run starts, so that a
+    cancelled run's frames can be baked by :func:`bake_result`.
+    """
+    strip, arm, cam, model, footage, n = check_settings(context, settings)
+    yield 0.0, "reading footage"
+    start = strip_start(strip)
+    with tempfile.TemporaryDirectory() as tmp:
+        init = os.path.join(tmp, "init.npz")
+        np.savez(init, **init_arrays(context, arm, cam, start))
+        problem = load_problem(footage, model, init=init, n_frames=n, seed=settings.seed)
+    pf = RecordingFilter(problem, TrackerOptions(particles=settings.particles, seed=settings.seed))
+    state.update(filter=pf, problem=problem, strip=strip, armature=arm)
+    for p in pf.run():
+        fps = 1.0 / p.seconds if p.seconds > 0 else 0.0
+        yield 0.05 + 0.85 * (p.frame + 1) / p.n_frames, f"frame {p.frame + 1}/{p.n_frames}, {fps:.1f} frames/s"
+    action = bake_result(context, state, pf.result, partial=False)
+    state["action"] = action
+    if settings.overlay:
+        yield 0.95, "overlay"
+        state["overlay"] = add_overlay(context, state, pf.result)
+    yield 1.0, (f"Tracked {len(pf.result['angles'])} frames at {1.0 / max(pf.result['seconds_per_frame'], 1e-9):.1f} "
+                f"frames/s with {settings.particles} particles: action '{action.name}'")
+
+
+def bake_result(context, state, result, partial):
+    """Key the posterior mean onto a new action of the armature, with the spread as a curve.
+
+    Returns
+    -------
+    bpy.types.Action
+    """
+    arm, problem, strip = state["armature"], state["problem"], state["strip"]
+    order = problem.rotation_order
+    root, rot = _world_to_armature(arm, result["root_position"], result["root_rotation"], order)
+    seq = MotionSequence(result["angles"], tuple(str(c) for c in result["channels"]), scene_fps(context.scene),
+                         root_position=root, root_rotation=rot, rotation_order=order, skeleton=problem.skeleton,
+                         source=strip.name)
+    name = f"Tracked {strip.name}" + (" (partial)" if partial else "")
+    _, action, _, _ = key_sequence(context, seq, arm, name, frame_start=strip_start(strip), align_rest=False,
+                                   scale_root=False)
+    arm[SPREAD_PROP] = 0.0
+    arm.id_properties_ui(SPREAD_PROP).update(description="Tracking uncertainty: RMS spread of the particles' "
+                                             "joints about their mean, metres (lower = more confident)")
+    frames = strip_start(strip) + np.arange(len(result["spread"]), dtype=np.float64)
+    write_curves(channelbag_of(arm), f'["{SPREAD_PROP}"]', frames, np.asarray(result["spread"])[:, None],
+                 group="Confidence")
+    action["cyclic_motion_tracking"] = {"particles": int(result["particles"]), "seed": int(result["seed"]),
+                                        "seconds_per_frame": float(result["seconds_per_frame"]),
+                                        "frames": int(len(result["spread"])), "partial": bool(partial)}
+    return action
+
+
+def add_overlay(context, state, result):
+    """Write the overlay movie beside the .blend (or in Blender's temp dir) and add it above the strip."""
+    from ..tracking.overlay import write_overlay
+
+    problem, strip = state["problem"], state["strip"]
+    base = os.path.dirname(bpy.data.filepath) if bpy.data.filepath else bpy.app.tempdir or tempfile.gettempdir()
+    path = os.path.join(base, f"{bpy.path.clean_name(strip.name)}_overlay.mp4")
+    write_overlay(path, problem.colour_frames, result, problem.camera.K, problem.fps)
+    ed = context.scene.sequence_editor
+    return ed.strips.new_movie(name=f"{strip.name} overlay", filepath=path, channel=strip.channel + 1,
+                               frame_start=strip_start(strip))

@@ -1,0 +1,413 @@
+"""The particle filter (paper eq. 3): propagate by the prior, weight by the likelihood, resample.
+
+:class:`ParticleFilter` holds everything for one clip; :meth:`ParticleFilter.run`
+is a generator yielding :class:`Progress` after every frame, so that a Blender
+modal operator can drive it (and cancel between frames); iterating it to the
+end fills :attr:`ParticleFilter.result`.
+
+Per frame t >= 1: every particle takes one step of the prior
+(:mod:`.state`), is posed (:mod:`.pose_batch`), its limbs' surface samples
+are read in I_t, and its log-weight gains ``temper * log p(I_t | phi_t)``
+(:mod:`.likelihood`) plus the optional ground and silhouette terms
+(:mod:`.scene_terms`). The estimate is the weighted posterior mean (circular
+for the phase); with the weights' effective sample size below
+``resample_threshold * N`` the particles are resampled systematically and the
+weights reset. Frame 0 is the initial cloud, unweighted.
+"""
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..core.body import BodyModel
+from ..core.errors import TrackingError
+from ..core.rotations import matrix_to_euler
+from .likelihood import ImageLikelihood, adjacency, calibrate_sigma
+from .pose_batch import BodyPoser, ModelAngles, place_facing, place_points, tracked_channels
+from .scene_terms import GroundTerm, SilhouetteTerm
+from .state import AngleDynamics, ModelDynamics, NoiseLevels, Particles
+
+#: Accepted values of ``TrackerOptions.baseline``.
+BASELINES = (None, "prior-only", "no-model")
+
+
+@dataclass(frozen=True)
+class TrackerOptions:
+    """Settings of one tracking run (defaults are the tracker's).
+
+    Parameters
+    ----------
+    particles : int
+        N.
+    seed : int
+        Seeds the one :class:`numpy.random.Generator` of the run.
+    n_points : int
+        Surface samples per limb (n_s).
+    ground : bool
+        :class:`~cyclic_motion.tracking.scene_terms.GroundTerm`.
+    gait : bool
+        Translation along the heading by speed x stride (:class:`ModelDynamics`).
+    silhouette : bool
+        :class:`~cyclic_motion.tracking.scene_terms.SilhouetteTerm`.
+    template : bool
+        Also compare each limb with its appearance in frame 0 at the initial
+        pose (:meth:`ImageLikelihood.log_likelihood`).
+    temper : float
+        Exponent of the likelihood (1: the paper's; < 1 flattens it against weight collapse).
+    baseline : {None, "prior-only", "no-model"}
+        prior-only: no image term; no-model: random walk on the joint angles.
+    sigma_slope : float
+        Of sigma(alpha) (:class:`ImageLikelihood`).
+    ground_sigma : float
+        Metres.
+    silhouette_px : float
+        Pixel scale of the silhouette term at 640 pixels width (scaled with the width).
+    resample_threshold : float
+        Resample when ESS < this fraction of N.
+    block : int
+        Particles weighed at once (memory and cache; no effect on the result).
+    noise : NoiseLevels
+    """
+
+    particles: int = 10000
+    seed: int = 0
+    n_points: int = 30
+    ground: bool = True
+    gait: bool = True
+    silhouette: bool = True
+    template: bool = True
+    temper: float = 1.0
+    baseline: str = None
+    sigma_slope: float = 1.0
+    ground_sigma: float = 0.02
+    silhouette_px: float = 6.0
+    resample_threshold: float = 0.5
+    block: int = 1024
+    noise: NoiseLevels = field(default_factory=NoiseLevels)
+
+    def check(self):
+        """Raise TrackingError for an unusable setting."""
+        if not isinstance(self.particles, (int, np.integer)) or self.particles <= 0:
+            raise TrackingError(f"number of particles must be a positive integer, got {self.particles}")
+        if self.n_points < 4:
+            raise TrackingError(f"need at least 4 surface points per limb, got {self.n_points}")
+        if not isinstance(self.block, (int, np.integer)) or self.block <= 0:
+            raise TrackingError(f"block must be a positive integer, got {self.block}")
+        if self.baseline not in BASELINES:
+            raise TrackingError(f"unknown baseline {self.baseline!r}; choose from prior-only, no-model")
+        if not (self.temper > 0):
+            raise TrackingError(f"temper must be positive, got {self.temper}")
+
+
+@dataclass(frozen=True)
+class Problem:
+    """One clip to track.
+
+    Parameters
+    ----------
+    frames : ndarray, shape (F, H, W), float32
+        Greyscale in [0, 1], at the camera's resolution (scaled by ``K``).
+    camera : PinholeCamera
+        K at the frames' resolution.
+    skeleton : Skeleton
+        The tracked person's.
+    model : CyclicMotionModel
+    start : InitialState
+    fps : float
+    rotation_order : str
+    floor : float or None
+        World Z of the floor (needed by the ground term).
+    source : str
+        For messages.
+    colour_frames : ndarray, shape (F, H, W, 3), uint8, optional
+        For the silhouette's background model.
+    """
+
+    frames: np.ndarray
+    camera: object
+    skeleton: object
+    model: object
+    start: object
+    fps: float
+    rotation_order: str = "ZYX"
+    floor: float = None
+    source: str = ""
+    colour_frames: np.ndarray = None
+
+
+@dataclass(frozen=True)
+class Progress:
+    """After one frame: ``frame`` index, ``n_frames``, ``ess`` fraction, ``seconds`` of its step."""
+
+    frame: int
+    n_frames: int
+    ess: float
+    seconds: float
+
+
+def systematic_resample(weights, rng):
+    """Indices of a systematic resample (one uniform offset, N evenly spaced pointers).
+
+    Parameters
+    ----------
+    weights : ndarray, shape (N,)
+        Normalised.
+    rng : numpy.random.Generator
+
+    Returns
+    -------
+    ndarray of int, shape (N,)
+    """
+    n = weights.size
+    pointers = (rng.random() + np.arange(n)) / n
+    cdf = np.cumsum(weights)
+    cdf[-1] = 1.0
+    return np.searchsorted(cdf, pointers, side="left")
+
+
+class ParticleFilter:
+    """Track one clip.
+
+    Parameters
+    ----------
+    problem : Problem
+    options : TrackerOptions
+
+    Attributes
+    ----------
+    result : dict or None
+        After :meth:`run` finished: per-frame arrays (see :meth:`run`).
+    sigma0 : float
+        The calibrated sigma_0 (NaN for prior-only).
+    """
+
+    def __init__(self, problem, options=TrackerOptions()):
+        options.check()
+        self.problem, self.options = problem, options
+        model, skel = problem.model, problem.skeleton
+        self.body = BodyModel(skel, n_points=options.n_points)
+        cam = problem.camera
+        h, w = problem.frames.shape[1:]
+        if (w, h) != tuple(cam.resolution):
+            raise TrackingError(f"{problem.source}: frames are {w}x{h}, the camera's resolution is "
+                                f"{cam.resolution[0]}x{cam.resolution[1]}")
+        joints = set(self.body.joints.tolist())
+        self.poser = BodyPoser(self.body, (), cam, problem.rotation_order)  # for the evaluation joints
+        joints |= set(self.poser.eval_joints.joints.tolist())
+        self.channels = tracked_channels(skel, model.channels_, joints)
+        self.poser = BodyPoser(self.body, self.channels, cam, problem.rotation_order)
+        self.model_angles = ModelAngles(model, self.channels)
+        if options.baseline == "no-model":
+            idx = [model.channels_.index(c) for c in self.channels]
+            self.dynamics = AngleDynamics(model, self.model_angles, idx, problem.fps, options.noise)
+        else:
+            self.dynamics = ModelDynamics(model, self.model_angles, skel, options.noise, gait=options.gait)
+        self.slots = None
+        self.ground = None
+        if options.ground:
+            if problem.floor is None or not np.isfinite(problem.floor):
+                raise TrackingError(f"{problem.source}: the ground term needs the floor height")
+            self.ground = GroundTerm(cam.R, cam.t, problem.floor, options.ground_sigma)
+        if options.silhouette:
+            colour = problem.frames if problem.colour_frames is None else problem.colour_frames
+            self.silhouette = SilhouetteTerm(colour, cam.K, options.silhouette_px * w / 640.0)
+        else:
+            self.silhouette = None
+        r = np.array([lb.radii[:, 0] for lb in self.body.limbs])  # lateral semi-axes (L, 2)
+        self.likelihood = ImageLikelihood(cam.K, (w, h), r, adjacency(self.body.names), sigma0=1.0,
+                                          sigma_slope=options.sigma_slope)
+        self.feet = np.array([i for i, n in enumerate(self.body.names) if n.endswith("foot")])
+        self.sigma0 = float("nan")
+        self.template = None
+        self.result = None
+
+    # ----------------------------------------------------------------- geometry
+    def _place(self, angles, root, rotation):
+        """Surface points, their facing flags, limb axes (camera; N-last) and the pose."""
+        pose = self.poser.pose(angles, root, rotation)
+        if self.slots is None:
+            self.slots = np.array([pose.slot(int(j)) for j in self.body.joints])
+            self.axis_local = np.array([[lb.origin, lb.to_bone(np.array([0.0, 0.0, lb.length]))]
+                                        for lb in self.body.limbs])
+            self.eval_slots = np.array([pose.slot(int(j)) for j in self.poser.eval_joints.joints])
+        R, t = self.poser.R, self.poser.t
+        points, facing = place_facing(pose, self.slots, self.body.local_points, self.body.local_normals, R, t)
+        axes = place_points(pose, self.slots, self.axis_local, R, t)
+        return points, facing, axes, pose
+
+    def _joints(self, pose):
+        """World evaluation joints (15, 3, N)."""
+        return place_points(pose, self.eval_slots, self.poser.eval_joints.local[:, None, :])[:, 0]
+
+    def _calibrate(self):
+        """sigma_0 from the initial state's residuals between frames 0 and 1 (no truth)."""
+        start = self.problem.start
+        dyn = self.dynamics
+        if isinstance(dyn, ModelDynamics):
+            one = Particles(root=start.root[None], rotation=start.rotation[None], coeffs=start.coeffs[None],
+                            phase=np.array([start.phase]), speed=np.array([start.speed]))  # frame 0
+            nxt = Particles(root=start.root[None] + (start.speed * dyn.stride * dyn.heading(start.rotation[None])
+                                                     if dyn.gait else 0.0),
+                            rotation=start.rotation[None], coeffs=start.coeffs[None],
+                            phase=np.array([start.phase + start.speed]), speed=np.array([start.speed]))
+            a0, a1 = dyn.angles(one), dyn.angles(nxt)
+            roots = (one.root, nxt.root)
+        else:
+            a0 = self.model_angles(np.array([start.phase]), start.coeffs[None])
+            a1 = self.model_angles(np.array([start.phase + start.speed]), start.coeffs[None])
+            roots = (start.root[None], start.root[None])
+        frames = self.problem.frames
+        vals = []
+        for k, (a, r) in enumerate(((a0, roots[0]), (a1, roots[1]))):
+            P, Nn, _, _ = self._place(a, r, start.rotation[None])
+            vals.append(self.likelihood.sample(frames[min(k, len(frames) - 1)], P, Nn))
+        self.template = (vals[0][0], vals[0][1])
+        return calibrate_sigma(vals[1][0], vals[1][1], vals[0][0], vals[0][1])
+
+    # ---------------------------------------------------------------- the loop
+    def run(self):
+        """Track every frame; a generator of :class:`Progress`.
+
+        On completion :attr:`result` holds, F = number of frames:
+        ``angles`` (F, m) in ``channels`` (the model's channels; the tracked
+        ones for no-model), ``root_position`` (F, 3) file axes,
+        ``root_rotation`` (F, 3) Euler in the problem's order, ``joints``
+        (F, 15, 3) world, ``phase`` (F,) (NaN for no-model), ``speed`` (F,),
+        ``spread`` (F,) weighted RMS distance (m) of the particles' 15 joints
+        from their mean, ``ess`` (F,) fraction before resampling,
+        ``occluded`` (F, L) weighted fraction of particles counting each limb
+        occluded, ``limb_axes`` (F, L, 2, 3) of the estimate in camera
+        coordinates, ``limb_radii`` (L, 2), ``seconds_per_frame`` (mean of the
+        filter steps).
+        """
+        opt, prob = self.options, self.problem
+        rng = np.random.default_rng(opt.seed)
+        use_image = opt.baseline != "prior-only"
+        if use_image:
+            self.sigma0 = self._calibrate()
+            self.likelihood = ImageLikelihood(prob.camera.K, self.likelihood.size, self.likelihood.radii,
+                                              self.likelihood.adjacent, self.sigma0, opt.sigma_slope)
+        N, F = opt.particles, len(prob.frames)
+        L = len(self.body.limbs)
+        out = {k: [] for k in ("angles", "root", "rotation", "joints", "phase", "speed", "spread", "ess",
+                               "occluded", "limb_axes")}
+        particles = self.dynamics.init(prob.start, N, rng)
+        logw = np.zeros(N)
+        prev = None
+        seconds = []
+        for t in range(F):
+            tic = time.perf_counter()
+            if t > 0:
+                particles = self.dynamics.propagate(particles, rng)
+            ll, now, occluded, J = self._weigh(t, particles, prev, use_image)
+            if t > 0:
+                logw = logw + opt.temper * ll
+            w = np.exp(logw - logw.max())
+            w /= w.sum()
+            ess = 1.0 / (w @ w) / N
+            est = self.dynamics.estimate(particles, w)
+            mean_j = J @ w
+            spread = float(np.sqrt(w @ ((J - mean_j[..., None]) ** 2).sum(axis=1).mean(axis=0)))
+            occ = occluded.astype(np.float64) @ w
+            if ess < opt.resample_threshold:
+                idx = systematic_resample(w, rng)
+                particles = particles.take(idx)
+                if now is not None:
+                    now = (now[0][..., idx], now[1][..., idx])
+                logw = np.zeros(N)
+            prev = now
+            if t > 0:
+                seconds.append(time.perf_counter() - tic)
+            self._store(out, est, spread, ess, occ)
+            yield Progress(t, F, float(ess), seconds[-1] if seconds else 0.0)
+        self.result = self._finish(out, seconds)
+
+    def _weigh(self, t, particles, prev, use_image):
+        """Log-likelihood of every particle at frame ``t``, in blocks of ``options.block`` particles.
+
+        Blocks keep the per-point arrays (L x S x block) in cache: the work
+        per particle is the same, and it runs several times faster than on
+        all N at once.
+
+        Returns
+        -------
+        ll : ndarray, shape (N,)
+        now : tuple of ndarray, shape (L, S, N), or None
+            Samples of I_t and their visibility (None without the image term).
+        occluded : ndarray of bool, shape (L, N)
+        joints : ndarray, shape (15, 3, N)
+            World evaluation joints of every particle.
+        """
+        opt, prob = self.options, self.problem
+        N, L, S = opt.particles, len(self.body.limbs), self.body.n_points
+        ll = np.zeros(N)
+        occluded = np.zeros((L, N), dtype=bool)
+        joints = np.empty((15, 3, N), dtype=np.float32)
+        now = (np.empty((L, S, N), np.float32), np.empty((L, S, N), bool)) if use_image else None
+        for a in range(0, N, opt.block):
+            sl = slice(a, min(a + opt.block, N))
+            part = particles.take(sl)
+            P, facing, axes, pose = self._place(self.dynamics.angles(part), part.root, part.rotation)
+            joints[..., sl] = self._joints(pose)
+            if use_image:
+                values, visible = self.likelihood.sample(prob.frames[t], P, facing)
+                now[0][..., sl], now[1][..., sl] = values, visible
+            if t == 0:
+                continue
+            if use_image:
+                li, occluded[:, sl] = self.likelihood.log_likelihood(
+                    values, visible, prev[0][..., sl], prev[1][..., sl], axes,
+                    self.template if opt.template else None)
+                ll[sl] += li
+            if self.ground is not None:
+                ll[sl] += self.ground(P[self.feet])
+            if self.silhouette is not None:
+                ll[sl] += self.silhouette(t, P, axes, self.likelihood.radii)
+        return ll, now, occluded, joints
+
+    # ---------------------------------------------------------------- estimates
+    def _store(self, out, est, spread, ess, occ):
+        model = self.problem.model
+        if "coeffs" in est:
+            angles = model.evaluate(np.array([est["phase"]]), est["coeffs"])[0]
+            tracked = self.model_angles(np.array([est["phase"]]), est["coeffs"][None])
+            out["phase"].append(est["phase"])
+            out["speed"].append(est["speed"])
+        else:
+            angles = est["angles"]
+            tracked = est["angles"][None]
+            out["phase"].append(np.nan)
+            out["speed"].append(np.nan)
+        pose = self.poser.pose(tracked, est["root"][None], est["rotation"][None])
+        out["joints"].append(self._joints(pose)[..., 0].astype(np.float64))
+        out["limb_axes"].append(place_points(pose, self.slots, self.axis_local, self.poser.R, self.poser.t)[..., 0])
+        out["angles"].append(angles)
+        out["root"].append(est["root"])
+        out["rotation"].append(est["rotation"])
+        out["spread"].append(spread)
+        out["ess"].append(ess)
+        out["occluded"].append(occ)
+
+    def _finish(self, out, seconds):
+        no_model = self.options.baseline == "no-model"
+        return {
+            "angles": np.array(out["angles"]),
+            "channels": np.array(self.channels if no_model else self.problem.model.channels_, dtype=str),
+            "tracked_channels": np.array(self.channels, dtype=str),
+            "root_position": np.array(out["root"]),
+            "root_rotation": matrix_to_euler(np.array(out["rotation"]), self.problem.rotation_order),
+            "joints": np.array(out["joints"]),
+            "phase": np.array(out["phase"]),
+            "speed": np.array(out["speed"]),
+            "spread": np.array(out["spread"]),
+            "ess": np.array(out["ess"]),
+            "occluded": np.array(out["occluded"]),
+            "limb_names": np.array(self.body.names, dtype=str),
+            "limb_axes": np.array(out["limb_axes"], dtype=np.float64),
+            "limb_radii": np.array([lb.radii[:, 0] for lb in self.body.limbs]),
+            "seconds_per_frame": float(np.mean(seconds)) if seconds else 0.0,
+            "particles": np.int64(self.options.particles),
+            "seed": np.int64(self.options.seed),
+            "sigma0": float(self.sigma0),
+        }

@@ -1,0 +1,269 @@
+"""The image likelihood of paper eqs. (4)-(5), vectorised over particles.
+
+For limb j and particle i the n_s surface samples are placed twice: with the
+particle's previous pose (read in I_{t-1}) and with its current pose (read in
+I_t). Because a particle's previous pose is the pose it was sampled with one
+frame earlier, the I_{t-1} readings are the ones taken then: the filter keeps
+them with the particle (permuted on resampling), so each frame places and
+samples the body once.
+
+    E_j   = sum over points visible in both poses of (I_t(x) - I_{t-1}(x'))^2
+    p_j   = q_j / (sqrt(2 pi) sigma(a_j)) exp(-E_j / (2 sigma(a_j)^2 n_j)) + (1 - q_j) p_occ
+    log p = sum_j log p_j
+
+with n_j the number of points visible in both poses (the paper's n_s; points
+facing away from the camera or outside the image do not count),
+``sigma(a) = sigma_0 (1 + slope (1 - cos a))`` growing as the limb axis turns
+out of the image plane (a the angle between the axis and the image plane, seen
+from the limb's centre), ``q = cos a`` for a visible limb and 0 for an occluded
+one. A limb is occluded when most of the points :data:`OCCLUSION_TESTS` on its
+axis (by default its midpoint only: the test costs L^2 N per point) project
+inside the image-plane footprint of another limb whose axis is nearer the
+camera there (limbs sharing a joint excepted: they meet at their
+ends by construction; and a limb less than half as wide as another is not
+taken to hide it: an arm across the torso leaves most of the torso in view).
+
+Arrays are N-last: (L, S, N) for points, (L, N) per limb, (N,) per particle.
+"""
+
+import math
+
+import cv2
+import numpy as np
+
+#: Points along each limb axis tested for occlusion (fractions of its length).
+OCCLUSION_TESTS = (0.5,)
+#: Limb-name pairs that share a joint (never occlude each other in the test).
+ADJACENT = (("torso", "head"), ("upper_arm", "lower_arm"), ("thigh", "shin"), ("shin", "foot"))
+
+
+def adjacency(names):
+    """bool (L, L): limbs that share a joint, from the names of :data:`~cyclic_motion.core.body.LIMB_SPECS`."""
+    L = len(names)
+    adj = np.eye(L, dtype=bool)
+    for i, a in enumerate(names):
+        for j, b in enumerate(names):
+            sa, sb = a.split("_", 1), b.split("_", 1)
+            side_a, part_a = (sa[0], sa[1]) if len(sa) == 2 and sa[0] in ("left", "right") else ("", a)
+            side_b, part_b = (sb[0], sb[1]) if len(sb) == 2 and sb[0] in ("left", "right") else ("", b)
+            if (part_a, part_b) in ADJACENT or (part_b, part_a) in ADJACENT:
+                adj[i, j] = adj[j, i] = side_a == side_b or not side_a or not side_b
+    return adj
+
+
+def project(K, P):
+    """Pixels of N-last camera points: P (..., 3, N) -> u, v, z each (..., N)."""
+    x, y, z = P[..., 0, :], P[..., 1, :], P[..., 2, :]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        iz = 1.0 / z
+    return (np.float32(K[0, 0]) * x * iz + np.float32(K[0, 2]),
+            np.float32(K[1, 1]) * y * iz + np.float32(K[1, 2]), z)
+
+
+def bilinear(image, u, v):
+    """Bilinear samples of ``image`` at (u, v) of any shape, via :func:`cv2.remap`.
+
+    Returns
+    -------
+    ndarray, float32, shape of ``u``
+    """
+    shape = u.shape
+    n = u.size
+    limit = 32767  # remap wants maps smaller than SHRT_MAX in both dimensions
+    if u.ndim >= 2 and shape[-1] < limit and n // shape[-1] < limit:
+        rows = n // shape[-1]
+        out = cv2.remap(image, np.ascontiguousarray(u, np.float32).reshape(rows, -1),
+                        np.ascontiguousarray(v, np.float32).reshape(rows, -1), cv2.INTER_LINEAR,
+                        borderMode=cv2.BORDER_REPLICATE)
+        return out.reshape(shape)
+    # Otherwise fold the flat points into rows of a fixed width.
+    width = 4096
+    rows = -(-n // width)
+    mu = np.zeros(rows * width, np.float32)
+    mv = np.zeros(rows * width, np.float32)
+    mu[:n] = u.ravel()
+    mv[:n] = v.ravel()
+    out = cv2.remap(image, mu.reshape(rows, width), mv.reshape(rows, width), cv2.INTER_LINEAR,
+                    borderMode=cv2.BORDER_REPLICATE)
+    return out.ravel()[:n].reshape(shape)
+
+
+class ImageLikelihood:
+    """Eqs. (4)-(5) with occlusion and an obliqueness-dependent sigma.
+
+    Parameters
+    ----------
+    K : ndarray, shape (3, 3)
+        Intrinsics at the working (pyramid) resolution.
+    size : tuple of int
+        (width, height) of the working images.
+    radii : ndarray, shape (L, 2)
+        Mean lateral radius of each limb at its start and end, metres.
+    adjacent : ndarray of bool, shape (L, L)
+        Pairs excluded from the occlusion test (:func:`adjacency`).
+    sigma0 : float
+        Intensity noise of a limb seen face-on (intensities in [0, 1]); see
+        :func:`calibrate_sigma`.
+    sigma_slope : float
+        ``sigma(a) = sigma0 (1 + sigma_slope (1 - cos a))``.
+    p_occluded : float, optional
+        Density of an occluded limb; default that of a face-on limb whose RMS
+        residual is 2 sigma0 (``exp(-2) / (sqrt(2 pi) sigma0)``), i.e. hiding a
+        limb is worse than a typical match and better than a bad one.
+    min_points : int
+        A limb with fewer points visible in both poses counts as occluded.
+    """
+
+    def __init__(self, K, size, radii, adjacent, sigma0, sigma_slope=1.0, p_occluded=None, min_points=3):
+        self.K = np.asarray(K, dtype=np.float64)
+        self.size = tuple(int(v) for v in size)
+        self.radii = np.asarray(radii, dtype=np.float32)
+        self.adjacent = np.asarray(adjacent, dtype=bool)
+        # can_hide[j, k]: limb k may hide limb j. Not a neighbour on the chain, and
+        # not much narrower: an arm across the torso leaves most of the torso in view.
+        width = self.radii.mean(axis=1)
+        self.can_hide = ~self.adjacent & (width[None, :] >= 0.5 * width[:, None])
+        self.pairs = np.nonzero(self.can_hide)
+        self.sigma0 = float(sigma0)
+        self.sigma_slope = float(sigma_slope)
+        if p_occluded is None:
+            p_occluded = math.exp(-2.0) / (math.sqrt(2 * math.pi) * self.sigma0)
+        self.log_p_occluded = math.log(p_occluded)
+        self.min_points = int(min_points)
+
+    def sample(self, image, points, facing):
+        """Read ``image`` at the projected surface points.
+
+        Parameters
+        ----------
+        image : ndarray, shape (H, W), float32
+        points : ndarray, shape (L, S, 3, N)
+            Camera coordinates.
+        facing : ndarray of bool, shape (L, S, N)
+            Points whose normal faces the camera
+            (:func:`~cyclic_motion.tracking.pose_batch.place_facing`).
+
+        Returns
+        -------
+        values : ndarray, shape (L, S, N), float32
+        visible : ndarray of bool, shape (L, S, N)
+            In front of the camera, inside the image and facing it.
+        """
+        u, v, z = project(self.K, points)
+        w, h = self.size
+        visible = facing & (z > 1e-3) & (u >= 0) & (u <= w - 1) & (v >= 0) & (v <= h - 1)
+        return bilinear(image, u, v), visible
+
+    def cos_alpha(self, axes):
+        """cos of the angle between each limb axis and the image plane, shape (L, N).
+
+        Parameters
+        ----------
+        axes : ndarray, shape (L, 2, 3, N)
+            Axis start and end, camera coordinates.
+        """
+        d = axes[:, 1] - axes[:, 0]
+        mid = 0.5 * (axes[:, 0] + axes[:, 1])
+        sin = np.abs((d * mid).sum(axis=1)) / np.maximum(np.linalg.norm(d, axis=1) * np.linalg.norm(mid, axis=1), 1e-9)
+        return np.sqrt(np.clip(1.0 - sin**2, 0.0, 1.0))
+
+    def occluded(self, axes):
+        """Limbs hidden behind other limbs, by depth order of their axes.
+
+        Parameters
+        ----------
+        axes : ndarray, shape (L, 2, 3, N)
+
+        Returns
+        -------
+        ndarray of bool, shape (L, N)
+        """
+        u, v, z = project(self.K, axes)                       # (L, 2, N)
+        fx = np.float32(self.K[0, 0])
+        t = np.asarray(OCCLUSION_TESTS, dtype=np.float32)[None, :, None]
+        A, B = axes[:, 0][:, None], axes[:, 1][:, None]       # (L, 1, 3, N)
+        Q = A + t[:, :, None] * (B - A)                       # (L, T, 3, N)
+        qu, qv, qz = project(self.K, Q)                       # (L, T, N)
+        # Only the pairs (hidden j, hider k) that can_hide allows: shapes (P, T, N).
+        j, k = self.pairs
+        au, av, bu, bv = u[k, 0], v[k, 0], u[k, 1], v[k, 1]   # (P, N)
+        du, dv = (bu - au)[:, None], (bv - av)[:, None]
+        norm2 = np.maximum(du * du + dv * dv, 1e-6)
+        pu = qu[j] - au[:, None]
+        pv = qv[j] - av[:, None]
+        s = (pu * du + pv * dv) / norm2
+        dist2 = (pu - s * du) ** 2 + (pv - s * dv) ** 2
+        za = z[k, 0][:, None]
+        zk = za + s * (z[k, 1][:, None] - za)
+        r0, r1 = self.radii[k, 0][:, None, None], self.radii[k, 1][:, None, None]
+        rk = fx * (r0 + np.clip(s, 0, 1) * (r1 - r0)) / np.maximum(zk, 1e-3)
+        covered = (s >= 0) & (s <= 1) & (dist2 < rk * rk) & (zk < qz[j])   # (P, T, N)
+        hidden = np.zeros(qu.shape, dtype=bool)                             # (L, T, N)
+        for p in range(len(j)):
+            hidden[j[p]] |= covered[p]
+        return 2 * hidden.sum(axis=1) > len(OCCLUSION_TESTS)
+
+    def log_likelihood(self, now, now_visible, prev, prev_visible, axes, template=None):
+        """Log of eq. (5) per particle.
+
+        Parameters
+        ----------
+        now, prev : ndarray, shape (L, S, N)
+            Samples of I_t at the current pose and of I_{t-1} at the previous pose.
+        now_visible, prev_visible : ndarray of bool, shape (L, S, N)
+        axes : ndarray, shape (L, 2, 3, N)
+            Current limb axes, camera coordinates.
+        template : tuple of ndarray, optional
+            ``(values, visible)``, shape (L, S, 1) each: the limbs' appearance
+            in the first frame at the initial pose. When given, a visible limb's
+            density gains a second factor ``exp(-E^T_j / (2 sigma^2 n^T_j))``
+            comparing I_t with it: frame-to-frame differences alone score a
+            body resting on the static background as well as one on the walker
+            (both change little), the template does not.
+
+        Returns
+        -------
+        loglik : ndarray, shape (N,)
+        occluded : ndarray of bool, shape (L, N)
+            Limbs that counted as occluded (by depth order or too few points).
+        """
+        both = now_visible & prev_visible
+        n = both.sum(axis=1)
+        diff = np.where(both, now - prev, 0.0)
+        mse = np.einsum("lsn,lsn->ln", diff, diff) / np.maximum(n, 1)
+        if template is not None:
+            tboth = now_visible & template[1]
+            tdiff = np.where(tboth, now - template[0], 0.0)
+            mse = mse + np.einsum("lsn,lsn->ln", tdiff, tdiff) / np.maximum(tboth.sum(axis=1), 1)
+        cos_a = self.cos_alpha(axes)
+        sigma = self.sigma0 * (1.0 + self.sigma_slope * (1.0 - cos_a))
+        occluded = self.occluded(axes) | (n < self.min_points)
+        with np.errstate(divide="ignore"):
+            visible_term = np.log(cos_a) - np.log(math.sqrt(2 * math.pi) * sigma) - mse / (2 * sigma**2)
+            hidden_term = np.log1p(-cos_a) + self.log_p_occluded
+        per_limb = np.where(occluded, self.log_p_occluded, np.logaddexp(visible_term, hidden_term))
+        return per_limb.sum(axis=0), occluded
+
+
+def calibrate_sigma(now, now_visible, prev, prev_visible):
+    """sigma_0 from residuals of the initial state between the first two frames.
+
+    The RMS of the frame-to-frame intensity differences of the initial pose's
+    visible points (median over limbs, so that one badly placed limb does not
+    set it): the noise level the image model actually shows at a good pose,
+    which includes rendering, compression and model mismatch, and no truth.
+
+    Parameters
+    ----------
+    now, prev : ndarray, shape (L, S) or (L, S, N)
+    now_visible, prev_visible : ndarray of bool, same shape
+
+    Returns
+    -------
+    float
+    """
+    both = now_visible & prev_visible
+    d2 = np.where(both, (now - prev) ** 2, np.nan)
+    per_limb = np.nanmean(d2.reshape(d2.shape[0], -1), axis=1)
+    per_limb = per_limb[np.isfinite(per_limb)]
+    return float(max(np.sqrt(np.median(per_limb)) if per_limb.size else 0.05, 0.01))

@@ -1,0 +1,277 @@
+"""Poses of all particles at once: model angles, forward kinematics, limb points.
+
+Per frame the tracker needs, for N particles, the joint angles of the bones on
+the limbs' chains, those bones posed, and every limb's surface samples in
+camera coordinates. Following the feasibility prototype (DESIGN.md):
+
+* the angles of all particles are ONE matrix product of the features
+  ``[b(psi), c (x) b(psi)]`` (N, (q+1) n_f) against the model's coefficient
+  tensors restricted to the tracked channels;
+* forward kinematics runs only over the chains the limbs and the evaluation
+  joints hang on (:class:`~cyclic_motion.core.kinematics.Kinematics`), in float32;
+* points go straight to camera coordinates.
+"""
+
+import numpy as np
+
+from ..core import fourier
+from ..core.errors import TrackingError
+from ..core.joints import evaluation_joints
+from ..core.kinematics import Kinematics
+from ..core.rotations import matrix_to_euler
+from ..core.sequence import split_channel
+
+
+def tracked_channels(skeleton, model_channels, joints):
+    """The model channels that move the given joints, and a check that none is missing.
+
+    Parameters
+    ----------
+    skeleton : Skeleton
+    model_channels : sequence of str
+    joints : iterable of int
+        Joints whose world pose is needed (their ancestors count too).
+
+    Returns
+    -------
+    tuple of str
+        In model channel order.
+
+    Raises
+    ------
+    TrackingError
+        If a model channel names a bone the skeleton lacks, or a joint on the
+        chains has a rotation channel in the skeleton that the model lacks.
+    """
+    names = set(skeleton.names)
+    unknown = [c for c in model_channels if split_channel(c)[0] not in names]
+    if unknown:
+        raise TrackingError(f"model channels do not match the skeleton: it has no bone for {unknown[:5]}"
+                            + (f" and {len(unknown) - 5} more" if len(unknown) > 5 else ""))
+    chain = set()
+    for j in joints:
+        while j > 0 and j not in chain:
+            chain.add(int(j))
+            j = int(skeleton.parents[j])
+    bones = {skeleton.names[j] for j in chain}
+    needed = [f"{skeleton.names[j]}:{a}rotation" for j in sorted(chain) for a in skeleton.orders[j]]
+    have = set(model_channels)
+    missing = [c for c in needed if c not in have]
+    if missing:
+        raise TrackingError(f"model channels do not match the skeleton: the model lacks {missing[:5]}"
+                            + (f" and {len(missing) - 5} more" if len(missing) > 5 else ""))
+    return tuple(c for c in model_channels if split_channel(c)[0] in bones)
+
+
+class ModelAngles:
+    """theta(psi; c) of the tracked channels for N particles as one matrix product.
+
+    Parameters
+    ----------
+    model : CyclicMotionModel
+    channels : sequence of str
+        Subset of ``model.channels_`` (e.g. from :func:`tracked_channels`).
+    """
+
+    def __init__(self, model, channels):
+        idx = [model.channels_.index(c) for c in channels]
+        mean = model.mean_coef_[idx]                       # (m_s, nf)
+        comp = model.components_coef_[:, idx]              # (q, m_s, nf)
+        self.n_fourier = mean.shape[1]
+        self.n_components = comp.shape[0]
+        # Rows: [b_f] then [c_k b_f] in (k, f) order, so W = [mean.T; comp as (q nf, m_s)].
+        self.weights = np.vstack([mean.T, comp.transpose(0, 2, 1).reshape(-1, len(idx))]).astype(np.float32)
+
+    def __call__(self, phase, coeffs):
+        """Angles of N particles.
+
+        Parameters
+        ----------
+        phase : ndarray, shape (N,)
+        coeffs : ndarray, shape (N, q)
+
+        Returns
+        -------
+        ndarray, shape (N, m_s), float32
+        """
+        b = fourier.basis(phase, self.n_fourier).astype(np.float32)
+        c = np.asarray(coeffs, dtype=np.float32)
+        feats = np.concatenate([b, (c[:, :, None] * b[:, None, :]).reshape(len(b), -1)], axis=1)
+        return feats @ self.weights
+
+
+class BodyPoser:
+    """Limb surface samples, limb axes and evaluation joints of N poses.
+
+    Parameters
+    ----------
+    body : BodyModel
+        The tracked person's body (on the tracked skeleton).
+    channels : sequence of str
+        Angle channels the poses give (from :func:`tracked_channels`).
+    camera : PinholeCamera
+        Extrinsics used; intrinsics are applied by the likelihood.
+    rotation_order : str
+        Of the root rotation (the footage's ``rotation_order``).
+    """
+
+    def __init__(self, body, channels, camera, rotation_order="ZYX"):
+        skeleton = body.skeleton
+        self.body = body
+        self.channels = tuple(channels)
+        self.eval_joints = evaluation_joints(skeleton)
+        wanted = set(body.joints.tolist()) | set(self.eval_joints.joints.tolist())
+        self.kinematics = Kinematics(skeleton, self.channels, rotation_order, joints=wanted)
+        self.rotation_order = rotation_order
+        self.R = np.asarray(camera.R, dtype=np.float64)
+        self.t = np.asarray(camera.t, dtype=np.float64)
+        self._limb_slots = None
+
+    def pose(self, angles, root_position, root_matrix):
+        """Forward kinematics.
+
+        Parameters
+        ----------
+        angles : ndarray, shape (N, m_s)
+        root_position : ndarray, shape (N, 3)
+            File axes, metres.
+        root_matrix : ndarray, shape (N, 3, 3)
+            Root rotation (file axes).
+
+        Returns
+        -------
+        PoseBatch
+        """
+        euler = matrix_to_euler(root_matrix, self.rotation_order)
+        return self.kinematics(angles, root_position, euler)
+
+    def surface(self, pose):
+        """Surface points and normals of every limb in camera coordinates.
+
+        Returns
+        -------
+        points, normals : ndarray, shape (N, L, S, 3), float32
+        """
+        return self.body.place(pose, self.R, self.t)
+
+    def limb_axes(self, pose):
+        """Limb axis end points in camera coordinates, shape (N, L, 2, 3)."""
+        ends = self.body.axes(pose)
+        return ends @ self.R.T.astype(ends.dtype) + self.t.astype(ends.dtype)
+
+    def joints(self, pose):
+        """World positions of the 15 evaluation joints, shape (N, 15, 3)."""
+        return self.eval_joints.positions(pose)
+
+
+def forward_direction(skeleton):
+    """Unit horizontal forward direction of the rest pose, file axes (Y up).
+
+    The toes point forward: the mean horizontal offset of the toe bones from
+    the feet (CMU: +Z).
+
+    Returns
+    -------
+    ndarray, shape (3,)
+    """
+    toes = [j for j, n in enumerate(skeleton.names) if "toe" in n.lower()]
+    if not toes:
+        return np.array([0.0, 0.0, 1.0])
+    v = skeleton.offsets[toes].sum(axis=0)
+    v[1] = 0.0
+    n = np.linalg.norm(v)
+    return v / n if n > 1e-9 else np.array([0.0, 0.0, 1.0])
+
+
+def leg_length(skeleton):
+    """Hip-to-ankle length along the bones (m), for scaling the stride; NaN if unknown."""
+    total = 0.0
+    for name in ("LeftLeg", "LeftFoot"):
+        if name not in skeleton.names:
+            return float("nan")
+        total += float(np.linalg.norm(skeleton.offsets[skeleton.index(name)]))
+    return total
+
+
+def place_points(pose, slots, local, R=None, t=None, n_translated=None):
+    """Points fixed in bones, N-last layout, optionally in camera coordinates.
+
+    :meth:`PoseBatch.place` returns (N, L, S, 3) through many tiny matrix
+    products; here each limb is one GEMM of its S points against the 3N
+    columns of its bone's linear maps, and the result keeps N contiguous, so
+    the likelihood's element-wise work runs over long vectors.
+
+    Parameters
+    ----------
+    pose : PoseBatch
+    slots : ndarray of int, shape (L,)
+        Slot in ``pose.joints`` of each group's joint.
+    local : ndarray, shape (L, S, 3)
+        Offsets in the joints' rest frames (file axes).
+    R : ndarray, shape (3, 3), optional
+        World-to-camera rotation (with ``t``); world coordinates if omitted.
+    t : ndarray, shape (3,), optional
+        World-to-camera translation; None with ``R`` for directions (normals).
+    n_translated : int, optional
+        Only the first ``n_translated`` of the S rows are points (moved by the
+        bone's origin); the rest are directions (normals) placed in the same
+        product. All are points by default.
+
+    Returns
+    -------
+    ndarray, shape (L, S, 3, N), float32
+    """
+    dt = pose.linear.dtype
+    L, S, _ = local.shape
+    N = pose.n_poses
+    out = np.empty((L, S, 3, N), dtype=dt)
+    loc = np.asarray(local, dtype=dt)
+    Rc = None if R is None else np.asarray(R, dtype=dt)
+    for i, k in enumerate(slots):
+        A = pose.linear[k]                                    # (3, 3, N)
+        if Rc is not None:
+            A = np.einsum("ij,jkn->ikn", Rc, A)
+        out[i] = (loc[i] @ A.transpose(1, 0, 2).reshape(3, 3 * N)).reshape(S, 3, N)
+        if t is not None or R is None:
+            o = pose.origin[k] if R is None else Rc @ pose.origin[k] + np.asarray(t, dtype=dt)[:, None]
+            out[i, :n_translated] += o[None]
+    return out
+
+
+def place_facing(pose, slots, local_points, local_normals, R, t):
+    """Surface points in camera coordinates and whether each faces the camera.
+
+    The bones' linear maps are rotations, so for a point ``p = A p_l + o``
+    with normal ``n = A n_l`` the facing test ``n . p < 0`` is
+    ``n_l . p_l + n_l . (A^T o) < 0``: three numbers per limb and particle
+    instead of placing every normal.
+
+    Parameters
+    ----------
+    pose : PoseBatch
+    slots : ndarray of int, shape (L,)
+    local_points, local_normals : ndarray, shape (L, S, 3)
+        In the joints' rest frames (file axes).
+    R, t : ndarray
+        World-to-camera rotation (3, 3) and translation (3,).
+
+    Returns
+    -------
+    points : ndarray, shape (L, S, 3, N), float32
+    facing : ndarray of bool, shape (L, S, N)
+    """
+    dt = pose.linear.dtype
+    L, S, _ = local_points.shape
+    N = pose.n_poses
+    points = np.empty((L, S, 3, N), dtype=dt)
+    facing = np.empty((L, S, N), dtype=bool)
+    Rc, tc = np.asarray(R, dtype=dt), np.asarray(t, dtype=dt)[:, None]
+    lp, ln = np.asarray(local_points, dtype=dt), np.asarray(local_normals, dtype=dt)
+    for i, k in enumerate(slots):
+        A = np.einsum("ij,jkn->ikn", Rc, pose.linear[k])           # (3, 3, N)
+        o = Rc @ pose.origin[k] + tc                                # (3, N)
+        points[i] = (lp[i] @ A.transpose(1, 0, 2).reshape(3, 3 * N)).reshape(S, 3, N)
+        points[i] += o[None]
+        back = np.einsum("ikn,in->kn", A, o)                        # A^T o, (3, N)
+        facing[i] = (ln[i] @ back + (ln[i] * lp[i]).sum(axis=1)[:, None]) < 0
+    return points, facing

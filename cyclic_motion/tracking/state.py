@@ -1,0 +1,391 @@
+"""The tracker's state, its prior dynamics and its initialisation.
+
+State (paper §3): phi = (c, psi, rho, tau, theta^g) with c the q model
+coefficients, psi the phase in cycles, rho the speed in cycles per video frame,
+tau the root translation (the footage file's axes, BVH: Y up, metres) and
+theta^g the root rotation, held as a rotation matrix (file axes) so that the
+random walk has no gimbal lock (CMU root Euler angles have the heading as
+their middle angle); it is reported as Euler angles in the footage's
+rotation order.
+
+Dynamics, per video frame, all increments Gaussian and independent:
+
+* ``c' = a c + sqrt(1 - a^2) sigma eps`` with ``a = sqrt(1 - coeff_step^2)``:
+  a random walk with steps of ``coeff_step`` prior sigmas per frame whose
+  stationary law is the model's prior N(0, diag(sigma^2)) ("c held to its prior");
+* ``psi' = psi + rho + phase_step eps`` (mod 1),
+  ``rho' = rho + speed_reversion (rho_0 - rho) + speed_step eps``: a cadence
+  that wanders about its initial value rho_0 (stationary spread
+  ``speed_step / sqrt(2 speed_reversion)``, 8 %), not away from it;
+* ``theta' = exp([rotation_step eps]_x) theta`` (small rotation about file axes);
+* translation, the paper's prior: ``tau' = tau + root_step eps``; or, with
+  ``gait=True``, ``tau' = tau + rho L h(theta) + gait_root_step eps``: the root
+  moves along the walking direction h by the stride L per cycle. h is part
+  of the state, started at the initial root rotation's heading (the rest
+  pose's toe direction, rotated, made horizontal) and turning by
+  ``heading_step`` per frame: the pelvis itself yaws back and forth within a
+  cycle and its random walk would steer the whole body. L is part of the state (a random
+  walk of ``stride_step`` per frame, relative), started at the model's
+  training stride scaled by the tracked subject's leg length over the training
+  subject's: the image measures the sideways motion well, and a stride that
+  explains it keeps the motion along the viewing ray, which the image hardly
+  measures, consistent with it.
+
+The "no-model" baseline replaces (c, psi, rho) by the tracked joint angles
+themselves, each a random walk with the typical per-frame change of that
+channel in the model's mean walk (RMS over phase of d mu / d psi times the
+mean speed) as its step.
+"""
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from ..core import fourier
+from ..core.errors import TrackingError
+from .pose_batch import forward_direction, leg_length
+
+
+@dataclass(frozen=True)
+class NoiseLevels:
+    """Standard deviations of the prior's increments (per frame) and of the initial state.
+
+    Parameters
+    ----------
+    coeff_step : float
+        Coefficient step, in prior sigmas per frame.
+    phase_step : float
+        Cycles per frame.
+    speed_step : float
+        Cycles per frame, per frame.
+    root_step : float
+        Metres per frame per axis (the paper's free random walk on tau).
+    gait_root_step : float
+        Metres per frame per axis around the gait-driven translation.
+    stride_step : float
+        Fraction of the stride per frame (the stride is part of the state with ``gait``).
+    heading_step : float
+        Radians per frame of the walking direction (with ``gait``).
+    speed_reversion : float
+        Fraction of its distance to the initial speed the speed returns per frame.
+    rotation_step : tuple of float
+        Radians per frame about the file's X, Y (vertical: heading), Z axes.
+    init_coeff, init_phase, init_speed, init_root, init_rotation, init_stride : float
+        Initial-state spread: prior sigmas, cycles, fraction of the speed,
+        metres per axis, radians per axis, fraction of the stride.
+    """
+
+    coeff_step: float = 0.1
+    phase_step: float = 0.004
+    speed_step: float = 0.0005
+    root_step: float = 0.04
+    gait_root_step: float = 0.012
+    stride_step: float = 0.003
+    heading_step: float = 0.003
+    speed_reversion: float = 0.02
+    rotation_step: tuple = (0.01, 0.01, 0.01)
+    init_coeff: float = 0.25
+    init_phase: float = 0.03
+    init_speed: float = 0.05
+    init_root: float = 0.03
+    init_rotation: float = 0.03
+    init_stride: float = 0.1
+
+
+@dataclass
+class Particles:
+    """N particles, N first.
+
+    Parameters
+    ----------
+    root : ndarray, shape (N, 3)
+    rotation : ndarray, shape (N, 3, 3)
+    coeffs : ndarray, shape (N, q), optional
+    phase, speed : ndarray, shape (N,), optional
+    angles : ndarray, shape (N, m_s), optional
+        The no-model baseline's state instead of (c, psi, rho).
+    stride : ndarray, shape (N,), optional
+        Metres per cycle, with the gait translation.
+    heading : ndarray, shape (N, 3), optional
+        Unit horizontal walking direction (file axes), with the gait translation.
+    """
+
+    root: np.ndarray
+    rotation: np.ndarray
+    coeffs: np.ndarray = None
+    phase: np.ndarray = None
+    speed: np.ndarray = None
+    angles: np.ndarray = None
+    stride: np.ndarray = None
+    heading: np.ndarray = None
+
+    def take(self, index):
+        """The particles at ``index`` (resampling)."""
+        pick = {k: (None if v is None else v[index]) for k, v in
+                (("root", self.root), ("rotation", self.rotation), ("coeffs", self.coeffs),
+                 ("phase", self.phase), ("speed", self.speed), ("angles", self.angles),
+                 ("stride", self.stride), ("heading", self.heading))}
+        return replace(self, **pick)
+
+
+@dataclass(frozen=True)
+class InitialState:
+    """A single initial state (the user's manual initialisation).
+
+    Parameters
+    ----------
+    coeffs : ndarray, shape (q,)
+    phase : float
+    speed : float
+        Cycles per frame.
+    root : ndarray, shape (3,)
+        File axes.
+    rotation : ndarray, shape (3, 3)
+    """
+
+    coeffs: np.ndarray
+    phase: float
+    speed: float
+    root: np.ndarray
+    rotation: np.ndarray
+
+
+def small_rotations(rng, n, scale):
+    """n random rotation matrices exp([w]_x), w ~ N(0, diag(scale^2)), shape (n, 3, 3)."""
+    w = rng.standard_normal((n, 3)) * np.asarray(scale, dtype=np.float64)
+    return Rotation.from_rotvec(w).as_matrix()
+
+
+def project_pose(model, pose, channels, pose_noise=0.1, n_phase=256):
+    """MAP (coefficients, phase) of one pose from the tracked channels.
+
+    :meth:`CyclicMotionModel.project_pose` trusts the pose to the training
+    residual (``noise_variance_``, about 1 degree) over every channel; a new
+    subject differs from the training subjects by far more, and then free
+    coefficients buy a wrong phase (0.1-0.2 cycles off on subjects 02 and 05).
+    Here the residual is taken as ``pose_noise`` radians per channel and only
+    the channels that move the tracked limbs count; the phase is the best of
+    a grid of ``n_phase``.
+
+    Parameters
+    ----------
+    model : CyclicMotionModel
+    pose : ndarray, shape (m,)
+        Model channel order.
+    channels : sequence of str
+    pose_noise : float
+    n_phase : int
+
+    Returns
+    -------
+    coeffs : ndarray, shape (q,)
+    phase : float
+    """
+    idx = [model.channels_.index(c) for c in channels]
+    grid = np.arange(n_phase) / n_phase
+    b = fourier.basis(grid, model.mean_coef_.shape[1])
+    mu = b @ model.mean_coef_[idx].T                                     # (G, m_s)
+    V = np.einsum("qmf,gf->gqm", model.components_coef_[:, idx], b)      # (G, q, m_s)
+    r = np.mod(np.asarray(pose)[idx][None] - mu + np.pi, 2 * np.pi) - np.pi
+    s2 = pose_noise**2
+    A = np.einsum("gqm,gpm->gqp", V, V) / s2 + np.diag(1.0 / model.sigma_**2)[None]
+    c = np.linalg.solve(A, (np.einsum("gqm,gm->gq", V, r) / s2)[..., None])[..., 0]
+    res = r - np.einsum("gq,gqm->gm", c, V)
+    cost = (res**2).sum(axis=1) / s2 + ((c / model.sigma_) ** 2).sum(axis=1)
+    k = int(np.argmin(cost))
+    return c[k], float(grid[k])
+
+
+def initial_state(model, pose_angles, root, rotation, fps, noise, rng, channels=None):
+    """The initial state of rendered footage: truth frame 0 plus stated noise.
+
+    The pose is projected onto the model (coefficients and phase); noise of
+    :class:`NoiseLevels` (``init_*``) is added to coefficients, phase, root
+    translation and rotation, as a user's manual initialisation would err. The
+    speed is the model's mean cadence (never the truth's).
+
+    Parameters
+    ----------
+    model : CyclicMotionModel
+    pose_angles : ndarray, shape (m,)
+        Frame 0's angles in model channel order.
+    root : ndarray, shape (3,)
+    rotation : ndarray, shape (3, 3)
+    fps : float
+    noise : NoiseLevels
+    rng : numpy.random.Generator
+    channels : sequence of str, optional
+        The tracked channels (:func:`project_pose`); all model channels by default.
+
+    Returns
+    -------
+    InitialState
+    """
+    c, psi = project_pose(model, pose_angles, model.channels_ if channels is None else channels)
+    q = model.n_components_
+    return InitialState(
+        coeffs=c + noise.init_coeff * model.sigma_ * rng.standard_normal(q),
+        phase=float((psi + noise.init_phase * rng.standard_normal()) % 1.0),
+        speed=mean_speed(model, fps),
+        root=np.asarray(root, float) + noise.init_root * rng.standard_normal(3),
+        rotation=small_rotations(rng, 1, noise.init_rotation)[0] @ np.asarray(rotation, float))
+
+
+def mean_speed(model, fps):
+    """The model's mean cadence in cycles per video frame."""
+    if not (np.isfinite(model.period_seconds_) and model.period_seconds_ > 0):
+        raise TrackingError("the model has no cycle duration to start the speed from")
+    return 1.0 / (model.period_seconds_ * fps)
+
+
+class ModelDynamics:
+    """The eigen-walk prior: state (c, psi, rho, tau, theta^g).
+
+    Parameters
+    ----------
+    model : CyclicMotionModel
+    angles : callable
+        ``angles(phase (N,), coeffs (N, q)) -> (N, m_s)``
+        (:class:`~cyclic_motion.tracking.pose_batch.ModelAngles`).
+    skeleton : Skeleton
+        The tracked subject's.
+    noise : NoiseLevels
+    gait : bool
+        Translation along the heading by speed x stride (see the module docstring).
+    """
+
+    def __init__(self, model, angles, skeleton, noise, gait=True):
+        self.model = model
+        self.angles_of = angles
+        self.noise = noise
+        self.gait = bool(gait)
+        self.sigma = np.asarray(model.sigma_, dtype=np.float64)
+        self.forward = forward_direction(skeleton)
+        ratio = leg_length(skeleton) / leg_length(model.skeleton_) if model.skeleton_ is not None else 1.0
+        stride = model.stride_length_ * (ratio if np.isfinite(ratio) else 1.0)
+        if self.gait and not np.isfinite(stride):
+            raise TrackingError("the model has no stride length: track without the gait translation")
+        self.stride = float(stride)
+
+    def init(self, start, n, rng):
+        """n particles around ``start`` (:class:`InitialState`) with the ``init_*`` spreads."""
+        nz = self.noise
+        q = self.sigma.size
+        self.speed0 = start.speed
+        return Particles(
+            root=start.root + nz.init_root * rng.standard_normal((n, 3)),
+            rotation=small_rotations(rng, n, nz.init_rotation) @ start.rotation,
+            coeffs=start.coeffs + nz.init_coeff * self.sigma * rng.standard_normal((n, q)),
+            phase=(start.phase + nz.init_phase * rng.standard_normal(n)) % 1.0,
+            speed=start.speed * (1.0 + nz.init_speed * rng.standard_normal(n)),
+            stride=self.stride * (1.0 + nz.init_stride * rng.standard_normal(n)) if self.gait else None,
+            heading=self.heading(small_rotations(rng, n, (0.0, nz.init_rotation, 0.0)) @ start.rotation)
+            if self.gait else None)
+
+    def heading(self, rotation):
+        """Unit horizontal heading of each particle, file axes, shape (N, 3)."""
+        h = rotation @ self.forward
+        h[:, 1] = 0.0
+        return h / np.maximum(np.linalg.norm(h, axis=1, keepdims=True), 1e-9)
+
+    def propagate(self, p, rng):
+        """One frame of the prior: new :class:`Particles`."""
+        nz = self.noise
+        n = p.root.shape[0]
+        a = np.sqrt(1.0 - nz.coeff_step**2)
+        coeffs = a * p.coeffs + nz.coeff_step * self.sigma * rng.standard_normal(p.coeffs.shape)
+        phase = (p.phase + p.speed + nz.phase_step * rng.standard_normal(n)) % 1.0
+        speed = p.speed + nz.speed_reversion * (self.speed0 - p.speed) + nz.speed_step * rng.standard_normal(n)
+        stride = heading = None
+        if self.gait:
+            root = (p.root + (p.speed * p.stride)[:, None] * p.heading
+                    + nz.gait_root_step * rng.standard_normal((n, 3)))
+            stride = p.stride * (1.0 + nz.stride_step * rng.standard_normal(n))
+            heading = np.einsum("nij,nj->ni", small_rotations(rng, n, (0.0, nz.heading_step, 0.0)), p.heading)
+        else:
+            root = p.root + nz.root_step * rng.standard_normal((n, 3))
+        rotation = small_rotations(rng, n, nz.rotation_step) @ p.rotation
+        return Particles(root=root, rotation=rotation, coeffs=coeffs, phase=phase, speed=speed, stride=stride,
+                         heading=heading)
+
+    def angles(self, p):
+        """Tracked-channel angles of each particle, shape (N, m_s)."""
+        return self.angles_of(p.phase, p.coeffs)
+
+    def estimate(self, p, w):
+        """Posterior mean state (circular mean for the phase).
+
+        Parameters
+        ----------
+        p : Particles
+        w : ndarray, shape (N,)
+            Normalised weights.
+
+        Returns
+        -------
+        dict
+            ``coeffs`` (q,), ``phase``, ``speed``, ``root`` (3,), ``rotation`` (3, 3).
+        """
+        z = (w * np.exp(2j * np.pi * p.phase)).sum()
+        return {"coeffs": w @ p.coeffs, "phase": float(np.angle(z) / (2 * np.pi) % 1.0),
+                "speed": float(w @ p.speed), "root": w @ p.root, "rotation": mean_rotation(p.rotation, w)}
+
+
+class AngleDynamics:
+    """The no-model baseline: a random walk on the tracked joint angles.
+
+    Parameters
+    ----------
+    model : CyclicMotionModel
+        Used only to turn the initial state into angles and to set the steps.
+    angles : callable
+        As for :class:`ModelDynamics`, evaluating the model (initialisation only).
+    channel_index : sequence of int
+        Model channel index of each tracked channel.
+    fps : float
+    noise : NoiseLevels
+    """
+
+    def __init__(self, model, angles, channel_index, fps, noise):
+        self.angles_of = angles
+        self.noise = noise
+        self.sigma = np.asarray(model.sigma_, dtype=np.float64)
+        idx = list(channel_index)
+        grid = np.arange(64) / 64.0
+        velocity = model.evaluate(grid, deriv=1)[:, idx] * mean_speed(model, fps)
+        self.steps = np.sqrt((velocity**2).mean(axis=0))
+
+    def init(self, start, n, rng):
+        """n particles: the model's initial cloud (as :class:`ModelDynamics` draws it) as angles."""
+        nz = self.noise
+        sigma = self.sigma
+        coeffs = start.coeffs + nz.init_coeff * sigma * rng.standard_normal((n, sigma.size))
+        phase = (start.phase + nz.init_phase * rng.standard_normal(n)) % 1.0
+        return Particles(root=start.root + nz.init_root * rng.standard_normal((n, 3)),
+                         rotation=small_rotations(rng, n, nz.init_rotation) @ start.rotation,
+                         angles=self.angles_of(phase, coeffs).astype(np.float64))
+
+    def propagate(self, p, rng):
+        """One frame: every angle, the root and its rotation take a Gaussian step."""
+        nz = self.noise
+        n = p.root.shape[0]
+        return Particles(root=p.root + nz.root_step * rng.standard_normal((n, 3)),
+                         rotation=small_rotations(rng, n, nz.rotation_step) @ p.rotation,
+                         angles=p.angles + self.steps * rng.standard_normal(p.angles.shape))
+
+    def angles(self, p):
+        """Tracked-channel angles, shape (N, m_s)."""
+        return p.angles
+
+    def estimate(self, p, w):
+        """Posterior mean: ``angles`` (m_s,), ``root`` (3,), ``rotation`` (3, 3)."""
+        return {"angles": w @ p.angles, "root": w @ p.root, "rotation": mean_rotation(p.rotation, w)}
+
+
+def mean_rotation(R, w):
+    """Weighted mean of rotations projected back onto SO(3), shape (3, 3)."""
+    M = np.einsum("n,nij->ij", w, R)
+    U, _, Vt = np.linalg.svd(M)
+    D = np.diag([1.0, 1.0, np.sign(np.linalg.det(U @ Vt))])
+    return U @ D @ Vt

@@ -1,0 +1,101 @@
+"""``track`` and ``evaluate`` through the command line, and their bad input."""
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+from cyclic_motion.cli import main
+from cyclic_motion.commands.tracking import RESULT_KEYS
+
+
+@pytest.fixture(scope="module")
+def result_dir(tmp_path_factory, footage_dir, model_path):
+    out = tmp_path_factory.mktemp("track") / "r"
+    assert main(["track", str(footage_dir), "--model", str(model_path), "--out", str(out), "--particles", "200",
+                 "--frames", "12", "--seed", "4", "--quiet"]) == 0
+    return out
+
+
+def test_track_writes_result_and_overlay(result_dir, model):
+    import cv2
+
+    with np.load(result_dir / "result.npz") as z:
+        for k in RESULT_KEYS:
+            assert k in z.files, k
+        assert z["joints"].shape == (12, 15, 3) and z["angles"].shape == (12, len(model.channels_))
+        assert int(z["particles"]) == 200 and int(z["seed"]) == 4
+        assert z["seconds_per_frame"] > 0
+    cap = cv2.VideoCapture(str(result_dir / "overlay.mp4"))
+    assert cap.isOpened() and int(cap.get(cv2.CAP_PROP_FRAME_COUNT)) == 12
+    cap.release()
+
+
+def test_evaluate_reports_the_design_keys(result_dir, footage_dir, tmp_path, capsys):
+    out = tmp_path / "eval.json"
+    assert main(["evaluate", str(result_dir), str(footage_dir), "--json", str(out)]) == 0
+    report = json.loads(out.read_text())
+    for k in ("mpjpe_mm", "mpjpe_root_relative_mm", "angle_error_deg", "reprojection_px", "frames", "tracking_fps"):
+        assert k in report
+    assert report["frames"] == 12 and 0 < report["mpjpe_root_relative_mm"] <= report["mpjpe_mm"] + 1e-9
+    assert np.isfinite(report["angle_error_deg"]) and report["reprojection_px"] > 0
+
+
+def _fails(argv, capsys, text):
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and text in err[0], err
+
+
+@pytest.mark.parametrize("n", ["0", "-3"])
+def test_nonpositive_particles_fail_and_write_nothing(n, footage_dir, model_path, tmp_path, capsys):
+    out = tmp_path / "r"
+    _fails(["track", str(footage_dir), "--model", str(model_path), "--out", str(out), "--particles", n], capsys,
+           "particles")
+    assert not out.exists() and list(tmp_path.iterdir()) == []
+
+
+def test_unreadable_and_empty_video(footage_dir, model_path, tmp_path, capsys):
+    bad = tmp_path / "clip"
+    bad.mkdir()
+    shutil.copy(footage_dir / "truth.npz", bad / "truth.npz")
+    (bad / "footage.mp4").write_bytes(b"not a movie at all")
+    _fails(["track", str(bad), "--model", str(model_path), "--out", str(tmp_path / "r")], capsys, "footage.mp4")
+    (bad / "footage.mp4").write_bytes(b"")
+    _fails(["track", str(bad), "--model", str(model_path), "--out", str(tmp_path / "r")], capsys, "footage.mp4")
+    _fails(["track", str(tmp_path / "nowhere.mp4"), "--model", str(model_path), "--out", str(tmp_path / "r")],
+           capsys, "init")
+    assert not (tmp_path / "r").exists()
+
+
+def test_model_channels_not_matching_the_skeleton(footage_dir, model_path, tmp_path, capsys):
+    with np.load(model_path) as z:
+        arrays = {k: z[k] for k in z.files}
+    arrays["channels"] = np.array([c.replace("LeftUpLeg", "LeftThigh") for c in arrays["channels"].tolist()])
+    arrays["skeleton_names"] = np.array([c.replace("LeftUpLeg", "LeftThigh") for c in arrays["skeleton_names"].tolist()])
+    bad = tmp_path / "bad_model.npz"
+    np.savez(bad, **arrays)
+    _fails(["track", str(footage_dir), "--model", str(bad), "--out", str(tmp_path / "r")], capsys,
+           "do not match")
+    assert not (tmp_path / "r").exists()
+
+
+def test_frame_size_different_from_camera(footage_dir, model_path, tmp_path, capsys):
+    clip = tmp_path / "clip"
+    clip.mkdir()
+    shutil.copy(footage_dir / "footage.mp4", clip / "footage.mp4")
+    with np.load(footage_dir / "truth.npz") as z:
+        arrays = {k: z[k] for k in z.files}
+    arrays["resolution"] = np.array([640, 480])
+    np.savez(clip / "truth.npz", **arrays)
+    _fails(["track", str(clip), "--model", str(model_path), "--out", str(tmp_path / "r")], capsys, "640x480")
+    assert not (tmp_path / "r").exists()
+
+
+def test_existing_output_is_kept_without_overwrite(footage_dir, model_path, tmp_path, capsys):
+    out = tmp_path / "r"
+    out.mkdir()
+    (out / "keep.txt").write_text("mine")
+    _fails(["track", str(footage_dir), "--model", str(model_path), "--out", str(out)], capsys, "--overwrite")
+    assert (out / "keep.txt").read_text() == "mine"

@@ -1,0 +1,87 @@
+"""The particle filter on the first 30 frames of the shipped footage (subject 02, not in the model).
+
+Bounds were measured on this clip with seeds 0-2 at N = 500 (max per-frame
+MPJPE 120-193 mm, pelvis depth error <= 0.21 m, phase error 0.04 cycles, phase
+advance error 0.01 cycles/frame) and set with a margin; the benchmark (benchmarks/bench_track.py) measures the
+tracker on other footage.
+"""
+
+import numpy as np
+import pytest
+
+from cyclic_motion.core import metrics
+from cyclic_motion.core.errors import TrackingError
+from cyclic_motion.tracking.filter import ParticleFilter, Progress, TrackerOptions, systematic_resample
+from cyclic_motion.tracking.floor import model_floor
+
+N = 500
+
+
+def _run(problem, **kw):
+    pf = ParticleFilter(problem, TrackerOptions(particles=N, **kw))
+    progress = list(pf.run())
+    assert all(isinstance(p, Progress) for p in progress) and len(progress) == len(problem.frames)
+    return pf.result
+
+
+@pytest.fixture(scope="module")
+def tracked(problem):
+    return _run(problem, seed=0)
+
+
+def _depth(truth, joints):
+    return (joints[:, 0] @ truth["R"].T + truth["t"])[:, 2]
+
+
+def test_systematic_resampling_is_proportional_and_seeded():
+    w = np.array([0.5, 0.25, 0.125, 0.125])
+    idx = systematic_resample(np.repeat(w, 250) / 250, np.random.default_rng(3))
+    counts = np.bincount(idx // 250, minlength=4)
+    np.testing.assert_array_equal(counts, [500, 250, 125, 125])
+    a = systematic_resample(w, np.random.default_rng(1))
+    b = systematic_resample(w, np.random.default_rng(1))
+    np.testing.assert_array_equal(a, b)
+
+
+def test_filter_stays_locked_and_depth_bounded(tracked, truth):
+    F = len(tracked["joints"])
+    err = metrics.per_frame_error(tracked["joints"], truth["joints"][:F])
+    assert err.max() < 300.0, err.round()
+    depth = np.abs(_depth(truth, tracked["joints"]) - _depth(truth, truth["joints"][:F]))
+    assert depth.max() < 0.3, depth.round(3)
+    assert tracked["spread"].shape == (F,) and np.all(tracked["spread"] > 0)
+    assert np.all((tracked["ess"] > 0) & (tracked["ess"] <= 1))
+
+
+def test_posterior_phase_follows_the_true_phase_advance(tracked, model, truth):
+    _, true_phase = model_floor(model, truth)
+    F = len(tracked["phase"])
+    assert metrics.phase_error(tracked["phase"], true_phase[:F]) < 0.08
+    # The advance per frame (cycles) matches the walker's.
+    adv = np.mod(np.diff(tracked["phase"]) - np.diff(true_phase[:F]) + 0.5, 1.0) - 0.5
+    assert np.abs(adv).mean() < 0.02
+
+
+def test_same_seed_same_result_other_seed_differs(problem, tracked):
+    again = _run(problem, seed=0)
+    for k in ("joints", "angles", "phase", "spread"):
+        np.testing.assert_array_equal(again[k], tracked[k])
+    other = _run(problem, seed=1)
+    assert not np.array_equal(other["joints"], tracked["joints"])
+
+
+def test_baselines_run_and_no_model_is_worse(problem, truth, tracked):
+    F = len(tracked["joints"])
+    prior = _run(problem, seed=0, baseline="prior-only")
+    assert np.isnan(prior["sigma0"])             # no image term was set up
+    free = _run(problem, seed=0, baseline="no-model")
+    assert free["angles"].shape[1] == len(free["channels"]) < 90
+    e = {k: metrics.mpjpe(r["joints"], truth["joints"][:F]) for k, r in
+         (("tracker", tracked), ("no-model", free))}
+    assert e["tracker"] < e["no-model"], e
+
+
+def test_bad_settings_are_domain_errors(problem):
+    for kw in ({"particles": 0}, {"particles": -5}, {"baseline": "nope"}, {"temper": 0.0}):
+        with pytest.raises(TrackingError):
+            ParticleFilter(problem, TrackerOptions(**{"particles": 10, **kw}))

@@ -1,0 +1,50 @@
+"""Frame source: movie and image sequence, sizes, pyramid, bad input."""
+
+import cv2
+import numpy as np
+import pytest
+
+from cyclic_motion.core.errors import TrackingError
+from cyclic_motion.tracking.frames import read_frames, scale_intrinsics
+
+
+def test_movie_frames_are_grey_float_in_unit_range(footage_dir):
+    frames = read_frames(footage_dir, n_frames=5)
+    assert frames.shape == (5, 240, 320) and frames.dtype == np.float32
+    assert 0.0 <= frames.min() and frames.max() <= 1.0 and frames.std() > 0.05
+
+
+def test_image_sequence_matches_movie(footage_dir, tmp_path):
+    movie, colour = read_frames(footage_dir / "footage.mp4", n_frames=3, colour=True)
+    for k, img in enumerate(colour):
+        cv2.imwrite(str(tmp_path / f"frame_{k + 1:04d}.png"), img)
+    seq = read_frames(tmp_path)
+    assert seq.shape == movie.shape
+    np.testing.assert_allclose(seq, movie, atol=1.0 / 255 + 1e-6)
+
+
+def test_pyramid_halves_and_intrinsics_follow(footage_dir):
+    full = read_frames(footage_dir, n_frames=1)
+    half = read_frames(footage_dir, n_frames=1, pyramid=1)
+    assert half.shape == (1, 120, 160)
+    K = np.array([[400.0, 0, 159.5], [0, 400.0, 119.5], [0, 0, 1]])
+    K2 = scale_intrinsics(K, 1)
+    # The image centre (159.5, 119.5) maps to the reduced image's centre (79.5, 59.5).
+    assert np.allclose(K2[:2, 2], [79.5, 59.5]) and np.isclose(K2[0, 0], 200.0)
+    assert abs(float(full.mean()) - float(half.mean())) < 0.01
+
+
+def test_bad_inputs_name_the_file(tmp_path, footage_dir):
+    with pytest.raises(TrackingError, match="no such"):
+        read_frames(tmp_path / "missing.mp4")
+    empty = tmp_path / "empty.mp4"
+    empty.write_bytes(b"")
+    with pytest.raises(TrackingError, match="empty.mp4"):
+        read_frames(empty)
+    (tmp_path / "d").mkdir()
+    with pytest.raises(TrackingError, match="holds no"):
+        read_frames(tmp_path / "d")
+    with pytest.raises(TrackingError, match="frame 0: frame is 320x240"):
+        read_frames(footage_dir, n_frames=2, expected_size=(640, 480))
+    with pytest.raises(TrackingError, match="positive"):
+        read_frames(footage_dir, n_frames=0)

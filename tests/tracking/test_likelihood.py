@@ -1,0 +1,70 @@
+"""The likelihood of eqs. (4)-(5) at known poses of the shipped footage (side view of subject 02)."""
+
+import numpy as np
+
+from cyclic_motion.tracking.filter import ParticleFilter, TrackerOptions
+from cyclic_motion.tracking.likelihood import ImageLikelihood, bilinear, calibrate_sigma
+
+from .conftest import truth_state
+
+
+def _filter(problem, **kw):
+    return ParticleFilter(problem, TrackerOptions(particles=16, **kw))
+
+
+def test_bilinear_matches_hand_interpolation():
+    img = np.arange(20, dtype=np.float32).reshape(4, 5)
+    u = np.array([[1.25, 3.5]], np.float32)
+    v = np.array([[2.5, 0.75]], np.float32)
+    # I(x, y) = 5 y + x is linear: bilinear interpolation is exact.
+    np.testing.assert_allclose(bilinear(img, u, v), 5 * v + u, atol=1e-4)
+
+
+def test_far_arm_behind_torso_is_occluded_in_side_view(problem, truth):
+    pf = _filter(problem)
+    names = list(pf.body.names)
+    # The camera is on the walker's left (azimuth 90): the right upper arm swings behind the torso.
+    hidden = []
+    for t in range(0, 30, 3):
+        _, _, axes, _ = pf._place(*truth_state(pf, truth, t))
+        hidden.append(pf.likelihood.occluded(axes)[:, 0])
+    hidden = np.array(hidden)
+    frac = hidden.mean(axis=0)
+    assert frac[names.index("right_upper_arm")] >= 0.5
+    for near in ("torso", "head", "left_upper_arm", "left_thigh", "left_shin"):
+        assert frac[names.index(near)] == 0.0, near
+
+
+def test_truth_scores_better_than_shifted_poses(problem, truth):
+    pf = _filter(problem)
+    sigma = pf._calibrate()
+    assert 0.01 <= sigma < 0.3
+    lik = ImageLikelihood(problem.camera.K, pf.likelihood.size, pf.likelihood.radii, pf.likelihood.adjacent, sigma)
+    R = truth["R"]
+    side = R[0]                      # camera x axis in world: sideways in the image
+    up = -R[1]
+    shifts = np.array([np.zeros(3), 0.1 * side, -0.1 * side, 0.1 * up, -0.1 * up])
+    total = np.zeros(len(shifts))
+    for t in range(3, 15):
+        P0, F0, _, _ = pf._place(*truth_state(pf, truth, t - 1, shifts))
+        P1, F1, A1, _ = pf._place(*truth_state(pf, truth, t, shifts))
+        v0, v1 = lik.sample(problem.frames[t - 1], P0, F0), lik.sample(problem.frames[t], P1, F1)
+        ll, _ = lik.log_likelihood(v1[0], v1[1], v0[0], v0[1], A1, pf.template)
+        total += ll
+    assert np.all(total[1:] < total[0] - 5.0), total - total[0]
+
+
+def test_back_facing_points_are_not_visible(problem, truth):
+    pf = _filter(problem)
+    P, facing, _, _ = pf._place(*truth_state(pf, truth, 5))
+    frac = facing.mean(axis=1)[:, 0]
+    # A convex limb shows about half of its surface.
+    assert np.all((frac > 0.25) & (frac < 0.75)), frac
+
+
+def test_calibrate_sigma_is_the_rms_residual():
+    rng = np.random.default_rng(0)
+    a = rng.random((12, 30)).astype(np.float32)
+    b = a + 0.05 * rng.standard_normal((12, 30)).astype(np.float32)
+    vis = np.ones((12, 30), bool)
+    assert abs(calibrate_sigma(b, vis, a, vis) - 0.05) < 0.01
