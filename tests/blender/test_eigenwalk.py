@@ -189,6 +189,47 @@ def test_undo_restores_after_each_operator(learnt, data_counts):
         assert (data_counts(), obj.animation_data.action.name) == before
 
 
+def test_undo_restores_after_retarget_fill_and_model_import(learnt, data_counts, tmp_path):
+    def undoable(run):
+        names = {o.name: (o.animation_data.action.name if o.animation_data and o.animation_data.action else None,
+                          "cyclic_motion_model" in o.keys()) for o in bpy.data.objects}
+        before = (data_counts(), names)
+        bpy.ops.ed.undo_push(message="before")
+        run()
+        bpy.ops.ed.undo_push(message="after")
+        bpy.ops.ed.undo()
+        after = {o.name: (o.animation_data.action.name if o.animation_data and o.animation_data.action else None,
+                          "cyclic_motion_model" in o.keys()) for o in bpy.data.objects}
+        assert (data_counts(), after) == before
+
+    path = tmp_path / "m.npz"
+    bpy.ops.cyclic_motion.export_model(filepath=str(path))
+
+    def retarget():
+        for o in bpy.data.objects:
+            o.select_set(o.name in (WALKS[0], WALKS[1]))
+        bpy.context.view_layer.objects.active = bpy.data.objects[WALKS[1]]
+        assert bpy.ops.cyclic_motion.retarget() == {"FINISHED"}
+
+    def import_model():
+        bpy.context.view_layer.objects.active = bpy.data.objects[WALKS[3]]
+        assert bpy.ops.cyclic_motion.import_model(filepath=str(path)) == {"FINISHED"}
+
+    undoable(retarget)
+    undoable(import_model)
+    # Fill: undo goes back to the state just before the operator (after the key deletion).
+    target = bpy.data.objects[WALKS[2]]
+    bpy.context.view_layer.objects.active = target
+    fc = pose_curves(channelbag_of(target))["LeftLeg"][("rotation_euler", 0)]
+    fc.keyframe_points.remove(fc.keyframe_points[50])
+    before = (data_counts(), target.animation_data.action.name)
+    bpy.ops.ed.undo_push(message="before fill")
+    assert bpy.ops.cyclic_motion.fill_gaps(model_object=WALKS[0]) == {"FINISHED"}
+    bpy.ops.ed.undo_push(message="after fill")
+    bpy.ops.ed.undo()
+    assert (data_counts(), bpy.data.objects[WALKS[2]].animation_data.action.name) == before
+
+
 def test_undo_removes_a_learnt_model(empty_scene, mocap_dir):
     bpy.ops.cyclic_motion.import_mocap(filepath=str(mocap_dir / "07_01.bvh"))
     bpy.ops.cyclic_motion.import_mocap(filepath=str(mocap_dir / "07_02.bvh"))
