@@ -7,80 +7,25 @@ from bpy_extras.io_utils import ExportHelper, ImportHelper
 from ..core.errors import CyclicMotionError
 from ..core.model import CyclicMotionModel
 from .learning import learn_steps
+from .modal_job import ModalJob
 from .model_store import has_model, load_model, store_model
 
 
-class CYCLIC_MOTION_OT_learn_model(bpy.types.Operator):
+class CYCLIC_MOTION_OT_learn_model(ModalJob, bpy.types.Operator):
     """Learn an eigen-walk model from the selected armatures' actions (or the action list) and store it on the active armature"""
 
     bl_idname = "cyclic_motion.learn_model"
     bl_label = "Learn Model"
     bl_options = {"REGISTER", "UNDO"}
-
-    _timer = None
-    _steps = None
+    label = "Learning"
 
     @classmethod
     def poll(cls, context):
         return context.view_layer.objects.active is not None
 
-    def _start(self, context):
+    def job(self, context):
+        # Nothing is stored before the last step, so ESC leaves the scene as it was.
         return learn_steps(context, context.scene.cyclic_motion_learn, context.view_layer.objects.active)
-
-    def execute(self, context):
-        # The whole job at once: background mode and scripts (no event loop for a modal).
-        try:
-            message = ""
-            for fraction, message in self._start(context):
-                print(f"cyclic_motion learn: {100 * fraction:5.1f}% {message}")
-        except CyclicMotionError as exc:
-            self.report({"ERROR"}, str(exc))
-            return {"CANCELLED"}
-        self.report({"INFO"}, message)
-        return {"FINISHED"}
-
-    def invoke(self, context, event):
-        try:
-            self._steps = self._start(context)
-        except CyclicMotionError as exc:
-            self.report({"ERROR"}, str(exc))
-            return {"CANCELLED"}
-        wm = context.window_manager
-        wm.progress_begin(0, 100)
-        self._timer = wm.event_timer_add(0.05, window=context.window)
-        wm.modal_handler_add(self)
-        return {"RUNNING_MODAL"}
-
-    def _finish(self, context):
-        wm = context.window_manager
-        wm.event_timer_remove(self._timer)
-        wm.progress_end()
-
-    def modal(self, context, event):
-        if event.type == "ESC":
-            self._steps.close()  # nothing is stored before the last step
-            self._finish(context)
-            self.report({"WARNING"}, "Learning cancelled; nothing was changed")
-            return {"CANCELLED"}
-        if event.type != "TIMER":
-            return {"PASS_THROUGH"}
-        try:
-            fraction, message = next(self._steps)
-        except StopIteration:
-            self._finish(context)
-            return {"FINISHED"}
-        except CyclicMotionError as exc:
-            self._finish(context)
-            self.report({"ERROR"}, str(exc))
-            return {"CANCELLED"}
-        context.window_manager.progress_update(int(100 * fraction))
-        context.workspace.status_text_set(f"Learning: {message}")
-        if fraction >= 1.0:
-            context.workspace.status_text_set(None)
-            self._finish(context)
-            self.report({"INFO"}, message)
-            return {"FINISHED"}
-        return {"RUNNING_MODAL"}
 
 
 class CYCLIC_MOTION_OT_export_model(bpy.types.Operator, ExportHelper):

@@ -1,11 +1,9 @@
 """The Track operator (Video Sequencer and 3D Viewport panels)."""
 
-import time
-
 import bpy
 from bpy.props import BoolProperty, IntProperty, PointerProperty, StringProperty
 
-from ..core.errors import CyclicMotionError
+from .modal_job import ModalJob
 from .tracking import bake_result, check_settings, track_steps
 
 
@@ -33,77 +31,28 @@ class CyclicMotionTrackSettings(bpy.types.PropertyGroup):
                                description="On cancel, bake the frames done as a '(partial)' action")
 
 
-class CYCLIC_MOTION_OT_track(bpy.types.Operator):
+class CYCLIC_MOTION_OT_track(ModalJob, bpy.types.Operator):
     """Track the walker of a strip with the particle filter; bake the posterior mean as a new action"""
 
     bl_idname = "cyclic_motion.track"
     bl_label = "Track"
     bl_options = {"REGISTER", "UNDO"}
+    label = "Tracking"
 
-    def execute(self, context):
-        state = {}
-        try:
-            message = ""
-            for fraction, message in track_steps(context, context.scene.cyclic_motion_track, state):
-                print(f"cyclic_motion track: {100 * fraction:5.1f}% {message}")
-        except CyclicMotionError as exc:
-            self.report({"ERROR"}, str(exc))
-            return {"CANCELLED"}
-        self.report({"INFO"}, message)
-        return {"FINISHED"}
+    def check(self, context):
+        check_settings(context, context.scene.cyclic_motion_track)
 
-    def invoke(self, context, event):
-        try:
-            check_settings(context, context.scene.cyclic_motion_track)
-        except CyclicMotionError as exc:
-            self.report({"ERROR"}, str(exc))
-            return {"CANCELLED"}
+    def job(self, context):
         self._state = {}
-        self._steps = track_steps(context, context.scene.cyclic_motion_track, self._state)
-        wm = context.window_manager
-        wm.progress_begin(0, 100)
-        self._timer = wm.event_timer_add(0.01, window=context.window)
-        wm.modal_handler_add(self)
-        return {"RUNNING_MODAL"}
+        return track_steps(context, context.scene.cyclic_motion_track, self._state)
 
-    def _end(self, context):
-        context.window_manager.event_timer_remove(self._timer)
-        context.window_manager.progress_end()
-        context.workspace.status_text_set(None)
-
-    def modal(self, context, event):
-        if event.type == "ESC":
-            self._steps.close()
-            self._end(context)
-            pf = self._state.get("filter")
-            result = pf.partial_result() if pf is not None else None
-            if result is not None and context.scene.cyclic_motion_track.keep_partial:
-                action = bake_result(context, self._state, result, partial=True)
-                self.report({"WARNING"}, f"Tracking cancelled: {len(result['spread'])} frames kept as '{action.name}'")
-            else:
-                self.report({"WARNING"}, "Tracking cancelled; nothing was changed")
-            return {"CANCELLED"}
-        if event.type != "TIMER":
-            return {"PASS_THROUGH"}
-        tic = time.perf_counter()
-        try:
-            # A few filter steps per tick keep the UI responsive without slowing the job.
-            while time.perf_counter() - tic < 0.05:
-                fraction, message = next(self._steps)
-                context.window_manager.progress_update(int(100 * fraction))
-                context.workspace.status_text_set(f"Tracking: {message}  (Esc to cancel)")
-                if fraction >= 1.0:
-                    self._end(context)
-                    self.report({"INFO"}, message)
-                    return {"FINISHED"}
-        except StopIteration:
-            self._end(context)
-            return {"FINISHED"}
-        except CyclicMotionError as exc:
-            self._end(context)
-            self.report({"ERROR"}, str(exc))
-            return {"CANCELLED"}
-        return {"RUNNING_MODAL"}
+    def cancelled(self, context):
+        pf = self._state.get("filter")
+        result = pf.partial_result() if pf is not None else None
+        if result is not None and context.scene.cyclic_motion_track.keep_partial:
+            action = bake_result(context, self._state, result, partial=True)
+            return f"cancelled: {len(result['spread'])} frames kept as '{action.name}'"
+        return "cancelled; nothing was changed"
 
 
 class _TrackPanel:

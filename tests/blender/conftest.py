@@ -128,3 +128,21 @@ def _direction_errors(rig, canon_parent, names, skel, sequence, rows, scene_fram
 def direction_errors():
     """``direction_errors(rig, canon_parent, names, skeleton, sequence, rows, scene_frames)`` -> (worst deg, n)."""
     return _direction_errors
+
+
+def _one_bone_armature(name):
+    """An active armature with a single bone named "Bone" (matches no preset, no model)."""
+    arm = bpy.data.armatures.new(name)
+    obj = bpy.data.objects.new(name, arm)
+    bpy.context.collection.objects.link(obj)
+    bpy.context.view_layer.objects.active = obj
+    bpy.ops.object.mode_set(mode="EDIT")
+    arm.edit_bones.new("Bone").tail = (0, 0, 1)
+    bpy.ops.object.mode_set(mode="OBJECT")
+    return obj
+
+
+@pytest.fixture
+def one_bone_armature():
+    """``one_bone_armature(name)`` -> a new active armature with one bone."""
+    return _one_bone_armature

@@ -263,17 +263,10 @@ def test_refusals_change_nothing(empty_scene, mocap_dir, data_counts):
     assert after["actions"] == before["actions"] and after["armatures"] == before["armatures"] + 1
 
 
-def test_model_on_an_armature_whose_bones_do_not_match(learnt, tmp_path, data_counts):
+def test_model_on_an_armature_whose_bones_do_not_match(one_bone_armature, learnt, tmp_path, data_counts):
     path = tmp_path / "m.npz"
     bpy.ops.cyclic_motion.export_model(filepath=str(path))
-    arm = bpy.data.armatures.new("Other")
-    obj = bpy.data.objects.new("Other", arm)
-    bpy.context.collection.objects.link(obj)
-    bpy.context.view_layer.objects.active = obj
-    bpy.ops.object.mode_set(mode="EDIT")
-    eb = arm.edit_bones.new("Bone")
-    eb.tail = (0, 0, 1)
-    bpy.ops.object.mode_set(mode="OBJECT")
+    obj = one_bone_armature("Other")
     before = data_counts()
     with pytest.raises(RuntimeError, match="no bone of 'Other' is in the model"):
         bpy.ops.cyclic_motion.import_model(filepath=str(path))

@@ -192,19 +192,12 @@ def test_bad_files_report_and_leave_nothing(data_counts, empty_scene, mocap_dir,
     assert data_counts() == before
 
 
-def test_missing_file_and_unmatched_armature(data_counts, empty_scene, mocap_dir, tmp_path):
+def test_missing_file_and_unmatched_armature(one_bone_armature, data_counts, empty_scene, mocap_dir, tmp_path):
     before = data_counts()
     with pytest.raises(RuntimeError, match="file not found"):
         bpy.ops.cyclic_motion.import_mocap(filepath=str(tmp_path / "nope.bvh"))
     assert data_counts() == before
-    arm = bpy.data.armatures.new("Props")
-    obj = bpy.data.objects.new("Props", arm)
-    bpy.context.collection.objects.link(obj)
-    bpy.context.view_layer.objects.active = obj
-    bpy.ops.object.mode_set(mode="EDIT")
-    eb = arm.edit_bones.new("Bone")
-    eb.tail = (0, 0, 1)
-    bpy.ops.object.mode_set(mode="OBJECT")
+    obj = one_bone_armature("Props")
     before = data_counts()
     with pytest.raises(RuntimeError, match="no bone of the target matches"):
         bpy.ops.cyclic_motion.import_mocap(filepath=str(mocap_dir / "07_01.bvh"), target="ACTIVE")
