@@ -22,7 +22,6 @@ what it measured) and printed as a Markdown table at the end.
 import argparse
 import json
 import os
-import resource
 import subprocess
 import sys
 import tempfile
@@ -34,15 +33,23 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 
 #: (label, extra track arguments).
+#: The defaults (ground, gait, silhouette, temper 0.1; template off) are the best measured
+#: combination; the ablations are relative to all options on.
+ALL_ON = ["--ground", "--gait", "--silhouette", "--template", "--temper", "0.1"]
 CONFIGS = (
-    ("tracker (all options)", []),
+    ("tracker (defaults)", []),
     ("prior-only baseline", ["--baseline", "prior-only"]),
     ("no-model baseline", ["--baseline", "no-model"]),
-    ("  without ground", ["--no-ground"]),
-    ("  without gait translation", ["--no-gait"]),
-    ("  without silhouette", ["--no-silhouette"]),
-    ("  without frame-0 template", ["--no-template"]),
-    ("paper's likelihood only (no options)", ["--no-ground", "--no-gait", "--no-silhouette", "--no-template"]),
+    ("all options on", ALL_ON),
+    ("  without ground", ALL_ON + ["--no-ground"]),
+    ("  without gait translation", ALL_ON + ["--no-gait"]),
+    ("  without silhouette", ALL_ON + ["--no-silhouette"]),
+    ("  without frame-0 template", ALL_ON + ["--no-template"]),
+    ("  without tempering (temper 1)", ALL_ON + ["--temper", "1"]),
+    ("  defaults without ground", ["--no-ground"]),
+    ("prior-only baseline without ground", ["--baseline", "prior-only", "--no-ground"]),
+    ("paper's likelihood only (no options)", ["--no-ground", "--no-gait", "--no-silhouette", "--no-template",
+                                              "--temper", "1"]),
 )
 METRICS = ("mpjpe_mm", "mpjpe_root_relative_mm", "angle_error_deg", "reprojection_px", "depth_error_mm",
            "tracking_fps")
@@ -107,6 +114,20 @@ def _fmt(values):
     return f"{v.mean():.1f} ± {v.std(ddof=1):.1f}" if v.size > 1 else f"{v.mean():.1f}"
 
 
+def _print(data):
+    for row in data["speed"]:
+        print(f"N = {row['particles']}: {row['seconds_per_frame']:.3f} s/frame ({row['fps']:.1f} frames/s), "
+              f"peak RSS {row['peak_rss_mb']:.0f} MB, {row['limbs']} limbs x {row['points_per_limb']} points")
+    print(f"\n{data['source']}: {data['frames']} frames {data['resolution'][0]}x{data['resolution'][1]}, "
+          f"N = {data['particles']}, {data['seeds']} seeds (mean ± std)\n")
+    print("| run | " + " | ".join(METRICS) + " |")
+    print("|---|" + "---|" * len(METRICS))
+    order = [label for label, _ in CONFIGS] + ["model floor"]
+    for label in sorted(data["accuracy"], key=lambda k: order.index(k) if k in order else len(order)):
+        runs = data["accuracy"][label]["runs"]
+        print(f"| {label.strip()} | " + " | ".join(_fmt([r[k] for r in runs]) for k in METRICS) + " |")
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--footage", required=True)
@@ -117,7 +138,19 @@ def main(argv=None):
     ap.add_argument("--speed-frames", type=int, default=10)
     ap.add_argument("--configs", default="", help="comma-separated indices into CONFIGS (default all)")
     ap.add_argument("--json", help="write (and update) the results here")
+    ap.add_argument("--table", nargs="+", metavar="JSON",
+                    help="only print the tables of saved results (later files' rows win)")
     args = ap.parse_args(argv)
+    if args.table:
+        merged = {"speed": [], "accuracy": {}}
+        for path in args.table:
+            with open(path) as fh:
+                part = json.load(fh)
+            merged.update({k: v for k, v in part.items() if k not in ("speed", "accuracy")})
+            merged["speed"] = part["speed"] or merged["speed"]
+            merged["accuracy"].update(part["accuracy"])
+        _print(merged)
+        return 0
     from cyclic_motion.core.truth import read_truth
 
     truth = read_truth(args.footage)
@@ -154,12 +187,7 @@ def main(argv=None):
             _save(args.json, data)
     data["accuracy"]["model floor"] = {"args": [], "runs": [model_floor_row(args.footage, args.model)]}
     _save(args.json, data)
-    print(f"\n{data['source']}: {data['frames']} frames {data['resolution'][0]}x{data['resolution'][1]}, "
-          f"N = {args.particles}, {args.seeds} seeds (mean ± std)\n")
-    print("| run | " + " | ".join(METRICS) + " |")
-    print("|---|" + "---|" * len(METRICS))
-    for label, entry in data["accuracy"].items():
-        print(f"| {label.strip()} | " + " | ".join(_fmt([r[k] for r in entry["runs"]]) for k in METRICS) + " |")
+    _print(data)
     return 0
 
 

@@ -38,11 +38,12 @@ def add_parser(subparsers):
     p.add_argument("--points", type=int, default=30, metavar="S", help="surface points per limb (default 30)")
     p.add_argument("--pyramid", type=int, default=0, metavar="L", help="track on images reduced L times")
     p.add_argument("--blur", type=float, default=1.0, metavar="PX", help="Gaussian smoothing (default 1 px)")
-    p.add_argument("--temper", type=float, default=1.0, metavar="B", help="likelihood exponent (default 1)")
+    p.add_argument("--temper", type=float, default=0.1, metavar="B",
+                   help="exponent of the image terms (default 0.1; 1 = the paper's likelihood)")
     for name, default, what in (("ground", True, "feet on the known floor"),
                                 ("gait", True, "root moves along its heading by speed x stride"),
                                 ("silhouette", True, "two-sided silhouette from a median background"),
-                                ("template", True, "compare limbs with their frame-0 appearance too")):
+                                ("template", False, "compare limbs with their frame-0 appearance too")):
         g = p.add_mutually_exclusive_group()
         g.add_argument(f"--{name}", dest=name, action="store_true", help=f"{what} (default {'on' if default else 'off'})")
         g.add_argument(f"--no-{name}", dest=name, action="store_false")

@@ -8,8 +8,8 @@ end fills :attr:`ParticleFilter.result`.
 Per frame t >= 1: every particle takes one step of the prior
 (:mod:`.state`), is posed (:mod:`.pose_batch`), its limbs' surface samples
 are read in I_t, and its log-weight gains ``temper * log p(I_t | phi_t)``
-(:mod:`.likelihood`) plus the optional ground and silhouette terms
-(:mod:`.scene_terms`). The estimate is the weighted posterior mean (circular
+(:mod:`.likelihood`) and the optional silhouette term, plus the optional
+ground term (:mod:`.scene_terms`). The estimate is the weighted posterior mean (circular
 for the phase); with the weights' effective sample size below
 ``resample_threshold * N`` the particles are resampled systematically and the
 weights reset. Frame 0 is the initial cloud, unweighted.
@@ -22,6 +22,7 @@ import numpy as np
 
 from ..core.body import BodyModel
 from ..core.errors import TrackingError
+from ..core.joints import evaluation_joints
 from ..core.rotations import matrix_to_euler
 from .likelihood import ImageLikelihood, adjacency, calibrate_sigma
 from .pose_batch import BodyPoser, ModelAngles, place_facing, place_points, tracked_channels
@@ -54,7 +55,10 @@ class TrackerOptions:
         Also compare each limb with its appearance in frame 0 at the initial
         pose (:meth:`ImageLikelihood.log_likelihood`).
     temper : float
-        Exponent of the likelihood (1: the paper's; < 1 flattens it against weight collapse).
+        Exponent of the image terms (eq. 5 and the silhouette; 1: the paper's).
+        The default 0.1 flattens them against weight collapse: the effective
+        sample size after an update is otherwise ~0.1-3 % of N, and the few
+        survivors carry the estimate wherever the (biased) image terms pull.
     baseline : {None, "prior-only", "no-model"}
         prior-only: no image term; no-model: random walk on the joint angles.
     sigma_slope : float
@@ -76,8 +80,8 @@ class TrackerOptions:
     ground: bool = True
     gait: bool = True
     silhouette: bool = True
-    template: bool = True
-    temper: float = 1.0
+    template: bool = False
+    temper: float = 0.1
     baseline: str = None
     sigma_slope: float = 1.0
     ground_sigma: float = 0.02
@@ -192,9 +196,7 @@ class ParticleFilter:
         if (w, h) != tuple(cam.resolution):
             raise TrackingError(f"{problem.source}: frames are {w}x{h}, the camera's resolution is "
                                 f"{cam.resolution[0]}x{cam.resolution[1]}")
-        joints = set(self.body.joints.tolist())
-        self.poser = BodyPoser(self.body, (), cam, problem.rotation_order)  # for the evaluation joints
-        joints |= set(self.poser.eval_joints.joints.tolist())
+        joints = set(self.body.joints.tolist()) | set(evaluation_joints(skel).joints.tolist())
         self.channels = tracked_channels(skel, model.channels_, joints)
         self.poser = BodyPoser(self.body, self.channels, cam, problem.rotation_order)
         self.model_angles = ModelAngles(model, self.channels)
@@ -289,7 +291,6 @@ class ParticleFilter:
             self.likelihood = ImageLikelihood(prob.camera.K, self.likelihood.size, self.likelihood.radii,
                                               self.likelihood.adjacent, self.sigma0, opt.sigma_slope)
         N, F = opt.particles, len(prob.frames)
-        L = len(self.body.limbs)
         out = {k: [] for k in ("angles", "root", "rotation", "joints", "phase", "speed", "spread", "ess",
                                "occluded", "limb_axes")}
         particles = self.dynamics.init(prob.start, N, rng)
@@ -300,9 +301,9 @@ class ParticleFilter:
             tic = time.perf_counter()
             if t > 0:
                 particles = self.dynamics.propagate(particles, rng)
-            ll, now, occluded, J = self._weigh(t, particles, prev, use_image)
+            ll, lg, now, occluded, J = self._weigh(t, particles, prev, use_image)
             if t > 0:
-                logw = logw + opt.temper * ll
+                logw = logw + opt.temper * ll + lg
             w = np.exp(logw - logw.max())
             w /= w.sum()
             ess = 1.0 / (w @ w) / N
@@ -333,6 +334,9 @@ class ParticleFilter:
         Returns
         -------
         ll : ndarray, shape (N,)
+            Image terms (eq. 5 and the silhouette), to be tempered.
+        lg : ndarray, shape (N,)
+            The ground term (geometry, not tempered).
         now : tuple of ndarray, shape (L, S, N), or None
             Samples of I_t and their visibility (None without the image term).
         occluded : ndarray of bool, shape (L, N)
@@ -341,7 +345,7 @@ class ParticleFilter:
         """
         opt, prob = self.options, self.problem
         N, L, S = opt.particles, len(self.body.limbs), self.body.n_points
-        ll = np.zeros(N)
+        ll, lg = np.zeros(N), np.zeros(N)
         occluded = np.zeros((L, N), dtype=bool)
         joints = np.empty((15, 3, N), dtype=np.float32)
         now = (np.empty((L, S, N), np.float32), np.empty((L, S, N), bool)) if use_image else None
@@ -361,10 +365,10 @@ class ParticleFilter:
                     self.template if opt.template else None)
                 ll[sl] += li
             if self.ground is not None:
-                ll[sl] += self.ground(P[self.feet])
+                lg[sl] += self.ground(P[self.feet])
             if self.silhouette is not None:
                 ll[sl] += self.silhouette(t, P, axes, self.likelihood.radii)
-        return ll, now, occluded, joints
+        return ll, lg, now, occluded, joints
 
     # ---------------------------------------------------------------- estimates
     def _store(self, out, est, spread, ess, occ):

@@ -193,7 +193,7 @@ def leg_length(skeleton):
     return total
 
 
-def place_points(pose, slots, local, R=None, t=None, n_translated=None):
+def place_points(pose, slots, local, R=None, t=None):
     """Points fixed in bones, N-last layout, optionally in camera coordinates.
 
     :meth:`PoseBatch.place` returns (N, L, S, 3) through many tiny matrix
@@ -212,10 +212,6 @@ def place_points(pose, slots, local, R=None, t=None, n_translated=None):
         World-to-camera rotation (with ``t``); world coordinates if omitted.
     t : ndarray, shape (3,), optional
         World-to-camera translation; None with ``R`` for directions (normals).
-    n_translated : int, optional
-        Only the first ``n_translated`` of the S rows are points (moved by the
-        bone's origin); the rest are directions (normals) placed in the same
-        product. All are points by default.
 
     Returns
     -------
@@ -234,7 +230,7 @@ def place_points(pose, slots, local, R=None, t=None, n_translated=None):
         out[i] = (loc[i] @ A.transpose(1, 0, 2).reshape(3, 3 * N)).reshape(S, 3, N)
         if t is not None or R is None:
             o = pose.origin[k] if R is None else Rc @ pose.origin[k] + np.asarray(t, dtype=dt)[:, None]
-            out[i, :n_translated] += o[None]
+            out[i] += o[None]
     return out
 
 

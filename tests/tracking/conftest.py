@@ -39,10 +39,6 @@ def truth(footage_dir):
     return read_truth(footage_dir)
 
 
-def rng(seed=0):
-    return np.random.default_rng(seed)
-
-
 def truth_state(pf, truth, t, shift=None):
     """Tracked angles, root (file axes) and root rotation of truth frame ``t``, shifted in world by ``shift`` (n, 3)."""
     from cyclic_motion.core.rotations import euler_to_matrix

@@ -1,8 +1,9 @@
 """The particle filter on the first 30 frames of the shipped footage (subject 02, not in the model).
 
-Bounds were measured on this clip with seeds 0-2 at N = 500 (max per-frame
-MPJPE 120-193 mm, pelvis depth error <= 0.21 m, phase error 0.04 cycles, phase
-advance error 0.01 cycles/frame) and set with a margin; the benchmark (benchmarks/bench_track.py) measures the
+Bounds were measured on this clip with seeds 0-2 at N = 500 and the default
+options (max per-frame MPJPE 154-168 mm, pelvis depth error <= 0.17 m, phase
+error <= 0.022 cycles, phase advance error <= 0.0045 cycles/frame; with other
+option sets up to 193 mm and 0.21 m) and set with a margin; the benchmark (benchmarks/bench_track.py) measures the
 tracker on other footage.
 """
 
