@@ -42,9 +42,12 @@ test-core: env
 test-blender: env
 	$(PY) -m pytest tests/blender -q $(PYTEST_ARGS)
 
+# Every benchmark that runs on the shipped data (bench_track.py needs footage and a model:
+# see its --help and docs/TRACKING.md).
 bench: env
 	$(PY) benchmarks/bench_import.py
 	$(PY) benchmarks/bench_learn.py
+	$(PY) benchmarks/bench_render.py
 
 clean:
 	rm -rf $(DEMO_OUT) .pytest_cache
