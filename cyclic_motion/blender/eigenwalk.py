@@ -96,6 +96,28 @@ def stop_preview(obj):
         del obj[PREVIOUS]
 
 
+def _rewrite_keys(obj, seq, start):
+    """Overwrite the preview action's key values in bulk; False if its curves do not fit ``seq``."""
+    rig = rig_rest(obj)
+    names = correspondence(seq.skeleton.names, rig.names)
+    curves = {(fc.data_path, fc.array_index): fc for fc in channelbag_of(obj).fcurves}
+    frames = start + np.arange(seq.n_frames, dtype=np.float64)
+    updates = []
+    for bone, prop, values, _ in pose_channels(seq, obj, rig, names, scale_root=False):
+        for i in range(values.shape[1]):
+            fc = curves.get((bone_path(bone, prop), i))
+            if fc is None or len(fc.keyframe_points) != seq.n_frames:
+                return False
+            updates.append((fc, values[:, i]))
+    co = np.empty(2 * seq.n_frames, dtype=np.float32)
+    co[0::2] = frames
+    for fc, v in updates:
+        co[1::2] = v
+        fc.keyframe_points.foreach_set("co", co)
+        fc.update()
+    return True
+
+
 def update_preview(obj, context):
     """Slider callback: (re)write the preview action in place, in bulk."""
     if obj is None or PROP not in obj.keys():
@@ -108,24 +130,7 @@ def update_preview(obj, context):
     preview = bpy.data.actions.get(obj.get(PREVIEW, "")) if obj.get(PREVIEW) else None
     start = context.scene.frame_start
     if preview is not None and obj.animation_data and obj.animation_data.action == preview:
-        rig = rig_rest(obj)
-        names = correspondence(seq.skeleton.names, rig.names)
-        bag = channelbag_of(obj)
-        curves = {(fc.data_path, fc.array_index): fc for fc in bag.fcurves}
-        frames = start + np.arange(seq.n_frames, dtype=np.float64)
-        for bone, prop, values, _ in pose_channels(seq, obj, rig, names, scale_root=False):
-            for i in range(values.shape[1]):
-                fc = curves.get((bone_path(bone, prop), i))
-                if fc is None or len(fc.keyframe_points) != seq.n_frames:
-                    break
-                co = np.empty(2 * seq.n_frames, dtype=np.float32)
-                co[0::2], co[1::2] = frames, values[:, i]
-                fc.keyframe_points.foreach_set("co", co)
-                fc.update()
-            else:
-                continue
-            break
-        else:
+        if _rewrite_keys(obj, seq, start):
             return
         stop_preview(obj)  # the cycle length changed: rebuild
     ad = obj.animation_data

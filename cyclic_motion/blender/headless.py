@@ -21,11 +21,10 @@ def save_blend(path):
         bpy.ops.wm.save_as_mainfile(filepath=tmp, copy=True, compress=True)
         os.replace(tmp, path)
     finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        for extra in (tmp + "1",):  # Blender's backup of the temporary name
-            if os.path.exists(extra):
-                os.unlink(extra)
+        # Blender also leaves a backup of the temporary name (".blend1") beside it.
+        for leftover in (tmp, tmp + "1"):
+            if os.path.exists(leftover):
+                os.unlink(leftover)
 
 
 def import_files(files, out, target_rig=None, trim=True, frame_start=1, fps_mode="KEEP"):

@@ -15,6 +15,7 @@ import numpy as np
 
 from ..core.errors import CyclicMotionError, TrackingError
 from ..core.retarget import BVH_TO_BLENDER
+from ..core.rotations import euler_to_matrix, matrix_to_euler
 from ..core.sequence import MotionSequence
 from ..tracking.filter import ParticleFilter, TrackerOptions
 from ..tracking.inputs import load_problem
@@ -72,8 +73,6 @@ def init_arrays(context, armature, camera_obj, frame):
     C = BVH_TO_BLENDER
     M = np.array(armature.matrix_world)
     Rw = C.T @ M[:3, :3] @ C  # the object's rotation in file axes
-    from ..core.rotations import euler_to_matrix, matrix_to_euler
-
     order = pose.rotation_order
     root = (M[:3, :3] @ (C @ pose.root_position[0]) + M[:3, 3]) @ C
     rot = matrix_to_euler(Rw @ euler_to_matrix(pose.root_rotation[0], order), order)
@@ -85,8 +84,6 @@ def init_arrays(context, armature, camera_obj, frame):
 
 def _world_to_armature(armature, root, rotation, order):
     """Tracker root (file axes, world) back into the armature object's space."""
-    from ..core.rotations import euler_to_matrix, matrix_to_euler
-
     C = BVH_TO_BLENDER
     M = np.array(armature.matrix_world)
     Minv = np.linalg.inv(M)

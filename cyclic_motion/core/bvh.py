@@ -68,6 +68,7 @@ def _floats(tokens, path, line, what):
 def _parse_hierarchy(lines, path):
     """Parse HIERARCHY up to MOTION; return (joints, index of the MOTION line)."""
     joints = []
+    joint_names = set()
     stack = []  # open blocks: a _Joint or "end" (End Site)
     pending = None  # joint or "end" declared, its "{" not yet seen
     seen_root = False
@@ -98,8 +99,9 @@ def _parse_hierarchy(lines, path):
                 name = toks[1]
                 if len(joints) >= _MAX_JOINTS:
                     raise MocapFormatError(f"more than {_MAX_JOINTS} joints", path, ln)
-                if any(j.name == name for j in joints[-64:]) or name in {j.name for j in joints}:
+                if name in joint_names:
                     raise MocapFormatError(f"joint name {name!r} used twice", path, ln)
+                joint_names.add(name)
                 parent = stack[-1] if stack else None
                 joint = _Joint(name, parent, ln)
                 joints.append(joint)
@@ -473,7 +475,6 @@ def format_bvh(sequence, precision=6):
         raise SequenceError(f"{sequence.source or 'sequence'}: has missing values; BVH cannot hold them (fill first or write .npz)")
     unit = sk.unit_scale
     out = ["HIERARCHY"]
-    depth_of = {}
     kids = {j: sk.children(j) for j in range(sk.n_joints)}
 
     def emit(j, depth):
@@ -486,7 +487,6 @@ def format_bvh(sequence, precision=6):
         if j == 0:
             chans = ["Xposition", "Yposition", "Zposition"] + [f"{a}rotation" for a in sequence.rotation_order]
         out.append(f"{ind}\tCHANNELS {len(chans)} {' '.join(chans)}")
-        depth_of[j] = depth
 
     # Iterative depth-first walk (deep hierarchies must not hit the recursion limit).
     stack = [(0, 0, False)]

@@ -19,7 +19,7 @@ import numpy as np
 
 from .errors import RetargetError
 from .rotations import rotation_between
-from .skeleton import forward_kinematics, local_rotations
+from .skeleton import Skeleton, forward_kinematics, local_rotations
 
 #: BVH axes (Y up, -Z forward) to Blender's (Z up, Y forward), as Blender's BVH importer converts.
 BVH_TO_BLENDER = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
@@ -315,8 +315,6 @@ def skeleton_from_rig(rig, rotation_modes=None, axes=BVH_TO_BLENDER):
     -------
     Skeleton
     """
-    from .skeleton import Skeleton
-
     B = len(rig.names)
     parents = np.asarray(rig.parents)
     size = np.ones(B, dtype=int)

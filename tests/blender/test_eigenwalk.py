@@ -1,6 +1,7 @@
 """Eigen-walks in Blender: learn from actions, the model in custom properties across save
 and reload, plots read off their pixels, cyclic bake, live preview, retarget, fill, refusals."""
 
+import pathlib
 import subprocess
 import sys
 
@@ -43,7 +44,7 @@ def test_learn_stores_model_that_survives_save_and_reload(learnt, tmp_path):
             f"load_model(bpy.data.objects[{WALKS[0]!r}]).save({str(tmp_path / 'after.npz')!r}); "
             "import os; sys.stdout.flush(); os._exit(0)")
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300,
-                         cwd=str(tmp_path.parent if False else __import__("pathlib").Path(__file__).parents[2]))
+                         cwd=str(pathlib.Path(__file__).parents[2]))
     assert run.returncode == 0, run.stderr
     a, b = np.load(tmp_path / "before.npz"), np.load(tmp_path / "after.npz")
     assert set(a.files) == set(b.files)
@@ -152,7 +153,6 @@ def test_fill_gaps_makes_a_new_action_with_generated_keys(learnt, mocap_dir):
             fc.keyframe_points.remove(fc.keyframe_points[k])
     gappy, _ = action_to_sequence(target, 120.0)
     assert np.isnan(gappy.angles).sum() == 35 * 3
-    bpy.context.scene.cyclic_motion_learn  # the model lives on another armature
     assert bpy.ops.cyclic_motion.fill_gaps(model_object=learnt.name) == {"FINISHED"}
     filled_action = target.animation_data.action
     assert filled_action != original and original.name in bpy.data.actions
