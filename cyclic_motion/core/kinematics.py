@@ -26,15 +26,14 @@ from .sequence import split_channel
 _AXIS = {"X": 0, "Y": 1, "Z": 2}
 
 
-def _turn(M, axis, angle):
-    """``M @ R_axis(angle)`` in place, for M of shape (3, 3, N) and angles (N,).
+def _turn(M, axis, c, s):
+    """``M @ R_axis(angle)`` in place, for M of shape (3, 3, N) and cos, sin of the angles (N,).
 
     Right-multiplying by an axis rotation only mixes two columns of M; doing
     that on N-vectors is several times faster than a general 3x3 product.
     """
     i = _AXIS[axis]
     j, k = (i + 1) % 3, (i + 2) % 3
-    c, s = np.cos(angle), np.sin(angle)
     mj, mk = M[:, j].copy(), M[:, k]
     M[:, j] = mj * c + mk * s
     M[:, k] = mk * c - mj * s
@@ -203,7 +202,7 @@ class Kinematics:
             cols.setdefault(bone, []).append((i, axis))
         self._joint_cols = [cols.get(skeleton.names[j], []) if j else [] for j in self.joints]
 
-    def __call__(self, angles, root_position=None, root_rotation=None):
+    def __call__(self, angles, root_position=None, root_rotation=None, root_matrix=None):
         """Pose N angle vectors.
 
         Parameters
@@ -214,6 +213,8 @@ class Kinematics:
             File axes, metres; the root's rest offset if omitted.
         root_rotation : ndarray, shape (N, 3), optional
             Radians in :attr:`rotation_order`; identity if omitted.
+        root_matrix : ndarray, shape (N, 3, 3), optional
+            The root rotation as matrices (file axes) instead of ``root_rotation``.
 
         Returns
         -------
@@ -222,23 +223,31 @@ class Kinematics:
         angles = np.asarray(angles)
         if angles.ndim != 2 or angles.shape[1] != len(self.channels):
             raise SequenceError(f"angles must be (N, {len(self.channels)}), got shape {angles.shape}")
+        if root_rotation is not None and root_matrix is not None:
+            raise SequenceError("give the root rotation as Euler angles or as matrices, not both")
         N, dt = angles.shape[0], self.dtype
         A = angles.T.astype(dt)
+        # All cosines and sines in two calls: the per-channel turns below are
+        # short N-vector operations whose cost is mostly numpy's call overhead.
+        cos, sin = np.cos(A), np.sin(A)
         K = len(self.joints)
         lin = np.empty((K, 3, 3, N), dtype=dt)
         org = np.empty((K, 3, N), dtype=dt)
-        lin[0] = self.axes.astype(dt)[:, :, None]
+        if root_matrix is not None:
+            lin[0] = np.einsum("ij,njk->ikn", self.axes, np.asarray(root_matrix, dtype=np.float64))
+        else:
+            lin[0] = self.axes.astype(dt)[:, :, None]
         if root_rotation is not None:
             rr = np.asarray(root_rotation).T.astype(dt)
             for k, axis in enumerate(self.rotation_order):
-                _turn(lin[0], axis, rr[k])
+                _turn(lin[0], axis, np.cos(rr[k]), np.sin(rr[k]))
         rp = self.skeleton.offsets[0][None] if root_position is None else np.asarray(root_position)
         org[0] = np.broadcast_to((rp @ self.axes.T).T.astype(dt), (3, N))
         for k in range(1, K):
             p = self._parent_slot[k]
             lin[k] = lin[p]
             for i, axis in self._joint_cols[k]:
-                _turn(lin[k], axis, A[i])
+                _turn(lin[k], axis, cos[i], sin[i])
             o = self._offsets[k]
             org[k] = org[p] + lin[p][:, 0] * o[0] + lin[p][:, 1] * o[1] + lin[p][:, 2] * o[2]
         return PoseBatch(self.joints, lin, org, self.axes)
