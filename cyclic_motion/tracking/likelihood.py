@@ -52,12 +52,22 @@ def adjacency(names):
 
 
 def project(K, P):
-    """Pixels of N-last camera points: P (..., 3, N) -> u, v, z each (..., N)."""
+    """Pixels of N-last camera points: P (..., 3, N) -> u, v, z each (..., N).
+
+    ``u = (f_x x) / z + c_x`` is evaluated as ``(f_x x) (1 / z) + c_x`` in the
+    dtype of P, in place (the temporaries of the tracker's per-point arrays
+    are megabytes).
+    """
     x, y, z = P[..., 0, :], P[..., 1, :], P[..., 2, :]
     with np.errstate(divide="ignore", invalid="ignore"):
         iz = 1.0 / z
-    return (np.float32(K[0, 0]) * x * iz + np.float32(K[0, 2]),
-            np.float32(K[1, 1]) * y * iz + np.float32(K[1, 2]), z)
+    out = []
+    for c, f, k in ((x, K[0, 0], K[0, 2]), (y, K[1, 1], K[1, 2])):
+        w = np.multiply(np.float32(f), c)
+        w *= iz
+        w += np.float32(k)
+        out.append(w)
+    return out[0], out[1], z
 
 
 def bilinear(image, u, v):
@@ -124,6 +134,7 @@ class ImageLikelihood:
         width = self.radii.mean(axis=1)
         self.can_hide = ~self.adjacent & (width[None, :] >= 0.5 * width[:, None])
         self.pairs = np.nonzero(self.can_hide)
+        self._hidden_limbs, self._pair_starts = np.unique(self.pairs[0], return_index=True)
         self.sigma0 = float(sigma0)
         self.sigma_slope = float(sigma_slope)
         if p_occluded is None:
@@ -131,7 +142,7 @@ class ImageLikelihood:
         self.log_p_occluded = math.log(p_occluded)
         self.min_points = int(min_points)
 
-    def sample(self, image, points, facing):
+    def sample(self, image, points, facing, projected=None):
         """Read ``image`` at the projected surface points.
 
         Parameters
@@ -142,6 +153,8 @@ class ImageLikelihood:
         facing : ndarray of bool, shape (L, S, N)
             Points whose normal faces the camera
             (:func:`~cyclic_motion.tracking.pose_batch.place_facing`).
+        projected : tuple of ndarray, shape (L, S, N) each, optional
+            ``project(self.K, points)`` if the caller has it already.
 
         Returns
         -------
@@ -149,7 +162,7 @@ class ImageLikelihood:
         visible : ndarray of bool, shape (L, S, N)
             In front of the camera, inside the image and facing it.
         """
-        u, v, z = project(self.K, points)
+        u, v, z = project(self.K, points) if projected is None else projected
         w, h = self.size
         visible = facing & (z > 1e-3) & (u >= 0) & (u <= w - 1) & (v >= 0) & (v <= h - 1)
         return bilinear(image, u, v), visible
@@ -167,18 +180,20 @@ class ImageLikelihood:
         sin = np.abs((d * mid).sum(axis=1)) / np.maximum(np.linalg.norm(d, axis=1) * np.linalg.norm(mid, axis=1), 1e-9)
         return np.sqrt(np.clip(1.0 - sin**2, 0.0, 1.0))
 
-    def occluded(self, axes):
+    def occluded(self, axes, projected=None):
         """Limbs hidden behind other limbs, by depth order of their axes.
 
         Parameters
         ----------
         axes : ndarray, shape (L, 2, 3, N)
+        projected : tuple of ndarray, shape (L, 2, N) each, optional
+            ``project(self.K, axes)`` if the caller has it already.
 
         Returns
         -------
         ndarray of bool, shape (L, N)
         """
-        u, v, z = project(self.K, axes)                       # (L, 2, N)
+        u, v, z = project(self.K, axes) if projected is None else projected   # (L, 2, N)
         fx = np.float32(self.K[0, 0])
         t = np.asarray(OCCLUSION_TESTS, dtype=np.float32)[None, :, None]
         A, B = axes[:, 0][:, None], axes[:, 1][:, None]       # (L, 1, 3, N)
@@ -199,11 +214,11 @@ class ImageLikelihood:
         rk = fx * (r0 + np.clip(s, 0, 1) * (r1 - r0)) / np.maximum(zk, 1e-3)
         covered = (s >= 0) & (s <= 1) & (dist2 < rk * rk) & (zk < qz[j])   # (P, T, N)
         hidden = np.zeros(qu.shape, dtype=bool)                             # (L, T, N)
-        for p in range(len(j)):
-            hidden[j[p]] |= covered[p]
+        # The pairs are sorted by j: one OR-reduction per run of equal j.
+        hidden[self._hidden_limbs] = np.logical_or.reduceat(covered, self._pair_starts, axis=0)
         return 2 * hidden.sum(axis=1) > len(OCCLUSION_TESTS)
 
-    def log_likelihood(self, now, now_visible, prev, prev_visible, axes, template=None):
+    def log_likelihood(self, now, now_visible, prev, prev_visible, axes, template=None, projected_axes=None):
         """Log of eq. (5) per particle.
 
         Parameters
@@ -220,6 +235,8 @@ class ImageLikelihood:
             comparing I_t with it: frame-to-frame differences alone score a
             body resting on the static background as well as one on the walker
             (both change little), the template does not.
+        projected_axes : tuple of ndarray, shape (L, 2, N) each, optional
+            ``project(self.K, axes)`` if the caller has it already.
 
         Returns
         -------
@@ -229,15 +246,17 @@ class ImageLikelihood:
         """
         both = now_visible & prev_visible
         n = both.sum(axis=1)
-        diff = np.where(both, now - prev, 0.0)
+        # Masking by a product, not np.where: the same numbers (the samples are
+        # finite) at a fraction of the cost on these random masks.
+        diff = (now - prev) * both
         mse = np.einsum("lsn,lsn->ln", diff, diff) / np.maximum(n, 1)
         if template is not None:
             tboth = now_visible & template[1]
-            tdiff = np.where(tboth, now - template[0], 0.0)
+            tdiff = (now - template[0]) * tboth
             mse = mse + np.einsum("lsn,lsn->ln", tdiff, tdiff) / np.maximum(tboth.sum(axis=1), 1)
         cos_a = self.cos_alpha(axes)
         sigma = self.sigma0 * (1.0 + self.sigma_slope * (1.0 - cos_a))
-        occluded = self.occluded(axes) | (n < self.min_points)
+        occluded = self.occluded(axes, projected_axes) | (n < self.min_points)
         with np.errstate(divide="ignore"):
             visible_term = np.log(cos_a) - np.log(math.sqrt(2 * math.pi) * sigma) - mse / (2 * sigma**2)
             hidden_term = np.log1p(-cos_a) + self.log_p_occluded

@@ -110,7 +110,7 @@ class SilhouetteTerm:
         m = self._masks[t]
         return None if m is None else m[0] == 0
 
-    def __call__(self, t, points, axes, radii):
+    def __call__(self, t, points, axes, radii, projected=None, projected_axes=None):
         """Log-density per particle, shape (N,).
 
         Parameters
@@ -124,6 +124,10 @@ class SilhouetteTerm:
             projected axes widened by the limbs' radii.
         radii : ndarray, shape (L, 2)
             Lateral radii at the axis ends, metres.
+        projected : tuple of ndarray, shape (L, S, N) each, optional
+            ``project(self.K, points)`` if the caller has it already.
+        projected_axes : tuple of ndarray, shape (L, 2, N) each, optional
+            ``project(self.K, axes)`` likewise.
 
         A frame without foreground contributes 0.
         """
@@ -131,7 +135,10 @@ class SilhouetteTerm:
         if m is None:
             return np.zeros(points.shape[-1], dtype=np.float32)
         dist, ext = m
-        u, v, _ = project(self.K, points[:, ::3])
+        if projected is None:
+            u, v, _ = project(self.K, points[:, ::3])
+        else:
+            u, v = projected[0][:, ::3], projected[1][:, ::3]
         u, v = u.reshape(-1, u.shape[-1]), v.reshape(-1, v.shape[-1])
         # Truncated at 3 sigma: a body part the mask misses (a limb as dark as
         # the box behind it) costs the same for every pose instead of pulling.
@@ -141,7 +148,7 @@ class SilhouetteTerm:
         # Foreground beyond the body's extent on any side; none for a body
         # larger than the mask (holes in the mask are common, spurious blobs
         # were removed with all but the largest component).
-        au, av, az = project(self.K, axes)                                  # (L, 2, N)
+        au, av, az = project(self.K, axes) if projected_axes is None else projected_axes   # (L, 2, N)
         r = np.float32(self.K[0, 0]) * np.asarray(radii, np.float32)[..., None] / np.maximum(az, 1e-3)
         beyond = np.stack([(au - r).min(axis=(0, 1)) - ext[0], ext[1] - (au + r).max(axis=(0, 1)),
                            (av - r).min(axis=(0, 1)) - ext[2], ext[3] - (av + r).max(axis=(0, 1))])
