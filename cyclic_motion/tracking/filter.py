@@ -15,7 +15,10 @@ for the phase); with the weights' effective sample size below
 weights reset. Frame 0 is the initial cloud, unweighted.
 """
 
+import os
 import time
+from concurrent.futures import ThreadPoolExecutor
+from contextlib import nullcontext
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -24,7 +27,7 @@ from ..core.body import BodyModel
 from ..core.errors import TrackingError
 from ..core.joints import evaluation_joints
 from ..core.rotations import matrix_to_euler
-from .likelihood import ImageLikelihood, adjacency, calibrate_sigma
+from .likelihood import ImageLikelihood, adjacency, calibrate_sigma, project
 from .pose_batch import BodyPoser, ModelAngles, place_facing, place_points, tracked_channels
 from .scene_terms import GroundTerm, SilhouetteTerm
 from .state import AngleDynamics, ModelDynamics, NoiseLevels, Particles
@@ -71,6 +74,9 @@ class TrackerOptions:
         Resample when ESS < this fraction of N.
     block : int
         Particles weighed at once (memory and cache; no effect on the result).
+    threads : int
+        Threads weighing blocks in parallel (default: up to 2, the cores
+        there are; no effect on the result). 1 runs everything in the caller's thread.
     noise : NoiseLevels
     """
 
@@ -88,6 +94,7 @@ class TrackerOptions:
     silhouette_px: float = 6.0
     resample_threshold: float = 0.5
     block: int = 1024
+    threads: int = field(default_factory=lambda: min(2, os.cpu_count() or 1))
     noise: NoiseLevels = field(default_factory=NoiseLevels)
 
     def check(self):
@@ -98,6 +105,8 @@ class TrackerOptions:
             raise TrackingError(f"need at least 4 surface points per limb, got {self.n_points}")
         if not isinstance(self.block, (int, np.integer)) or self.block <= 0:
             raise TrackingError(f"block must be a positive integer, got {self.block}")
+        if not isinstance(self.threads, (int, np.integer)) or self.threads <= 0:
+            raise TrackingError(f"threads must be a positive integer, got {self.threads}")
         if self.baseline not in BASELINES:
             raise TrackingError(f"unknown baseline {self.baseline!r}; choose from prior-only, no-model")
         if not (self.temper > 0):
@@ -205,7 +214,11 @@ class ParticleFilter:
             self.dynamics = AngleDynamics(model, self.model_angles, idx, problem.fps, options.noise)
         else:
             self.dynamics = ModelDynamics(model, self.model_angles, skel, options.noise, gait=options.gait)
-        self.slots = None
+        posed = self.poser.kinematics.joints  # the slots of a PoseBatch
+        self.slots = np.array([posed.index(int(j)) for j in self.body.joints])
+        self.eval_slots = np.array([posed.index(int(j)) for j in self.poser.eval_joints.joints])
+        self.axis_local = np.array([[lb.origin, lb.to_bone(np.array([0.0, 0.0, lb.length]))]
+                                    for lb in self.body.limbs])
         self.ground = None
         if options.ground:
             if problem.floor is None or not np.isfinite(problem.floor):
@@ -228,11 +241,6 @@ class ParticleFilter:
     def _place(self, angles, root, rotation):
         """Surface points, their facing flags, limb axes (camera; N-last) and the pose."""
         pose = self.poser.pose(angles, root, rotation)
-        if self.slots is None:
-            self.slots = np.array([pose.slot(int(j)) for j in self.body.joints])
-            self.axis_local = np.array([[lb.origin, lb.to_bone(np.array([0.0, 0.0, lb.length]))]
-                                        for lb in self.body.limbs])
-            self.eval_slots = np.array([pose.slot(int(j)) for j in self.poser.eval_joints.joints])
         R, t = self.poser.R, self.poser.t
         points, facing = place_facing(pose, self.slots, self.body.local_points, self.body.local_normals, R, t)
         axes = place_points(pose, self.slots, self.axis_local, R, t)
@@ -297,39 +305,53 @@ class ParticleFilter:
         logw = np.zeros(N)
         prev = None
         seconds = []
-        for t in range(F):
-            tic = time.perf_counter()
-            if t > 0:
-                particles = self.dynamics.propagate(particles, rng)
-            ll, lg, now, occluded, J = self._weigh(t, particles, prev, use_image)
-            if t > 0:
-                logw = logw + opt.temper * ll + lg
-            w = np.exp(logw - logw.max())
-            w /= w.sum()
-            ess = 1.0 / (w @ w) / N
-            est = self.dynamics.estimate(particles, w)
-            mean_j = J @ w
-            spread = float(np.sqrt(w @ ((J - mean_j[..., None]) ** 2).sum(axis=1).mean(axis=0)))
-            occ = occluded.astype(np.float64) @ w
-            if ess < opt.resample_threshold:
-                idx = systematic_resample(w, rng)
-                particles = particles.take(idx)
-                if now is not None:
-                    now = (now[0][..., idx], now[1][..., idx])
-                logw = np.zeros(N)
-            prev = now
-            if t > 0:
-                seconds.append(time.perf_counter() - tic)
-            self._store(out, est, spread, ess, occ)
-            yield Progress(t, F, float(ess), seconds[-1] if seconds else 0.0)
+        # Shut down with the generator, also when a caller stops iterating early.
+        with ThreadPoolExecutor(opt.threads) if opt.threads > 1 else nullcontext() as pool:
+            for t in range(F):
+                tic = time.perf_counter()
+                if t > 0:
+                    particles = self.dynamics.propagate(particles, rng)
+                ll, lg, now, occluded, J = self._weigh(t, particles, prev, use_image, pool)
+                if t > 0:
+                    logw = logw + opt.temper * ll + lg
+                w = np.exp(logw - logw.max())
+                w /= w.sum()
+                ess = 1.0 / (w @ w) / N
+                est = self.dynamics.estimate(particles, w)
+                mean_j = J @ w
+                spread = float(np.sqrt(w @ ((J - mean_j[..., None]) ** 2).sum(axis=1).mean(axis=0)))
+                occ = occluded.astype(np.float64) @ w
+                if ess < opt.resample_threshold:
+                    idx = systematic_resample(w, rng)
+                    particles = particles.take(idx)
+                    if now is not None:
+                        now = (now[0][..., idx], now[1][..., idx])
+                    logw = np.zeros(N)
+                prev = now
+                if t > 0:
+                    seconds.append(time.perf_counter() - tic)
+                self._store(out, est, spread, ess, occ)
+                yield Progress(t, F, float(ess), seconds[-1] if seconds else 0.0)
         self.result = self._finish(out, seconds)
 
-    def _weigh(self, t, particles, prev, use_image):
+    def _weigh(self, t, particles, prev, use_image, pool=None):
         """Log-likelihood of every particle at frame ``t``, in blocks of ``options.block`` particles.
 
         Blocks keep the per-point arrays (L x S x block) in cache: the work
         per particle is the same, and it runs several times faster than on
-        all N at once.
+        all N at once. With a ``pool`` the blocks run on its threads (numpy
+        and OpenCV release the GIL in their loops); each block writes only its
+        own slices of the outputs, so the result does not depend on the order.
+
+        Parameters
+        ----------
+        t : int
+        particles : Particles
+        prev : tuple of ndarray, shape (L, S, N), or None
+            Samples of I_{t-1} at the particles' previous poses and their visibility.
+        use_image : bool
+        pool : concurrent.futures.Executor, optional
+            Runs the blocks; serially in this thread if omitted.
 
         Returns
         -------
@@ -343,32 +365,45 @@ class ParticleFilter:
         joints : ndarray, shape (15, 3, N)
             World evaluation joints of every particle.
         """
-        opt, prob = self.options, self.problem
+        opt = self.options
         N, L, S = opt.particles, len(self.body.limbs), self.body.n_points
-        ll, lg = np.zeros(N), np.zeros(N)
-        occluded = np.zeros((L, N), dtype=bool)
-        joints = np.empty((15, 3, N), dtype=np.float32)
-        now = (np.empty((L, S, N), np.float32), np.empty((L, S, N), bool)) if use_image else None
-        for a in range(0, N, opt.block):
-            sl = slice(a, min(a + opt.block, N))
-            part = particles.take(sl)
-            P, facing, axes, pose = self._place(self.dynamics.angles(part), part.root, part.rotation)
-            joints[..., sl] = self._joints(pose)
-            if use_image:
-                values, visible = self.likelihood.sample(prob.frames[t], P, facing)
-                now[0][..., sl], now[1][..., sl] = values, visible
-            if t == 0:
-                continue
-            if use_image:
-                li, occluded[:, sl] = self.likelihood.log_likelihood(
-                    values, visible, prev[0][..., sl], prev[1][..., sl], axes,
-                    self.template if opt.template else None)
-                ll[sl] += li
-            if self.ground is not None:
-                lg[sl] += self.ground(P[self.feet])
-            if self.silhouette is not None:
-                ll[sl] += self.silhouette(t, P, axes, self.likelihood.radii)
-        return ll, lg, now, occluded, joints
+        out = {"ll": np.zeros(N), "lg": np.zeros(N), "occluded": np.zeros((L, N), dtype=bool),
+               "joints": np.empty((15, 3, N), dtype=np.float32),
+               "now": (np.empty((L, S, N), np.float32), np.empty((L, S, N), bool)) if use_image else None}
+        blocks = [slice(a, min(a + opt.block, N)) for a in range(0, N, opt.block)]
+        args = (t, particles, prev, use_image, out)
+        if pool is None:
+            for sl in blocks:
+                self._weigh_block(sl, *args)
+        else:
+            for f in [pool.submit(self._weigh_block, sl, *args) for sl in blocks]:
+                f.result()  # re-raises a block's exception here
+        return out["ll"], out["lg"], out["now"], out["occluded"], out["joints"]
+
+    def _weigh_block(self, sl, t, particles, prev, use_image, out):
+        """:meth:`_weigh` for the particles ``sl``, written into the arrays of ``out`` at ``sl``."""
+        opt, prob = self.options, self.problem
+        part = particles.take(sl)
+        P, facing, axes, pose = self._place(self.dynamics.angles(part), part.root, part.rotation)
+        out["joints"][..., sl] = self._joints(pose)
+        # Projected once for the likelihood and the silhouette (both use the camera's K).
+        uvz = project(prob.camera.K, P) if use_image or self.silhouette is not None else None
+        axes_uvz = project(prob.camera.K, axes)
+        if use_image:
+            values, visible = self.likelihood.sample(prob.frames[t], P, facing, uvz)
+            out["now"][0][..., sl], out["now"][1][..., sl] = values, visible
+        if t == 0:
+            return
+        ll = out["ll"]
+        if use_image:
+            li, out["occluded"][:, sl] = self.likelihood.log_likelihood(
+                values, visible, prev[0][..., sl], prev[1][..., sl], axes,
+                self.template if opt.template else None, axes_uvz)
+            ll[sl] += li
+        if self.ground is not None:
+            out["lg"][sl] += self.ground(P[self.feet])
+        if self.silhouette is not None:
+            ll[sl] += self.silhouette(t, P, axes, self.likelihood.radii, uvz, axes_uvz)
 
     # ---------------------------------------------------------------- estimates
     def _store(self, out, est, spread, ess, occ):
