@@ -32,6 +32,8 @@ def add_parser(subparsers):
     p.add_argument("--init", metavar="FILE", help="initial pose and camera (needed without truth.npz)")
     p.add_argument("--particles", type=int, default=10000, metavar="N", help="default 10000")
     p.add_argument("--seed", type=int, default=0, metavar="K")
+    p.add_argument("--threads", type=int, metavar="T",
+                   help="threads weighing the particles (default: up to 2; no effect on the result)")
     p.add_argument("--frames", type=int, metavar="N", help="track only the first N frames")
     p.add_argument("--baseline", choices=("prior-only", "no-model"),
                    help="prior-only: no image term; no-model: random walk on the joint angles")
@@ -89,7 +91,8 @@ def run_track(args):
         raise TrackingError(f"--pyramid must be >= 0, got {args.pyramid}")
     options = TrackerOptions(particles=args.particles, seed=args.seed, n_points=args.points, ground=args.ground,
                              gait=args.gait, silhouette=args.silhouette, template=args.template,
-                             temper=args.temper, baseline=args.baseline)
+                             temper=args.temper, baseline=args.baseline,
+                             **({} if args.threads is None else {"threads": args.threads}))
     options.check()
     model = CyclicMotionModel.load(args.model)
     problem = load_problem(args.footage, model, init=args.init, n_frames=args.frames, pyramid=args.pyramid,

@@ -71,6 +71,14 @@ def test_same_seed_same_result_other_seed_differs(problem, tracked):
     assert not np.array_equal(other["joints"], tracked["joints"])
 
 
+def test_threads_and_blocks_do_not_change_the_result(problem, tracked):
+    # Blocks of 128 particles on 1 and 3 threads (the fixture: 500 in one block, default threads).
+    for threads in (1, 3):
+        other = _run(problem, seed=0, block=128, threads=threads)
+        for k in ("joints", "angles", "phase", "spread", "ess", "occluded"):
+            np.testing.assert_array_equal(other[k], tracked[k], err_msg=f"{k}, {threads} threads")
+
+
 def test_baselines_run_and_no_model_is_worse(problem, truth, tracked):
     F = len(tracked["joints"])
     prior = _run(problem, seed=0, baseline="prior-only")
@@ -83,6 +91,6 @@ def test_baselines_run_and_no_model_is_worse(problem, truth, tracked):
 
 
 def test_bad_settings_are_domain_errors(problem):
-    for kw in ({"particles": 0}, {"particles": -5}, {"baseline": "nope"}, {"temper": 0.0}):
+    for kw in ({"particles": 0}, {"particles": -5}, {"baseline": "nope"}, {"temper": 0.0}, {"threads": 0}):
         with pytest.raises(TrackingError):
             ParticleFilter(problem, TrackerOptions(**{"particles": 10, **kw}))
