@@ -18,7 +18,6 @@ from ..core import fourier
 from ..core.errors import TrackingError
 from ..core.joints import evaluation_joints
 from ..core.kinematics import Kinematics
-from ..core.rotations import matrix_to_euler
 from ..core.sequence import split_channel
 
 
@@ -142,8 +141,8 @@ class BodyPoser:
         -------
         PoseBatch
         """
-        euler = matrix_to_euler(root_matrix, self.rotation_order)
-        return self.kinematics(angles, root_position, euler)
+        # Straight from the matrices: no Euler round trip (and no gimbal lock).
+        return self.kinematics(angles, root_position, root_matrix=root_matrix)
 
     def surface(self, pose):
         """Surface points and normals of every limb in camera coordinates.

@@ -11,15 +11,20 @@ Two terms constrain depth with things that are measured, not guessed:
 * :class:`SilhouetteTerm` — a two-sided silhouette from a static-camera
   background model: body points off the foreground are penalised (chamfer
   distance to the foreground, truncated) *and* foreground the body does not
-  reach is penalised (how far the foreground's top, bottom, left and right
-  extents lie beyond the body's). A one-sided term rewards a small, far body; the extents make the
-  image height of the body — which scales as 1 / depth — a measurement.
+  reach is penalised (how far points of the foreground's outline lie outside
+  the body's projected limbs). A one-sided term rewards a small, far body; the
+  second side makes the image size of the body — which scales as 1 / depth —
+  a measurement.
 """
 
 import cv2
 import numpy as np
 
 from .likelihood import bilinear, project
+
+#: Foreground components kept beside the largest: at least this many pixels and this fraction of it.
+MIN_COMPONENT_PX = 20
+MIN_COMPONENT_FRACTION = 0.02
 
 
 class GroundTerm:
@@ -60,7 +65,29 @@ class SilhouetteTerm:
     in most frames; an offline tracker reads the clip first anyway). The
     foreground is ``|I - B| > threshold`` (threshold: 4 robust standard
     deviations of ``|I - B|`` over the clip, at least 0.04), opened and closed,
-    restricted to its largest connected component.
+    restricted to its large connected components (the head often separates
+    from the torso at the neck; specks of noise do not survive).
+
+    The term stands for the per-pixel silhouette likelihood (the area of the
+    symmetric difference between the body's projection and the foreground) in
+    soft form, estimated from samples on both sides:
+
+    * body on background: every ``stride``-th surface point's distance to the
+      foreground (distance transform of the mask), truncated at 3 sigma_px;
+    * foreground off the body: ``n_fg`` points spread evenly along the
+      foreground's outline, each's image distance to the nearest limb (its
+      projected axis segment less its projected radius), truncated likewise.
+      Where the body leaves foreground uncovered, part of the outline lies
+      outside it.
+
+    Each side's mean cost ``d^2 / (2 sigma_px^2)`` is scaled by the number of
+    roughly independent pixel measurements it stands for: the foreground's
+    area in sigma_px x sigma_px patches for the body side, its outline's
+    length in sigma_px for the outline side. Both scales are set by the
+    frame, not by the particle: scaling the body side by the body's own
+    projected area would reward a smaller, farther body, the bias of a
+    one-sided term (DESIGN.md). With both sides the image size of the body,
+    which scales as 1 / depth, is measured.
 
     Parameters
     ----------
@@ -71,14 +98,19 @@ class SilhouetteTerm:
         At the frames' resolution.
     sigma_px : float
         Pixel scale of both sides (default 3 px at 640x480, scaled with the width).
+    n_fg : int
+        Foreground samples per frame.
+    stride : int
+        Every ``stride``-th body surface point is read.
     """
 
-    def __init__(self, frames, K, sigma_px=None):
+    def __init__(self, frames, K, sigma_px=None, n_fg=32, stride=3):
         self.K = np.asarray(K, dtype=np.float64)
         frames = np.asarray(frames)
         self.background = np.median(frames, axis=0).astype(np.float32)
         h, w = frames.shape[1:3]
         self.sigma_px = float(sigma_px) if sigma_px is not None else 3.0 * w / 640.0
+        self.n_fg, self.stride = int(n_fg), int(stride)
         diffs = [self._difference(f) for f in frames]
         mad = float(np.median(np.stack(diffs[:: max(1, len(diffs) // 20)])))
         self.threshold = max(4.0 * 1.4826 * mad, 0.04)
@@ -92,18 +124,24 @@ class SilhouetteTerm:
         return d / 255.0 if np.asarray(frame).dtype == np.uint8 else d
 
     def _mask(self, diff):
+        """(distance to the foreground (H, W), foreground samples (2, n_fg), foreground area) or None."""
         m = (diff > self.threshold).astype(np.uint8)
         k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))
         m = cv2.morphologyEx(cv2.morphologyEx(m, cv2.MORPH_OPEN, k), cv2.MORPH_CLOSE, k)
         n, labels, stats, _ = cv2.connectedComponentsWithStats(m)
         if n <= 1:
             return None
-        big = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
-        fg = labels == big
-        ys, xs = np.nonzero(fg)
-        extents = np.array([xs.min(), xs.max(), ys.min(), ys.max()], dtype=np.float32)
+        area = stats[1:, cv2.CC_STAT_AREA]
+        keep = 1 + np.nonzero(area >= max(MIN_COMPONENT_PX, MIN_COMPONENT_FRACTION * area.max()))[0]
+        fg = np.isin(labels, keep)
         dist = cv2.distanceTransform((~fg).astype(np.uint8), cv2.DIST_L2, 3)
-        return dist, extents
+        # The foreground's outline, sampled evenly along its length: where the body
+        # leaves foreground uncovered, some of the outline lies outside the body.
+        contours, _ = cv2.findContours(fg.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+        outline = np.concatenate([c[:, 0, :] for c in contours]).astype(np.float32)   # (P, 2) x, y
+        pick = np.linspace(0, len(outline), min(self.n_fg, len(outline)), endpoint=False).astype(int)
+        samples = outline[pick].T
+        return dist, samples, float(len(outline)), float(fg.sum())
 
     def mask(self, t):
         """Foreground of frame ``t`` as bool (H, W), or None."""
@@ -118,10 +156,9 @@ class SilhouetteTerm:
         t : int
             Frame.
         points : ndarray, shape (L, S, 3, N)
-            Surface samples, camera coordinates (every third one is read).
+            Surface samples, camera coordinates.
         axes : ndarray, shape (L, 2, 3, N)
-            Limb axes, camera coordinates: the body's extents are those of its
-            projected axes widened by the limbs' radii.
+            Limb axes, camera coordinates.
         radii : ndarray, shape (L, 2)
             Lateral radii at the axis ends, metres.
         projected : tuple of ndarray, shape (L, S, N) each, optional
@@ -134,23 +171,25 @@ class SilhouetteTerm:
         m = self._masks[t]
         if m is None:
             return np.zeros(points.shape[-1], dtype=np.float32)
-        dist, ext = m
+        dist, samples, outline_px, fg_area = m
+        cap = np.float32(3.0 * self.sigma_px)
+        s2 = np.float32(2.0 * self.sigma_px**2)
+        patch = np.float32(self.sigma_px**2)
         if projected is None:
-            u, v, _ = project(self.K, points[:, ::3])
+            u, v, _ = project(self.K, points[:, :: self.stride])
         else:
-            u, v = projected[0][:, ::3], projected[1][:, ::3]
+            u, v = projected[0][:, :: self.stride], projected[1][:, :: self.stride]
         u, v = u.reshape(-1, u.shape[-1]), v.reshape(-1, v.shape[-1])
-        # Truncated at 3 sigma: a body part the mask misses (a limb as dark as
-        # the box behind it) costs the same for every pose instead of pulling.
-        off = np.minimum(bilinear(dist, u, v), 3.0 * self.sigma_px)
-        s2 = 2.0 * self.sigma_px**2
-        inside = -(off**2).mean(axis=0) / s2
-        # Foreground beyond the body's extent on any side; none for a body
-        # larger than the mask (holes in the mask are common, spurious blobs
-        # were removed with all but the largest component).
+        off = np.minimum(bilinear(dist, u, v), cap)
         au, av, az = project(self.K, axes) if projected_axes is None else projected_axes   # (L, 2, N)
         r = np.float32(self.K[0, 0]) * np.asarray(radii, np.float32)[..., None] / np.maximum(az, 1e-3)
-        beyond = np.stack([(au - r).min(axis=(0, 1)) - ext[0], ext[1] - (au + r).max(axis=(0, 1)),
-                           (av - r).min(axis=(0, 1)) - ext[2], ext[3] - (av + r).max(axis=(0, 1))])
-        outside = -(np.maximum(beyond, 0.0) ** 2).sum(axis=0) / s2
-        return inside + outside
+        du, dv = au[:, 1] - au[:, 0], av[:, 1] - av[:, 0]                    # (L, N)
+        length = np.sqrt(du * du + dv * dv)
+        pu = samples[0][:, None, None] - au[None, :, 0]                      # (K, L, N)
+        pv = samples[1][:, None, None] - av[None, :, 0]
+        s = np.clip((pu * du + pv * dv) / np.maximum(length * length, 1e-6), 0.0, 1.0)
+        gap = np.sqrt((pu - s * du) ** 2 + (pv - s * dv) ** 2) - (r[:, 0] + s * (r[:, 1] - r[:, 0]))
+        unc = np.minimum(np.maximum(gap.min(axis=1), 0.0), cap)              # (K, N)
+        body_side = (off * off).mean(axis=0) * np.float32(fg_area / patch)
+        fg_side = (unc * unc).mean(axis=0) * np.float32(outline_px / self.sigma_px)
+        return -(body_side + fg_side) / s2
