@@ -224,7 +224,9 @@ class ParticleFilter:
             if problem.floor is None or not np.isfinite(problem.floor):
                 raise TrackingError(f"{problem.source}: the ground term needs the floor height")
             self.ground = GroundTerm(cam.R, cam.t, problem.floor, options.ground_sigma)
-        if options.silhouette:
+        # The silhouette is an image term: the prior-only baseline must not see it
+        # (it did once, and then "prior-only" was a silhouette tracker).
+        if options.silhouette and options.baseline != "prior-only":
             colour = problem.frames if problem.colour_frames is None else problem.colour_frames
             self.silhouette = SilhouetteTerm(colour, cam.K, options.silhouette_px * w / 640.0)
         else:

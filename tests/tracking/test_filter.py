@@ -90,6 +90,23 @@ def test_baselines_run_and_no_model_is_worse(problem, truth, tracked):
     assert e["tracker"] < e["no-model"], e
 
 
+def test_prior_only_does_not_look_at_the_image(problem):
+    # Same run on blank frames: nothing of the image may reach the prior-only
+    # baseline (an earlier version still applied the silhouette term to it).
+    import dataclasses
+
+    blank = dataclasses.replace(problem, frames=np.zeros_like(problem.frames),
+                                colour_frames=None if problem.colour_frames is None
+                                else np.zeros_like(problem.colour_frames))
+    seen = _run(problem, seed=0, baseline="prior-only")
+    blind = _run(blank, seed=0, baseline="prior-only")
+    for k in ("joints", "phase", "ess"):
+        np.testing.assert_array_equal(seen[k], blind[k], err_msg=k)
+    # Without the ground term nothing weighs the particles at all.
+    flat = _run(problem, seed=0, baseline="prior-only", ground=False)
+    np.testing.assert_allclose(flat["ess"], 1.0)
+
+
 def test_bad_settings_are_domain_errors(problem):
     for kw in ({"particles": 0}, {"particles": -5}, {"baseline": "nope"}, {"temper": 0.0}, {"threads": 0}):
         with pytest.raises(TrackingError):

@@ -3,7 +3,7 @@
 import numpy as np
 
 from cyclic_motion.tracking.filter import ParticleFilter, TrackerOptions
-from cyclic_motion.tracking.likelihood import ImageLikelihood, bilinear, calibrate_sigma
+from cyclic_motion.tracking.likelihood import ImageLikelihood, bilinear, calibrate_sigma, project
 
 from .conftest import truth_state
 
@@ -68,3 +68,34 @@ def test_calibrate_sigma_is_the_rms_residual():
     b = a + 0.05 * rng.standard_normal((12, 30)).astype(np.float32)
     vis = np.ones((12, 30), bool)
     assert abs(calibrate_sigma(b, vis, a, vis) - 0.05) < 0.01
+
+
+def test_silhouette_measures_depth_and_side_shifts(problem, truth):
+    # Both sides of the silhouette: a body 0.2 m nearer (bigger) leaves points on the
+    # background, one 0.2 m farther (smaller) leaves the foreground's outline uncovered.
+    # Measured on frames 0-27: -163 and -198 nats along the ray, -950 for 5 cm sideways.
+    pf = _filter(problem)
+    camera = -truth["R"].T @ truth["t"]
+    total = np.zeros(5)
+    for t in range(0, 30, 3):
+        pelvis = truth["joints"][t, 0]
+        ray = (pelvis - camera) / np.linalg.norm(pelvis - camera)
+        side = truth["R"][0]
+        shifts = np.array([np.zeros(3), 0.2 * ray, -0.2 * ray, 0.05 * side, -0.05 * side])
+        P, _, axes, _ = pf._place(*truth_state(pf, truth, t, shifts))
+        total += pf.silhouette(t, P, axes, pf.likelihood.radii)
+    gain = total[0] - total[1:]
+    assert np.all(gain[:2] > 50.0) and np.all(gain[2:] > 300.0), gain
+
+
+def test_silhouette_keeps_the_head_apart_from_the_body(problem, truth):
+    # The head's sphere often separates from the torso in the mask at the neck; a
+    # largest-component-only mask would leave the true head on "background".
+    pf = _filter(problem)
+    names = list(pf.body.names)
+    head = names.index("head")
+    for t in (0, 15, 29):
+        P, facing, _, _ = pf._place(*truth_state(pf, truth, t))
+        u, v, _ = project(problem.camera.K, P[head])
+        inside = pf.silhouette.mask(t)[np.round(v).astype(int).clip(0, 239), np.round(u).astype(int).clip(0, 319)]
+        assert inside[facing[head]].mean() > 0.8, (t, inside.mean())
