@@ -3,7 +3,7 @@
     python tools/build_extension.py [--platforms linux-x64,windows-x64,macos-arm64] [--out dist]
 
 Downloads (pip, into dist/wheels, reused by later builds) scipy and
-opencv-contrib-python-headless wheels for every platform the manifest claims and
+opencv-contrib-python-headless wheels (and the pure-Python threadpoolctl) for every platform the manifest claims and
 for both Python ABIs of the supported Blender versions (3.11: Blender 4.5/5.0,
 3.13: Blender 5.1+). numpy is not bundled: Blender ships it, and these wheels
 work against Blender 4.5's numpy 1.26 and 5.2's numpy 2.x. The package is staged
@@ -25,6 +25,8 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 #: Pinned bundled packages: versions whose wheels work with each Blender's numpy.
 PACKAGES = {"scipy": "1.15.3", "opencv-contrib-python-headless": "4.11.0.86"}
+#: Pure-Python bundled packages: one ``py3-none-any`` wheel serves every platform and Python.
+PURE_PACKAGES = {"threadpoolctl": "3.8.0"}
 #: Python ABIs of the supported Blender versions.
 PYTHONS = ("311", "313")
 #: Blender platform -> pip platform tags (newest first; pip takes the first that exists).
@@ -77,6 +79,20 @@ def download(platform, wheel_dir):
     return got
 
 
+def download_pure(wheel_dir):
+    """Download the :data:`PURE_PACKAGES` wheels; return their paths."""
+    got = []
+    for name, version in PURE_PACKAGES.items():
+        subprocess.run([sys.executable, "-m", "pip", "download", "--quiet", "--disable-pip-version-check",
+                        "--no-deps", "--only-binary=:all:", "--dest", str(wheel_dir), f"{name}=={version}"],
+                       check=True)
+        wheel = wheel_dir / f"{name.replace('-', '_')}-{version}-py3-none-any.whl"
+        if not wheel.exists():
+            sys.exit(f"build_extension: no pure-Python wheel {wheel.name} for {name} {version}")
+        got.append(wheel)
+    return got
+
+
 def stage(platforms, wheels, stage_dir):
     """Copy the add-on into ``stage_dir`` with a manifest listing the wheels."""
     if stage_dir.exists():
@@ -110,7 +126,7 @@ def main(argv=None):
     out = pathlib.Path(args.out).resolve()
     wheel_dir = out / "wheels"
     wheel_dir.mkdir(parents=True, exist_ok=True)
-    wheels = []
+    wheels = download_pure(wheel_dir)
     for p in platforms:
         wheels += download(p, wheel_dir)
     stage_dir = out / "stage"

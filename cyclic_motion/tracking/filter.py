@@ -15,6 +15,7 @@ for the phase); with the weights' effective sample size below
 weights reset. Frame 0 is the initial cloud, unweighted.
 """
 
+import functools
 import os
 import time
 from concurrent.futures import ThreadPoolExecutor
@@ -22,6 +23,7 @@ from contextlib import nullcontext
 from dataclasses import dataclass, field
 
 import numpy as np
+from threadpoolctl import ThreadpoolController
 
 from ..core.body import BodyModel
 from ..core.errors import TrackingError
@@ -31,6 +33,12 @@ from .likelihood import ImageLikelihood, adjacency, calibrate_sigma, project
 from .pose_batch import BodyPoser, ModelAngles, place_facing, place_points, tracked_channels
 from .scene_terms import GroundTerm, SilhouetteTerm
 from .state import AngleDynamics, ModelDynamics, NoiseLevels, Particles
+
+@functools.lru_cache(maxsize=1)
+def blas_controller():
+    """The process's :class:`threadpoolctl.ThreadpoolController` (inspecting the loaded libraries once)."""
+    return ThreadpoolController()
+
 
 #: Accepted values of ``TrackerOptions.baseline``.
 BASELINES = (None, "prior-only", "no-model")
@@ -378,8 +386,12 @@ class ParticleFilter:
             for sl in blocks:
                 self._weigh_block(sl, *args)
         else:
-            for f in [pool.submit(self._weigh_block, sl, *args) for sl in blocks]:
-                f.result()  # re-raises a block's exception here
+            # BLAS's own threads would compete with the pool's for the same cores
+            # (measured at N = 10^4 on 2 cores: 0.17-0.18 s per frame with both, 0.11-0.12 with
+            # BLAS on one thread per block, 0.14 on one thread alone).
+            with blas_controller().limit(limits=1, user_api="blas"):
+                for f in [pool.submit(self._weigh_block, sl, *args) for sl in blocks]:
+                    f.result()  # re-raises a block's exception here
         return out["ll"], out["lg"], out["now"], out["occluded"], out["joints"]
 
     def _weigh_block(self, sl, t, particles, prev, use_image, out):

@@ -18,7 +18,7 @@ assert os.environ.get("BLENDER_USER_RESOURCES") == user_dir
 import bpy  # noqa: E402
 
 out = {"blender": bpy.app.version_string}
-for mod in ("scipy", "cv2"):
+for mod in ("scipy", "cv2", "threadpoolctl"):
     try:
         importlib.import_module(mod)
         out[f"{mod}_before_install"] = True
@@ -29,11 +29,15 @@ pkg = importlib.import_module("bl_ext.user_default.cyclic_motion")
 out["package"] = pkg.__name__
 core_model = importlib.import_module("bl_ext.user_default.cyclic_motion.cyclic_motion.core.model")
 mocap_io = importlib.import_module("bl_ext.user_default.cyclic_motion.cyclic_motion.core.mocap_io")
+# The tracker (numpy, scipy, cv2, threadpoolctl) imports from the installed package.
+importlib.import_module("bl_ext.user_default.cyclic_motion.cyclic_motion.tracking.filter")
 import scipy  # noqa: E402
 import cv2  # noqa: E402
+import threadpoolctl  # noqa: E402
 
 out["scipy_file"] = scipy.__file__
 out["cv2_file"] = cv2.__file__
+out["threadpoolctl_file"] = threadpoolctl.__file__
 out["numpy"] = __import__("numpy").__version__
 files = sorted(glob.glob(os.path.join(mocap_dir, "07_0*.bvh")))
 seqs = [mocap_io.read_sequence(f) for f in files]
