@@ -21,7 +21,7 @@ def grid(n_samples):
     return np.arange(n_samples, dtype=np.float64) / n_samples
 
 
-def basis(phase, n_fourier, deriv=0):
+def basis(phase, n_fourier, deriv=0, dtype=np.float64):
     """Evaluate the basis (or its ``deriv``-th phase derivative) at ``phase``.
 
     Parameters
@@ -32,6 +32,10 @@ def basis(phase, n_fourier, deriv=0):
         Number of basis functions.
     deriv : int
         Derivative order with respect to phase (0, 1, 2, ...).
+    dtype : numpy dtype
+        Of the result and of the cosines (float32: several times faster, for
+        the particle filter; the phases are reduced to [0, 1) in float64
+        first, so the arguments stay below ``2 pi n_fourier / 2``).
 
     Returns
     -------
@@ -40,14 +44,19 @@ def basis(phase, n_fourier, deriv=0):
     phase = np.asarray(phase, dtype=np.float64).reshape(-1)
     if n_fourier < 1:
         raise ModelError(f"n_fourier must be at least 1, got {n_fourier}")
-    out = np.empty((phase.size, n_fourier))
+    dtype = np.dtype(dtype)
+    out = np.empty((phase.size, n_fourier), dtype)
     out[:, 0] = 1.0 if deriv == 0 else 0.0
     idx = np.arange(1, n_fourier)
     k = (idx + 1) // 2
     w = 2.0 * np.pi * k
     # d^n/dx^n cos(wx) = w^n cos(wx + n pi/2); sine is the cosine shifted by -pi/2
     shift = np.where(idx % 2 == 1, 0.0, -0.5 * np.pi) + deriv * 0.5 * np.pi
-    out[:, 1:] = np.sqrt(2.0) * w**deriv * np.cos(np.outer(phase, w) + shift)
+    x = phase if dtype == np.float64 else (phase - np.floor(phase)).astype(dtype)
+    arg = np.multiply.outer(x, w.astype(dtype))
+    arg += shift.astype(dtype)
+    np.cos(arg, out=out[:, 1:])
+    out[:, 1:] *= (np.sqrt(2.0) * w**deriv).astype(dtype)
     return out
 
 

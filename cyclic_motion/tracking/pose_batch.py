@@ -93,10 +93,14 @@ class ModelAngles:
         -------
         ndarray, shape (N, m_s), float32
         """
-        b = fourier.basis(phase, self.n_fourier).astype(np.float32)
+        # float32 throughout: the angles are float32 anyway (the kinematics' dtype).
+        b = fourier.basis(phase, self.n_fourier, dtype=np.float32)
         c = np.asarray(coeffs, dtype=np.float32)
-        feats = np.concatenate([b, (c[:, :, None] * b[:, None, :]).reshape(len(b), -1)], axis=1)
-        return feats @ self.weights
+        n = len(b)
+        feats = np.empty((n, self.n_components + 1, self.n_fourier), np.float32)
+        feats[:, 0] = b
+        np.multiply(c[:, :, None], b[:, None, :], out=feats[:, 1:])
+        return feats.reshape(n, -1) @ self.weights
 
 
 class BodyPoser:
