@@ -27,7 +27,7 @@ from ..core.body import BodyModel
 from ..core.errors import TrackingError
 from ..core.joints import evaluation_joints
 from ..core.rotations import matrix_to_euler
-from .likelihood import ImageLikelihood, adjacency, calibrate_sigma, project
+from .likelihood import ImageLikelihood, adjacency, calibrate_sigma, dehomogenise, project
 from .pose_batch import BodyPoser, ModelAngles, place_facing, place_points, tracked_channels
 from .scene_terms import GroundTerm, SilhouetteTerm
 from .state import AngleDynamics, ModelDynamics, NoiseLevels, Particles
@@ -238,11 +238,15 @@ class ParticleFilter:
         self.result = None
 
     # ----------------------------------------------------------------- geometry
-    def _place(self, angles, root, rotation):
-        """Surface points, their facing flags, limb axes (camera; N-last) and the pose."""
+    def _place(self, angles, root, rotation, K=None):
+        """Surface points, their facing flags, limb axes (camera; N-last) and the pose.
+
+        With intrinsics ``K`` the points are ``K`` times their camera
+        coordinates (:func:`~.pose_batch.place_facing`).
+        """
         pose = self.poser.pose(angles, root, rotation)
         R, t = self.poser.R, self.poser.t
-        points, facing = place_facing(pose, self.slots, self.body.local_points, self.body.local_normals, R, t)
+        points, facing = place_facing(pose, self.slots, self.body.local_points, self.body.local_normals, R, t, K)
         axes = place_points(pose, self.slots, self.axis_local, R, t)
         return points, facing, axes, pose
 
@@ -384,13 +388,15 @@ class ParticleFilter:
         """:meth:`_weigh` for the particles ``sl``, written into the arrays of ``out`` at ``sl``."""
         opt, prob = self.options, self.problem
         part = particles.take(sl)
-        P, facing, axes, pose = self._place(self.dynamics.angles(part), part.root, part.rotation)
+        # The points come placed with the camera's K folded in and are projected
+        # in place, once for the likelihood and the silhouette (both use that K).
+        Ph, facing, axes, pose = self._place(self.dynamics.angles(part), part.root, part.rotation,
+                                             prob.camera.K)
         out["joints"][..., sl] = self._joints(pose)
-        # Projected once for the likelihood and the silhouette (both use the camera's K).
-        uvz = project(prob.camera.K, P) if use_image or self.silhouette is not None else None
+        uvz = dehomogenise(Ph)
         axes_uvz = project(prob.camera.K, axes)
         if use_image:
-            values, visible = self.likelihood.sample(prob.frames[t], P, facing, uvz)
+            values, visible = self.likelihood.sample(prob.frames[t], None, facing, uvz)
             out["now"][0][..., sl], out["now"][1][..., sl] = values, visible
         if t == 0:
             return
@@ -401,9 +407,11 @@ class ParticleFilter:
                 self.template if opt.template else None, axes_uvz)
             ll[sl] += li
         if self.ground is not None:
-            out["lg"][sl] += self.ground(P[self.feet])
+            feet = place_points(pose, self.slots[self.feet], self.body.local_points[self.feet],
+                                self.poser.R, self.poser.t)
+            out["lg"][sl] += self.ground(feet)
         if self.silhouette is not None:
-            ll[sl] += self.silhouette(t, P, axes, self.likelihood.radii, uvz, axes_uvz)
+            ll[sl] += self.silhouette(t, None, axes, self.likelihood.radii, uvz, axes_uvz)
 
     # ---------------------------------------------------------------- estimates
     def _store(self, out, est, spread, ess, occ):

@@ -70,6 +70,21 @@ def project(K, P):
     return out[0], out[1], z
 
 
+def dehomogenise(P):
+    """Pixels of N-last homogeneous pixel coordinates ``K p``, in place: P (..., 3, N) -> u, v, z each (..., N).
+
+    ``u = X / z``, ``v = Y / z`` overwrite X and Y (views of P are returned):
+    with ``K`` folded into the placement of the points
+    (:func:`~cyclic_motion.tracking.pose_batch.place_facing`) this is all
+    that projecting them costs.
+    """
+    X, Y, z = P[..., 0, :], P[..., 1, :], P[..., 2, :]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        np.divide(X, z, out=X)
+        np.divide(Y, z, out=Y)
+    return X, Y, z
+
+
 def bilinear(image, u, v):
     """Bilinear samples of ``image`` at (u, v) of any shape, via :func:`cv2.remap`.
 
@@ -148,8 +163,8 @@ class ImageLikelihood:
         Parameters
         ----------
         image : ndarray, shape (H, W), float32
-        points : ndarray, shape (L, S, 3, N)
-            Camera coordinates.
+        points : ndarray, shape (L, S, 3, N), or None
+            Camera coordinates (unused, may be None, with ``projected``).
         facing : ndarray of bool, shape (L, S, N)
             Points whose normal faces the camera
             (:func:`~cyclic_motion.tracking.pose_batch.place_facing`).

@@ -237,13 +237,18 @@ def place_points(pose, slots, local, R=None, t=None):
     return out
 
 
-def place_facing(pose, slots, local_points, local_normals, R, t):
+def place_facing(pose, slots, local_points, local_normals, R, t, K=None):
     """Surface points in camera coordinates and whether each faces the camera.
 
     The bones' linear maps are rotations, so for a point ``p = A p_l + o``
     with normal ``n = A n_l`` the facing test ``n . p < 0`` is
     ``n_l . p_l + n_l . (A^T o) < 0``: three numbers per limb and particle
-    instead of placing every normal.
+    instead of placing every normal. With ``A = R G`` and ``o = R o_w + t``,
+    ``A^T o = G^T (o_w - c)`` for the camera centre ``c = -R^T t``.
+
+    Each limb's points are one GEMM of its local points, extended by a 1,
+    against the columns of ``[A | o]``: the translation costs no extra pass
+    over the points, nor do the intrinsics ``K`` when given.
 
     Parameters
     ----------
@@ -253,10 +258,15 @@ def place_facing(pose, slots, local_points, local_normals, R, t):
         In the joints' rest frames (file axes).
     R, t : ndarray
         World-to-camera rotation (3, 3) and translation (3,).
+    K : ndarray, shape (3, 3), optional
+        Intrinsics: the points come out as ``K p``, i.e.
+        ``(f_x x + c_x z, f_y y + c_y z, z)``, whose pixels are two divisions
+        by z (:func:`~cyclic_motion.tracking.likelihood.dehomogenise`).
 
     Returns
     -------
     points : ndarray, shape (L, S, 3, N), float32
+        Camera coordinates, or ``K`` times them.
     facing : ndarray of bool, shape (L, S, N)
     """
     dt = pose.linear.dtype
@@ -264,13 +274,24 @@ def place_facing(pose, slots, local_points, local_normals, R, t):
     N = pose.n_poses
     points = np.empty((L, S, 3, N), dtype=dt)
     facing = np.empty((L, S, N), dtype=bool)
-    Rc, tc = np.asarray(R, dtype=dt), np.asarray(t, dtype=dt)[:, None]
-    lp, ln = np.asarray(local_points, dtype=dt), np.asarray(local_normals, dtype=dt)
+    R = np.asarray(R, dtype=np.float64)
+    t = np.asarray(t, dtype=np.float64)
+    KR, Kt = (R, t) if K is None else (np.asarray(K, np.float64) @ R, np.asarray(K, np.float64) @ t)
+    KR, Kt = KR.astype(dt), Kt.astype(dt)[:, None]
+    centre = (-R.T @ t).astype(dt)[:, None]
+    ones = np.ones((L, S, 1), dtype=dt)
+    lp = np.concatenate([np.asarray(local_points, dtype=dt), ones], axis=2)              # (L, S, 4)
+    ln = np.asarray(local_normals, dtype=dt)
+    ln = np.concatenate([ln, (ln * lp[..., :3]).sum(axis=2, keepdims=True)], axis=2)     # (L, S, 4)
+    cols = np.empty((4, 3, N), dtype=dt)    # rows: columns of K A, then K o
+    back = np.empty((4, N), dtype=dt)       # A^T o, then 1
+    back[3] = 1.0
     for i, k in enumerate(slots):
-        A = np.einsum("ij,jkn->ikn", Rc, pose.linear[k])           # (3, 3, N)
-        o = Rc @ pose.origin[k] + tc                                # (3, N)
-        points[i] = (lp[i] @ A.transpose(1, 0, 2).reshape(3, 3 * N)).reshape(S, 3, N)
-        points[i] += o[None]
-        back = np.einsum("ikn,in->kn", A, o)                        # A^T o, (3, N)
-        facing[i] = (ln[i] @ back + (ln[i] * lp[i]).sum(axis=1)[:, None]) < 0
+        G, o = pose.linear[k], pose.origin[k]                        # (3, 3, N), (3, N)
+        np.einsum("ij,jcn->cin", KR, G, out=cols[:3])
+        np.matmul(KR, o, out=cols[3])
+        cols[3] += Kt
+        np.matmul(lp[i], cols.reshape(4, 3 * N), out=points[i].reshape(S, 3 * N))
+        np.einsum("rcn,rn->cn", G, o - centre, out=back[:3])
+        np.less(ln[i] @ back, 0, out=facing[i])
     return points, facing

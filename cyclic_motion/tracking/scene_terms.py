@@ -155,8 +155,8 @@ class SilhouetteTerm:
         ----------
         t : int
             Frame.
-        points : ndarray, shape (L, S, 3, N)
-            Surface samples, camera coordinates.
+        points : ndarray, shape (L, S, 3, N), or None
+            Surface samples, camera coordinates (unused, may be None, with ``projected``).
         axes : ndarray, shape (L, 2, 3, N)
             Limb axes, camera coordinates.
         radii : ndarray, shape (L, 2)
@@ -170,7 +170,7 @@ class SilhouetteTerm:
         """
         m = self._masks[t]
         if m is None:
-            return np.zeros(points.shape[-1], dtype=np.float32)
+            return np.zeros(axes.shape[-1], dtype=np.float32)
         dist, samples, outline_px, fg_area = m
         cap = np.float32(3.0 * self.sigma_px)
         s2 = np.float32(2.0 * self.sigma_px**2)
