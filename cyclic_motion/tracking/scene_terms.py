@@ -182,14 +182,66 @@ class SilhouetteTerm:
         u, v = u.reshape(-1, u.shape[-1]), v.reshape(-1, v.shape[-1])
         off = np.minimum(bilinear(dist, u, v), cap)
         au, av, az = project(self.K, axes) if projected_axes is None else projected_axes   # (L, 2, N)
-        r = np.float32(self.K[0, 0]) * np.asarray(radii, np.float32)[..., None] / np.maximum(az, 1e-3)
-        du, dv = au[:, 1] - au[:, 0], av[:, 1] - av[:, 0]                    # (L, N)
-        length = np.sqrt(du * du + dv * dv)
-        pu = samples[0][:, None, None] - au[None, :, 0]                      # (K, L, N)
-        pv = samples[1][:, None, None] - av[None, :, 0]
-        s = np.clip((pu * du + pv * dv) / np.maximum(length * length, 1e-6), 0.0, 1.0)
-        gap = np.sqrt((pu - s * du) ** 2 + (pv - s * dv) ** 2) - (r[:, 0] + s * (r[:, 1] - r[:, 0]))
-        unc = np.minimum(np.maximum(gap.min(axis=1), 0.0), cap)              # (K, N)
+        unc = self._uncovered(samples, au, av, az, radii, cap)
         body_side = (off * off).mean(axis=0) * np.float32(fg_area / patch)
         fg_side = (unc * unc).mean(axis=0) * np.float32(outline_px / self.sigma_px)
         return -(body_side + fg_side) / s2
+
+    def _uncovered(self, samples, au, av, az, radii, cap):
+        """Image distance of each outline sample outside the body, clipped to [0, cap].
+
+        The distance to limb l is the distance to its projected axis segment
+        less its projected radius there, ``|p - a - s d| - (r_0 + s (r_1 - r_0))``
+        with ``s`` the clipped segment parameter of the nearest point; the
+        sample's distance is the least over limbs.
+
+        Parameters
+        ----------
+        samples : ndarray, shape (2, K), float32
+            Outline pixels (x, y).
+        au, av, az : ndarray, shape (L, 2, N)
+            Projected axis ends.
+        radii : ndarray, shape (L, 2)
+            Metres.
+        cap : float32
+
+        Returns
+        -------
+        ndarray, shape (K, N), float32
+        """
+        f32 = np.float32
+        L, _, N = au.shape
+        x, y = samples[0][:, None], samples[1][:, None]                      # (K, 1)
+        r = f32(self.K[0, 0]) * np.asarray(radii, f32)[..., None] / np.maximum(az, f32(1e-3))   # (L, 2, N)
+        r0, dr = r[:, 0], r[:, 1] - r[:, 0]
+        du, dv = au[:, 1] - au[:, 0], av[:, 1] - av[:, 0]                    # (L, N)
+        inv = 1.0 / np.maximum(du * du + dv * dv, f32(1e-6))
+        # s = ((x - a_u) d_u + (y - a_v) d_v) / |d|^2 is affine in (x, y): one
+        # GEMM gives it for all samples, limbs and particles.
+        coef = np.empty((3, L, N), f32)
+        np.multiply(du, inv, out=coef[0])
+        np.multiply(dv, inv, out=coef[1])
+        coef[2] = -(au[:, 0] * coef[0] + av[:, 0] * coef[1])
+        xy1 = np.stack([samples[0], samples[1], np.ones_like(samples[0])], axis=1)   # (K, 3)
+        s_all = (xy1 @ coef.reshape(3, L * N)).reshape(-1, L, N)
+        np.clip(s_all, f32(0), f32(1), out=s_all)
+        # Then limb by limb on (K, N) buffers that stay in cache.
+        best = np.full((len(xy1), N), np.inf, f32)
+        ex, ey, tmp = (np.empty_like(best) for _ in range(3))
+        for l in range(L):
+            s = s_all[:, l]
+            np.subtract(x, au[l, 0], out=ex)
+            np.multiply(s, du[l], out=tmp)
+            ex -= tmp
+            np.subtract(y, av[l, 0], out=ey)
+            np.multiply(s, dv[l], out=tmp)
+            ey -= tmp
+            ex *= ex
+            ey *= ey
+            ex += ey
+            np.sqrt(ex, out=ex)
+            np.multiply(s, dr[l], out=tmp)
+            tmp += r0[l]
+            ex -= tmp
+            np.minimum(best, ex, out=best)
+        return np.clip(best, f32(0), cap, out=best)
