@@ -33,21 +33,18 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 
 #: (label, extra track arguments).
-#: The defaults (ground, gait, silhouette, temper 0.1; template off) are the best measured
-#: combination; the ablations are relative to all options on.
-ALL_ON = ["--ground", "--gait", "--silhouette", "--template", "--temper", "0.1"]
+#: The defaults (ground, gait, silhouette, temper 0.1; template off) were chosen on two
+#: tuning renderings of the walk (seeds 13 and 21, azimuths 70 and 105), not on the benchmark
+#: clip; each ablation row turns one default off (or the template on) from them.
 CONFIGS = (
     ("tracker (defaults)", []),
     ("prior-only baseline", ["--baseline", "prior-only"]),
     ("no-model baseline", ["--baseline", "no-model"]),
-    ("all options on", ALL_ON),
-    ("  without ground", ALL_ON + ["--no-ground"]),
-    ("  without gait translation", ALL_ON + ["--no-gait"]),
-    ("  without silhouette", ALL_ON + ["--no-silhouette"]),
-    ("  without frame-0 template", ALL_ON + ["--no-template"]),
-    ("  without tempering (temper 1)", ALL_ON + ["--temper", "1"]),
-    ("  defaults without ground", ["--no-ground"]),
-    ("prior-only baseline without ground", ["--baseline", "prior-only", "--no-ground"]),
+    ("  without ground", ["--no-ground"]),
+    ("  without gait translation", ["--no-gait"]),
+    ("  without silhouette", ["--no-silhouette"]),
+    ("  with frame-0 template", ["--template"]),
+    ("  without tempering (temper 1)", ["--temper", "1"]),
     ("paper's likelihood only (no options)", ["--no-ground", "--no-gait", "--no-silhouette", "--no-template",
                                               "--temper", "1"]),
 )
