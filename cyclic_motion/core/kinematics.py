@@ -27,16 +27,36 @@ _AXIS = {"X": 0, "Y": 1, "Z": 2}
 
 
 def _turn(M, axis, c, s):
-    """``M @ R_axis(angle)`` in place, for M of shape (3, 3, N) and cos, sin of the angles (N,).
+    """``M @ R_axis(angle)`` in place, for matrices M of shape (..., 3, 3, N).
+
+    Parameters
+    ----------
+    M : ndarray, shape (..., 3, 3, N)
+        Turned in place.
+    axis : str
+        ``"X"``, ``"Y"`` or ``"Z"``.
+    c, s : ndarray, shape (..., N)
+        Cosines and sines of the angles, one row per matrix of M.
+
+    Returns
+    -------
+    ndarray
+        M.
 
     Right-multiplying by an axis rotation only mixes two columns of M; doing
-    that on N-vectors is several times faster than a general 3x3 product.
+    that on N-vectors is several times faster than a general 3x3 product. The
+    updates run in place (six numpy calls, one temporary of column j kept for
+    column k) because at these sizes the calls' overhead is most of the cost.
     """
     i = _AXIS[axis]
     j, k = (i + 1) % 3, (i + 2) % 3
-    mj, mk = M[:, j].copy(), M[:, k]
-    M[:, j] = mj * c + mk * s
-    M[:, k] = mk * c - mj * s
+    c, s = c[..., None, :], s[..., None, :]
+    mj, mk = M[..., :, j, :], M[..., :, k, :]
+    mj_s = mj * s
+    mj *= c
+    mj += mk * s
+    mk *= c
+    mk -= mj_s
     return M
 
 
@@ -150,6 +170,31 @@ class PoseBatch:
         return _apply(A, local)
 
 
+@dataclass(frozen=True, eq=False)
+class _Level:
+    """Joints at one tree depth with the same channel axes, posed together by :class:`Kinematics`.
+
+    Parameters
+    ----------
+    slots, parents : ndarray of int, shape (G,)
+        Slots of the joints and of their parents in :attr:`Kinematics.joints`.
+    axes : str
+        The joints' channel axes in composition order, e.g. ``"ZYX"``.
+    row : int
+        First row of the group's channels in the cosine and sine tables: axis
+        ``q`` of joint ``g`` is row ``row + q * G + g``.
+    offsets : ndarray, shape (G, 3, 1, 1)
+        Rest offsets from the parents (file axes), shaped to broadcast against
+        the parents' (G, 3, N) matrix columns.
+    """
+
+    slots: np.ndarray
+    parents: np.ndarray
+    axes: str
+    row: int
+    offsets: np.ndarray
+
+
 class Kinematics:
     """Vectorised forward kinematics of one skeleton driven by one channel list.
 
@@ -193,14 +238,31 @@ class Kinematics:
                 j = int(skeleton.parents[j])
         self.joints = tuple(sorted(needed))
         slot = {j: k for k, j in enumerate(self.joints)}
-        self._parent_slot = [slot[int(skeleton.parents[j])] if j else -1 for j in self.joints]
-        self._offsets = skeleton.offsets[list(self.joints)].astype(self.dtype)
+        parent_slot = [slot[int(skeleton.parents[j])] if j else -1 for j in self.joints]
         cols = {}
         for i, c in enumerate(self.channels):
             bone, axis = split_channel(c)
             skeleton.index(bone)  # raises for an unknown joint
             cols.setdefault(bone, []).append((i, axis))
-        self._joint_cols = [cols.get(skeleton.names[j], []) if j else [] for j in self.joints]
+        joint_cols = [cols.get(skeleton.names[j], []) if j else [] for j in self.joints]
+        # Joints at the same depth only depend on shallower ones: those with the
+        # same channel axes are turned together, one numpy call per channel for
+        # the whole group rather than per joint (the calls' overhead dominates).
+        depth = [0] * len(self.joints)
+        groups = {}
+        for k in range(1, len(self.joints)):
+            depth[k] = depth[parent_slot[k]] + 1
+            axes_seq = "".join(axis for _, axis in joint_cols[k])
+            groups.setdefault((depth[k], axes_seq), []).append(k)
+        rows = []  # channel of each row of the cos/sin tables, a level's channels contiguous
+        self._levels = []
+        for (_, axes_seq), slots in sorted(groups.items()):
+            self._levels.append(_Level(np.array(slots), np.array([parent_slot[k] for k in slots]), axes_seq,
+                                       len(rows), skeleton.offsets[[self.joints[k] for k in slots]]
+                                       .astype(self.dtype)[:, :, None, None]))
+            for q in range(len(axes_seq)):
+                rows.extend(joint_cols[k][q][0] for k in slots)
+        self._rows = np.array(rows, dtype=np.intp)
 
     def __call__(self, angles, root_position=None, root_rotation=None, root_matrix=None):
         """Pose N angle vectors.
@@ -226,7 +288,7 @@ class Kinematics:
         if root_rotation is not None and root_matrix is not None:
             raise SequenceError("give the root rotation as Euler angles or as matrices, not both")
         N, dt = angles.shape[0], self.dtype
-        A = angles.T.astype(dt)
+        A = angles.T[self._rows].astype(dt)
         # All cosines and sines in two calls: the per-channel turns below are
         # short N-vector operations whose cost is mostly numpy's call overhead.
         cos, sin = np.cos(A), np.sin(A)
@@ -243,13 +305,17 @@ class Kinematics:
                 _turn(lin[0], axis, np.cos(rr[k]), np.sin(rr[k]))
         rp = self.skeleton.offsets[0][None] if root_position is None else np.asarray(root_position)
         org[0] = np.broadcast_to((rp @ self.axes.T).T.astype(dt), (3, N))
-        for k in range(1, K):
-            p = self._parent_slot[k]
-            lin[k] = lin[p]
-            for i, axis in self._joint_cols[k]:
-                _turn(lin[k], axis, cos[i], sin[i])
-            o = self._offsets[k]
-            org[k] = org[p] + lin[p][:, 0] * o[0] + lin[p][:, 1] * o[1] + lin[p][:, 2] * o[2]
+        for lv in self._levels:
+            M = lin[lv.parents]                                 # (G, 3, 3, N)
+            o = org[lv.parents]                                 # (G, 3, N)
+            for c in range(3):  # head = parent's head + parent's linear map @ offset
+                o += M[:, :, c] * lv.offsets[:, c]
+            org[lv.slots] = o
+            G = len(lv.slots)
+            for q, axis in enumerate(lv.axes):
+                r = slice(lv.row + q * G, lv.row + (q + 1) * G)
+                _turn(M, axis, cos[r], sin[r])
+            lin[lv.slots] = M
         return PoseBatch(self.joints, lin, org, self.axes)
 
     def sequence(self, sequence):
