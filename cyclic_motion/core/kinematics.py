@@ -296,7 +296,9 @@ class Kinematics:
         lin = np.empty((K, 3, 3, N), dtype=dt)
         org = np.empty((K, 3, N), dtype=dt)
         if root_matrix is not None:
-            lin[0] = np.einsum("ij,njk->ikn", self.axes, np.asarray(root_matrix, dtype=np.float64))
+            # axes @ R_n for all n as one (3, 3) x (3, 3N) GEMM: einsum's loop took ~180 us at N = 1024.
+            Rt = np.ascontiguousarray(np.asarray(root_matrix, dtype=np.float64).transpose(1, 2, 0))  # (3, 3, N)
+            lin[0] = (self.axes @ Rt.reshape(3, -1)).reshape(3, 3, N)
         else:
             lin[0] = self.axes.astype(dt)[:, :, None]
         if root_rotation is not None:
