@@ -23,10 +23,14 @@ from .errors import SequenceError
 from .retarget import BVH_TO_BLENDER
 from .sequence import split_channel
 
-_AXIS = {"X": 0, "Y": 1, "Z": 2}
+# The columns (j, k) of M that ``M @ R_axis`` mixes, and the same two swapped,
+# as slices of the column axis (views, no copies): (j, k) = (1, 2), (2, 0), (0, 1).
+_PAIRS = {"X": (slice(1, 3), slice(2, 0, -1)),
+          "Y": (slice(2, None, -2), slice(0, 3, 2)),
+          "Z": (slice(0, 2), slice(1, None, -1))}
 
 
-def _turn(M, axis, c, s):
+def _turn(M, axis, c, s_pm):
     """``M @ R_axis(angle)`` in place, for matrices M of shape (..., 3, 3, N).
 
     Parameters
@@ -35,29 +39,33 @@ def _turn(M, axis, c, s):
         Turned in place.
     axis : str
         ``"X"``, ``"Y"`` or ``"Z"``.
-    c, s : ndarray, shape (..., N)
-        Cosines and sines of the angles, one row per matrix of M.
+    c : ndarray, shape (..., N)
+        Cosines of the angles, one row per matrix of M.
+    s_pm : ndarray, shape (..., 2, N)
+        Their sines and the sines negated (:func:`_signed_sines`).
 
     Returns
     -------
     ndarray
         M.
 
-    Right-multiplying by an axis rotation only mixes two columns of M; doing
-    that on N-vectors is several times faster than a general 3x3 product. The
-    updates run in place (six numpy calls, one temporary of column j kept for
-    column k) because at these sizes the calls' overhead is most of the cost.
+    Right-multiplying by an axis rotation only mixes two columns j, k of M,
+    ``(m_j, m_k) <- (m_j c + m_k s, m_k c - m_j s)``; doing that on N-vectors
+    is several times faster than a general 3x3 product. Both columns are
+    updated by the same four numpy calls, on the pair and on the pair swapped
+    times ``(s, -s)``: at these sizes the calls' overhead is much of the cost.
     """
-    i = _AXIS[axis]
-    j, k = (i + 1) % 3, (i + 2) % 3
-    c, s = c[..., None, :], s[..., None, :]
-    mj, mk = M[..., :, j, :], M[..., :, k, :]
-    mj_s = mj * s
-    mj *= c
-    mj += mk * s
-    mk *= c
-    mk -= mj_s
+    pair, swapped = _PAIRS[axis]
+    P = M[..., :, pair, :]
+    new = P * c[..., None, None, :]
+    new += M[..., :, swapped, :] * s_pm[..., None, :, :]
+    P[...] = new
     return M
+
+
+def _signed_sines(s):
+    """``(s, -s)`` stacked: shape (..., N) -> (..., 2, N), the form :func:`_turn` takes."""
+    return np.stack((s, -s), axis=-2)
 
 
 def _apply(A, local):
@@ -291,7 +299,7 @@ class Kinematics:
         A = angles.T[self._rows].astype(dt)
         # All cosines and sines in two calls: the per-channel turns below are
         # short N-vector operations whose cost is mostly numpy's call overhead.
-        cos, sin = np.cos(A), np.sin(A)
+        cos, sin = np.cos(A), _signed_sines(np.sin(A))
         K = len(self.joints)
         lin = np.empty((K, 3, 3, N), dtype=dt)
         org = np.empty((K, 3, N), dtype=dt)
@@ -304,7 +312,7 @@ class Kinematics:
         if root_rotation is not None:
             rr = np.asarray(root_rotation).T.astype(dt)
             for k, axis in enumerate(self.rotation_order):
-                _turn(lin[0], axis, np.cos(rr[k]), np.sin(rr[k]))
+                _turn(lin[0], axis, np.cos(rr[k]), _signed_sines(np.sin(rr[k])))
         rp = self.skeleton.offsets[0][None] if root_position is None else np.asarray(root_position)
         org[0] = np.broadcast_to((rp @ self.axes.T).T.astype(dt), (3, N))
         for lv in self._levels:
