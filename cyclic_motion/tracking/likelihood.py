@@ -214,20 +214,43 @@ class ImageLikelihood:
         A, B = axes[:, 0][:, None], axes[:, 1][:, None]       # (L, 1, 3, N)
         Q = A + t[:, :, None] * (B - A)                       # (L, T, 3, N)
         qu, qv, qz = project(self.K, Q)                       # (L, T, N)
-        # Only the pairs (hidden j, hider k) that can_hide allows: shapes (P, T, N).
-        j, k = self.pairs
-        au, av, bu, bv = u[k, 0], v[k, 0], u[k, 1], v[k, 1]   # (P, N)
-        du, dv = (bu - au)[:, None], (bv - av)[:, None]
+        # Each hider's segment once per limb, (L, N), then gathered per pair:
+        # the same numbers as computing them per pair, L rather than P times.
+        du, dv, dz = u[:, 1] - u[:, 0], v[:, 1] - v[:, 0], z[:, 1] - z[:, 0]
         norm2 = np.maximum(du * du + dv * dv, 1e-6)
-        pu = qu[j] - au[:, None]
-        pv = qv[j] - av[:, None]
-        s = (pu * du + pv * dv) / norm2
-        dist2 = (pu - s * du) ** 2 + (pv - s * dv) ** 2
-        za = z[k, 0][:, None]
-        zk = za + s * (z[k, 1][:, None] - za)
-        r0, r1 = self.radii[k, 0][:, None, None], self.radii[k, 1][:, None, None]
-        rk = fx * (r0 + np.clip(s, 0, 1) * (r1 - r0)) / np.maximum(zk, 1e-3)
-        covered = (s >= 0) & (s <= 1) & (dist2 < rk * rk) & (zk < qz[j])   # (P, T, N)
+        r0, dr = self.radii[:, 0, None, None], (self.radii[:, 1] - self.radii[:, 0])[:, None, None]
+        # Only the pairs (hidden j, hider k) that can_hide allows: shapes (P, T, N),
+        # updated in place (P is ~100: each temporary is ~1/3 of L2, and fewer of
+        # them is most of the gain here).
+        j, k = self.pairs
+        Du, Dv = du[k][:, None], dv[k][:, None]               # (P, 1, N)
+        pu = qu[j]
+        pu -= u[k, 0][:, None]
+        pv = qv[j]
+        pv -= v[k, 0][:, None]
+        s = pu * Du                                           # (pu du + pv dv) / norm2
+        tmp = pv * Dv
+        s += tmp
+        s /= norm2[k][:, None]
+        dist2 = pu                                            # (pu - s du)^2 + (pv - s dv)^2
+        dist2 -= np.multiply(s, Du, out=tmp)
+        dist2 *= dist2
+        pv -= np.multiply(s, Dv, out=tmp)
+        pv *= pv
+        dist2 += pv
+        zk = s * dz[k][:, None]                               # depth of the hider's axis at s
+        zk += z[k, 0][:, None]
+        # The hider's radius in pixels there. s is taken unclipped: it only
+        # matters where 0 <= s <= 1, where clipping it would change nothing.
+        rk = s * dr[k]
+        rk += r0[k]
+        rk *= fx
+        rk /= np.maximum(zk, 1e-3, out=tmp)
+        rk *= rk
+        covered = dist2 < rk                                  # (P, T, N)
+        covered &= s >= 0
+        covered &= s <= 1
+        covered &= zk < qz[j]
         hidden = np.zeros(qu.shape, dtype=bool)                             # (L, T, N)
         # The pairs are sorted by j: one OR-reduction per run of equal j.
         hidden[self._hidden_limbs] = np.logical_or.reduceat(covered, self._pair_starts, axis=0)
