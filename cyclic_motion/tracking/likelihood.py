@@ -97,6 +97,17 @@ def _count(mask):
     return mask.view(np.uint8).sum(axis=1, dtype=dtype)
 
 
+def _map(a, rows):
+    """``a`` as a (rows, W) float32 map for :func:`cv2.remap`, a view of it when possible.
+
+    remap takes rows at any stride as long as each row is contiguous, so the
+    u, v views of N-last (..., 3, N) points need no copy (a third of the
+    cost of sampling the tracker's points was copying them).
+    """
+    a = np.asarray(a, dtype=np.float32).reshape(rows, -1)
+    return a if a.strides[1] == a.itemsize and a.strides[0] > 0 else np.ascontiguousarray(a)
+
+
 def bilinear(image, u, v):
     """Bilinear samples of ``image`` at (u, v) of any shape, via :func:`cv2.remap`.
 
@@ -109,9 +120,7 @@ def bilinear(image, u, v):
     limit = 32767  # remap wants maps smaller than SHRT_MAX in both dimensions
     if u.ndim >= 2 and shape[-1] < limit and n // shape[-1] < limit:
         rows = n // shape[-1]
-        out = cv2.remap(image, np.ascontiguousarray(u, np.float32).reshape(rows, -1),
-                        np.ascontiguousarray(v, np.float32).reshape(rows, -1), cv2.INTER_LINEAR,
-                        borderMode=cv2.BORDER_REPLICATE)
+        out = cv2.remap(image, _map(u, rows), _map(v, rows), cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
         return out.reshape(shape)
     # Otherwise fold the flat points into rows of a fixed width.
     width = 4096
