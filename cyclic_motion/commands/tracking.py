@@ -43,7 +43,9 @@ def add_parser(subparsers):
     p.add_argument("--temper", type=float, default=0.1, metavar="B",
                    help="exponent of the image terms (default 0.1; 1 = the paper's likelihood)")
     for name, default, what in (("ground", True, "feet on the known floor"),
-                                ("gait", True, "root moves along its heading by speed x stride"),
+                                ("gait", True, "root moves with the gait instead of a free random walk"),
+                                ("contact", True, "with --gait: the stance foot stays planted (else speed x stride "
+                                                  "along the heading)"),
                                 ("silhouette", True, "two-sided silhouette from a median background"),
                                 ("template", False, "compare limbs with their frame-0 appearance too")):
         g = p.add_mutually_exclusive_group()
@@ -90,7 +92,7 @@ def run_track(args):
     if args.pyramid < 0:
         raise TrackingError(f"--pyramid must be >= 0, got {args.pyramid}")
     options = TrackerOptions(particles=args.particles, seed=args.seed, n_points=args.points, ground=args.ground,
-                             gait=args.gait, silhouette=args.silhouette, template=args.template,
+                             gait=args.gait, contact=args.contact, silhouette=args.silhouette, template=args.template,
                              temper=args.temper, baseline=args.baseline,
                              **({} if args.threads is None else {"threads": args.threads}))
     options.check()
@@ -105,7 +107,7 @@ def run_track(args):
     result["joint_names"] = np.array(JOINT_NAMES, dtype=str)
     result["baseline"] = np.array(args.baseline or "")
     result["options"] = np.array(json.dumps({k: getattr(args, k) for k in
-                                             ("ground", "gait", "silhouette", "template", "temper", "points",
+                                             ("ground", "gait", "contact", "silhouette", "template", "temper", "points",
                                               "pyramid", "blur")}))
     tmp = tempfile.mkdtemp(prefix=".tmp-track-", dir=os.path.dirname(out))
     os.chmod(tmp, 0o755)

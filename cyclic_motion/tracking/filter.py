@@ -30,7 +30,7 @@ from ..core.errors import TrackingError
 from ..core.joints import evaluation_joints
 from ..core.rotations import matrix_to_euler
 from .likelihood import ImageLikelihood, adjacency, calibrate_sigma, dehomogenise, project
-from .pose_batch import BodyPoser, ModelAngles, place_facing, place_points, tracked_channels
+from .pose_batch import BodyPoser, FootContact, ModelAngles, place_facing, place_points, tracked_channels
 from .scene_terms import GroundTerm, SilhouetteTerm
 from .state import AngleDynamics, ModelDynamics, NoiseLevels, Particles
 
@@ -60,6 +60,10 @@ class TrackerOptions:
         :class:`~cyclic_motion.tracking.scene_terms.GroundTerm`.
     gait : bool
         Translation along the heading by speed x stride (:class:`ModelDynamics`).
+    contact : bool
+        With ``gait``: the root moves by what keeps the stance foot planted
+        (:class:`~cyclic_motion.tracking.pose_batch.FootContact`) rather than by
+        the model's stride along a heading.
     silhouette : bool
         :class:`~cyclic_motion.tracking.scene_terms.SilhouetteTerm`.
     template : bool
@@ -93,6 +97,7 @@ class TrackerOptions:
     n_points: int = 30
     ground: bool = True
     gait: bool = True
+    contact: bool = True
     silhouette: bool = True
     template: bool = False
     temper: float = 0.1
@@ -221,7 +226,9 @@ class ParticleFilter:
             idx = [model.channels_.index(c) for c in self.channels]
             self.dynamics = AngleDynamics(model, self.model_angles, idx, problem.fps, options.noise)
         else:
-            self.dynamics = ModelDynamics(model, self.model_angles, skel, options.noise, gait=options.gait)
+            contact = FootContact(self.body, self.channels, problem.rotation_order) if options.contact else None
+            self.dynamics = ModelDynamics(model, self.model_angles, skel, options.noise, gait=options.gait,
+                                          contact=contact)
         posed = self.poser.kinematics.joints  # the slots of a PoseBatch
         self.slots = np.array([posed.index(int(j)) for j in self.body.joints])
         self.eval_slots = np.array([posed.index(int(j)) for j in self.poser.eval_joints.joints])
@@ -271,10 +278,15 @@ class ParticleFilter:
         if isinstance(dyn, ModelDynamics):
             one = Particles(root=start.root[None], rotation=start.rotation[None], coeffs=start.coeffs[None],
                             phase=np.array([start.phase]), speed=np.array([start.speed]))  # frame 0
-            nxt = Particles(root=start.root[None] + (start.speed * dyn.stride * dyn.heading(start.rotation[None])
-                                                     if dyn.gait else 0.0),
-                            rotation=start.rotation[None], coeffs=start.coeffs[None],
-                            phase=np.array([start.phase + start.speed]), speed=np.array([start.speed]))
+            phase1 = np.array([start.phase + start.speed])
+            if dyn.contact is not None:
+                step = dyn.planted(one.phase, one.coeffs, one.rotation, phase1, one.coeffs, one.rotation)
+            elif dyn.gait:
+                step = start.speed * dyn.stride * dyn.heading(start.rotation[None])
+            else:
+                step = 0.0
+            nxt = Particles(root=start.root[None] + step, rotation=start.rotation[None], coeffs=start.coeffs[None],
+                            phase=phase1, speed=np.array([start.speed]))
             a0, a1 = dyn.angles(one), dyn.angles(nxt)
             roots = (one.root, nxt.root)
         else:

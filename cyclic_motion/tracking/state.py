@@ -253,18 +253,24 @@ class ModelDynamics:
     noise : NoiseLevels
     gait : bool
         Translation along the heading by speed x stride (see the module docstring).
+    contact : FootContact, optional
+        With ``gait``: the root moves by what keeps the stance foot planted
+        (:class:`~cyclic_motion.tracking.pose_batch.FootContact`) instead of by
+        speed x stride along the heading; stride and heading are then not part
+        of the state.
     """
 
-    def __init__(self, model, angles, skeleton, noise, gait=True):
+    def __init__(self, model, angles, skeleton, noise, gait=True, contact=None):
         self.model = model
         self.angles_of = angles
         self.noise = noise
         self.gait = bool(gait)
+        self.contact = contact if self.gait else None
         self.sigma = np.asarray(model.sigma_, dtype=np.float64)
         self.forward = forward_direction(skeleton)
         ratio = leg_length(skeleton) / leg_length(model.skeleton_) if model.skeleton_ is not None else 1.0
         stride = model.stride_length_ * (ratio if np.isfinite(ratio) else 1.0)
-        if self.gait and not np.isfinite(stride):
+        if self.gait and self.contact is None and not np.isfinite(stride):
             raise TrackingError("the model has no stride length: track without the gait translation")
         self.stride = float(stride)
 
@@ -279,9 +285,14 @@ class ModelDynamics:
             coeffs=start.coeffs + nz.init_coeff * self.sigma * rng.standard_normal((n, q)),
             phase=(start.phase + nz.init_phase * rng.standard_normal(n)) % 1.0,
             speed=start.speed * (1.0 + nz.init_speed * rng.standard_normal(n)),
-            stride=self.stride * (1.0 + nz.init_stride * rng.standard_normal(n)) if self.gait else None,
+            stride=self.stride * (1.0 + nz.init_stride * rng.standard_normal(n)) if self._strides else None,
             heading=self.heading(small_rotations(rng, n, (0.0, nz.init_rotation, 0.0)) @ start.rotation)
-            if self.gait else None)
+            if self._strides else None)
+
+    @property
+    def _strides(self):
+        """Stride and heading are state (gait translation without foot contact)."""
+        return self.gait and self.contact is None
 
     def heading(self, rotation):
         """Unit horizontal heading of each particle, file axes, shape (N, 3)."""
@@ -298,16 +309,25 @@ class ModelDynamics:
         phase = (p.phase + p.speed + nz.phase_step * rng.standard_normal(n)) % 1.0
         speed = p.speed + nz.speed_reversion * (self.speed0 - p.speed) + nz.speed_step * rng.standard_normal(n)
         stride = heading = None
-        if self.gait:
+        rotation = small_rotations(rng, n, nz.rotation_step) @ p.rotation
+        if self.contact is not None:
+            root = (p.root + self.planted(p.phase, p.coeffs, p.rotation, phase, coeffs, rotation)
+                    + nz.gait_root_step * rng.standard_normal((n, 3)))
+        elif self.gait:
             root = (p.root + (p.speed * p.stride)[:, None] * p.heading
                     + nz.gait_root_step * rng.standard_normal((n, 3)))
             stride = p.stride * (1.0 + nz.stride_step * rng.standard_normal(n))
             heading = np.einsum("nij,nj->ni", small_rotations(rng, n, (0.0, nz.heading_step, 0.0)), p.heading)
         else:
             root = p.root + nz.root_step * rng.standard_normal((n, 3))
-        rotation = small_rotations(rng, n, nz.rotation_step) @ p.rotation
         return Particles(root=root, rotation=rotation, coeffs=coeffs, phase=phase, speed=speed, stride=stride,
                          heading=heading)
+
+    def planted(self, phase0, coeffs0, rotation0, phase1, coeffs1, rotation1):
+        """Root displacement (N, 3) from pose 0 to pose 1 that keeps the stance foot in place."""
+        c = self.contact
+        return c.displacement(c.points(self.angles_of(phase0, coeffs0), rotation0),
+                              c.points(self.angles_of(phase1, coeffs1), rotation1), rotation1)
 
     def angles(self, p):
         """Tracked-channel angles of each particle, shape (N, m_s)."""

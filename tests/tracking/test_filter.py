@@ -111,3 +111,23 @@ def test_bad_settings_are_domain_errors(problem):
     for kw in ({"particles": 0}, {"particles": -5}, {"baseline": "nope"}, {"temper": 0.0}, {"threads": 0}):
         with pytest.raises(TrackingError):
             ParticleFilter(problem, TrackerOptions(**{"particles": 10, **kw}))
+
+
+def test_planted_foot_moves_the_root_as_the_walker_moved(problem, truth):
+    # The true joint angles alone (no root) and the planted-foot rule give the walker's
+    # travel: measured on this clip 2.334 m against the true 2.328 m, 2.4 mm RMS per frame.
+    from cyclic_motion.core.rotations import euler_to_matrix
+
+    pf = ParticleFilter(problem, TrackerOptions(particles=4))
+    contact = pf.dynamics.contact
+    channels = [str(c) for c in truth["channels"]]
+    angles = truth["angles"][:, [channels.index(c) for c in pf.channels]]
+    rotation = euler_to_matrix(truth["root_rotation"], "ZYX")
+    feet = contact.points(angles, rotation)                                   # (2 S, 3, F)
+    step = np.array([contact.displacement(feet[..., t:t + 1], feet[..., t + 1:t + 2], rotation[t + 1:t + 2])[0]
+                     for t in range(len(angles) - 1)])
+    true = np.diff(truth["root_position"], axis=0)
+    true[:, 1] = 0.0
+    travel = np.linalg.norm(true.sum(axis=0))
+    assert abs(np.linalg.norm(step.sum(axis=0)) - travel) < 0.02 * travel
+    assert np.sqrt(((step - true) ** 2).sum(axis=1).mean()) < 0.006
