@@ -18,8 +18,12 @@ Dynamics, per video frame, all increments Gaussian and independent:
   that wanders about its initial value rho_0 (stationary spread
   ``speed_step / sqrt(2 speed_reversion)``, 8 %), not away from it;
 * ``theta' = exp([rotation_step eps]_x) theta`` (small rotation about file axes);
-* translation, the paper's prior: ``tau' = tau + root_step eps``; or, with
-  ``gait=True``, ``tau' = tau + rho L h(theta) + gait_root_step eps``: the root
+* translation, the paper's prior: ``tau' = tau + root_step eps``; with
+  ``gait=True`` and a :class:`~cyclic_motion.tracking.pose_batch.FootContact`
+  (the tracker's default) ``tau' = tau + d + gait_root_step eps`` with d the
+  horizontal displacement that keeps the stance foot's contact point where it
+  was between the old and the new pose; or, with ``gait=True`` and no contact,
+  ``tau' = tau + rho L h(theta) + gait_root_step eps``: the root
   moves along the walking direction h by the stride L per cycle. h is part
   of the state, started at the initial root rotation's heading (the rest
   pose's toe direction, rotated, made horizontal) and turning by
