@@ -20,7 +20,7 @@ import os
 import time
 from concurrent.futures import ThreadPoolExecutor
 from contextlib import nullcontext
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from threadpoolctl import ThreadpoolController
@@ -278,15 +278,14 @@ class ParticleFilter:
         if isinstance(dyn, ModelDynamics):
             one = Particles(root=start.root[None], rotation=start.rotation[None], coeffs=start.coeffs[None],
                             phase=np.array([start.phase]), speed=np.array([start.speed]))  # frame 0
-            phase1 = np.array([start.phase + start.speed])
+            nxt = replace(one, phase=np.array([start.phase + start.speed]))     # frame 1, root still frame 0's
             if dyn.contact is not None:
-                step = dyn.planted(one.phase, one.coeffs, one.rotation, phase1, one.coeffs, one.rotation)
+                step = dyn.planted(one, nxt)
             elif dyn.gait:
                 step = start.speed * dyn.stride * dyn.heading(start.rotation[None])
             else:
                 step = 0.0
-            nxt = Particles(root=start.root[None] + step, rotation=start.rotation[None], coeffs=start.coeffs[None],
-                            phase=phase1, speed=np.array([start.speed]))
+            nxt = replace(nxt, root=nxt.root + step)
             a0, a1 = dyn.angles(one), dyn.angles(nxt)
             roots = (one.root, nxt.root)
         else:

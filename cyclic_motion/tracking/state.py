@@ -37,7 +37,7 @@ channel in the model's mean walk (RMS over phase of d mu / d psi times the
 mean speed) as its step.
 """
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -109,6 +109,19 @@ class Particles:
         Metres per cycle, with the gait translation.
     heading : ndarray, shape (N, 3), optional
         Unit horizontal walking direction (file axes), with the gait translation.
+    tracked : ndarray, shape (N, m_s), float32, optional
+        Cache, not state: the tracked-channel angles of (c, psi), as
+        :class:`~cyclic_motion.tracking.pose_batch.ModelAngles` returns them.
+        The dynamics fill it where they evaluate the model anyway, so that the
+        likelihood does not evaluate it again.
+    feet : ndarray, shape (N, 2 S, 3), optional
+        Cache, not state: :meth:`FootContact.points
+        <cyclic_motion.tracking.pose_batch.FootContact.points>` of these
+        particles, N first (so that :meth:`take` carries it), so that the next
+        frame's foot contact need not redo this frame's feet kinematics.
+
+    The caches are trusted as they are: a copy with another pose (``replace``
+    of ``phase``, ``coeffs`` or ``rotation``) must drop them.
     """
 
     root: np.ndarray
@@ -119,13 +132,12 @@ class Particles:
     angles: np.ndarray = None
     stride: np.ndarray = None
     heading: np.ndarray = None
+    tracked: np.ndarray = None
+    feet: np.ndarray = None
 
     def take(self, index):
-        """The particles at ``index`` (resampling)."""
-        pick = {k: (None if v is None else v[index]) for k, v in
-                (("root", self.root), ("rotation", self.rotation), ("coeffs", self.coeffs),
-                 ("phase", self.phase), ("speed", self.speed), ("angles", self.angles),
-                 ("stride", self.stride), ("heading", self.heading))}
+        """The particles at ``index`` (resampling, blocks): every field is N first."""
+        pick = {f.name: (None if (v := getattr(self, f.name)) is None else v[index]) for f in fields(self)}
         return replace(self, **pick)
 
 
@@ -275,11 +287,15 @@ class ModelDynamics:
         self.stride = float(stride)
 
     def init(self, start, n, rng):
-        """n particles around ``start`` (:class:`InitialState`) with the ``init_*`` spreads."""
+        """n particles around ``start`` (:class:`InitialState`) with the ``init_*`` spreads.
+
+        The caches (``tracked``, ``feet``) are filled: frame 0 is weighed from
+        the angles and frame 1's foot contact starts from the feet.
+        """
         nz = self.noise
         q = self.sigma.size
         self.speed0 = start.speed
-        return Particles(
+        p = Particles(
             root=start.root + nz.init_root * rng.standard_normal((n, 3)),
             rotation=small_rotations(rng, n, nz.init_rotation) @ start.rotation,
             coeffs=start.coeffs + nz.init_coeff * self.sigma * rng.standard_normal((n, q)),
@@ -288,6 +304,13 @@ class ModelDynamics:
             stride=self.stride * (1.0 + nz.init_stride * rng.standard_normal(n)) if self._strides else None,
             heading=self.heading(small_rotations(rng, n, (0.0, nz.init_rotation, 0.0)) @ start.rotation)
             if self._strides else None)
+        return self._cached(p)
+
+    def _cached(self, p):
+        """``p`` with its caches (``tracked``, and ``feet`` with foot contact) filled."""
+        tracked = self.angles_of(p.phase, p.coeffs)
+        feet = None if self.contact is None else np.moveaxis(self.contact.points(tracked, p.rotation), -1, 0)
+        return replace(p, tracked=tracked, feet=feet)
 
     @property
     def _strides(self):
@@ -301,7 +324,7 @@ class ModelDynamics:
         return h / np.maximum(np.linalg.norm(h, axis=1, keepdims=True), 1e-9)
 
     def propagate(self, p, rng):
-        """One frame of the prior: new :class:`Particles`."""
+        """One frame of the prior: new :class:`Particles`, caches filled (see :meth:`init`)."""
         nz = self.noise
         n = p.root.shape[0]
         a = np.sqrt(1.0 - nz.coeff_step**2)
@@ -310,9 +333,10 @@ class ModelDynamics:
         speed = p.speed + nz.speed_reversion * (self.speed0 - p.speed) + nz.speed_step * rng.standard_normal(n)
         stride = heading = None
         rotation = small_rotations(rng, n, nz.rotation_step) @ p.rotation
+        # The root is still p's: with foot contact the new root depends on the new feet, which do not depend on it.
+        new = self._cached(Particles(root=p.root, rotation=rotation, coeffs=coeffs, phase=phase, speed=speed))
         if self.contact is not None:
-            root = (p.root + self.planted(p.phase, p.coeffs, p.rotation, phase, coeffs, rotation)
-                    + nz.gait_root_step * rng.standard_normal((n, 3)))
+            root = p.root + self.planted(p, new) + nz.gait_root_step * rng.standard_normal((n, 3))
         elif self.gait:
             root = (p.root + (p.speed * p.stride)[:, None] * p.heading
                     + nz.gait_root_step * rng.standard_normal((n, 3)))
@@ -320,18 +344,31 @@ class ModelDynamics:
             heading = np.einsum("nij,nj->ni", small_rotations(rng, n, (0.0, nz.heading_step, 0.0)), p.heading)
         else:
             root = p.root + nz.root_step * rng.standard_normal((n, 3))
-        return Particles(root=root, rotation=rotation, coeffs=coeffs, phase=phase, speed=speed, stride=stride,
-                         heading=heading)
+        return replace(new, root=root, stride=stride, heading=heading)
 
-    def planted(self, phase0, coeffs0, rotation0, phase1, coeffs1, rotation1):
-        """Root displacement (N, 3) from pose 0 to pose 1 that keeps the stance foot in place."""
-        c = self.contact
-        return c.displacement(c.points(self.angles_of(phase0, coeffs0), rotation0),
-                              c.points(self.angles_of(phase1, coeffs1), rotation1), rotation1)
+    def planted(self, p0, p1):
+        """Root displacement from particles ``p0`` to ``p1`` that keeps the stance foot in place.
+
+        Parameters
+        ----------
+        p0, p1 : Particles
+            The same N particles at frames t - 1 and t (only their poses and rotations count).
+
+        Returns
+        -------
+        ndarray, shape (N, 3)
+        """
+        return self.contact.displacement(self.feet(p0), self.feet(p1), p1.rotation)
+
+    def feet(self, p):
+        """:meth:`FootContact.points` of each particle (cached or computed), shape (2 S, 3, N)."""
+        if p.feet is not None:
+            return np.moveaxis(p.feet, 0, -1)
+        return self.contact.points(self.angles(p), p.rotation)
 
     def angles(self, p):
-        """Tracked-channel angles of each particle, shape (N, m_s)."""
-        return self.angles_of(p.phase, p.coeffs)
+        """Tracked-channel angles of each particle (cached or computed), shape (N, m_s), float32."""
+        return p.tracked if p.tracked is not None else self.angles_of(p.phase, p.coeffs)
 
     def estimate(self, p, w):
         """Posterior mean state (circular mean for the phase).
