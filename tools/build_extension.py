@@ -3,9 +3,10 @@
     python tools/build_extension.py [--platforms linux-x64,windows-x64,macos-arm64] [--out dist]
 
 Downloads (pip, into dist/wheels, reused by later builds) scipy and
-opencv-contrib-python-headless wheels (and the pure-Python threadpoolctl) for every platform the manifest claims and
-for both Python ABIs of the supported Blender versions (3.11: Blender 4.5/5.0,
-3.13: Blender 5.1+). numpy is not bundled: Blender ships it, and these wheels
+opencv-contrib-python-headless wheels (and the pure-Python threadpoolctl) for
+every platform the manifest claims and for both Python ABIs of the supported
+Blender versions (3.11: Blender 4.5/5.0, 3.13: Blender 5.1+). numpy is not
+bundled: Blender ships it, and these wheels
 work against Blender 4.5's numpy 1.26 and 5.2's numpy 2.x. The package is staged
 with a manifest that lists the wheels and platforms, built with
 ``blender_ext.py build --split-platforms`` (one zip per platform keeps each small)

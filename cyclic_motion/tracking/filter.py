@@ -34,6 +34,7 @@ from .pose_batch import BodyPoser, FootContact, ModelAngles, place_facing, place
 from .scene_terms import GroundTerm, SilhouetteTerm
 from .state import AngleDynamics, ModelDynamics, NoiseLevels, Particles
 
+
 @functools.lru_cache(maxsize=1)
 def blas_controller():
     """The process's :class:`threadpoolctl.ThreadpoolController` (inspecting the loaded libraries once)."""

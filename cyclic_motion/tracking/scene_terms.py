@@ -124,7 +124,19 @@ class SilhouetteTerm:
         return d / 255.0 if np.asarray(frame).dtype == np.uint8 else d
 
     def _mask(self, diff):
-        """(distance to the foreground (H, W), foreground samples (2, n_fg), foreground area) or None."""
+        """The foreground of one frame, or None without any.
+
+        Returns
+        -------
+        dist : ndarray, shape (H, W), float32
+            Distance to the foreground (0 on it).
+        samples : ndarray, shape (2, n_fg), float32
+            Outline pixels (x, y), evenly spaced along the outline.
+        outline_px : float
+            Length of the outline in pixels.
+        fg_area : float
+            Foreground pixels.
+        """
         m = (diff > self.threshold).astype(np.uint8)
         k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))
         m = cv2.morphologyEx(cv2.morphologyEx(m, cv2.MORPH_OPEN, k), cv2.MORPH_CLOSE, k)

@@ -7,6 +7,8 @@ option sets up to 193 mm and 0.21 m) and set with a margin; the benchmark (bench
 tracker on other footage.
 """
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -93,8 +95,6 @@ def test_baselines_run_and_no_model_is_worse(problem, truth, tracked):
 def test_prior_only_does_not_look_at_the_image(problem):
     # Same run on blank frames: nothing of the image may reach the prior-only
     # baseline (an earlier version still applied the silhouette term to it).
-    import dataclasses
-
     blank = dataclasses.replace(problem, frames=np.zeros_like(problem.frames),
                                 colour_frames=None if problem.colour_frames is None
                                 else np.zeros_like(problem.colour_frames))
