@@ -196,6 +196,10 @@ def leg_length(skeleton):
     return total
 
 
+#: Groups of at most this many points are placed all at once by :func:`place_points`.
+SMALL_GROUP = 3
+
+
 def place_points(pose, slots, local, R=None, t=None):
     """Points fixed in bones, N-last layout, optionally in camera coordinates.
 
@@ -223,22 +227,37 @@ def place_points(pose, slots, local, R=None, t=None):
     dt = pose.linear.dtype
     L, S, _ = local.shape
     N = pose.n_poses
-    out = np.empty((L, S, 3, N), dtype=dt)
     loc = np.asarray(local, dtype=dt)
     Rc = None if R is None else np.asarray(R, dtype=dt)
+    translate = t is not None or R is None
+    if S <= SMALL_GROUP:
+        # A point or two per group (limb axes, joints): all groups in a few
+        # calls; a GEMM per group is mostly call overhead at this size.
+        A = pose.linear[slots]                                # (L, 3, 3, N)
+        out = A[:, None, :, 0] * loc[:, :, None, 0, None]     # (L, S, 3, N)
+        for c in (1, 2):
+            out += A[:, None, :, c] * loc[:, :, None, c, None]
+        if translate:
+            out += pose.origin[slots][:, None]
+        if Rc is not None:
+            out = np.matmul(Rc, out)
+            if t is not None:
+                out += np.asarray(t, dtype=dt)[:, None]
+        return out
+    out = np.empty((L, S, 3, N), dtype=dt)
     for i, k in enumerate(slots):
         A = pose.linear[k]                                    # (3, 3, N)
         if Rc is not None:
             A = np.einsum("ij,jkn->ikn", Rc, A)
         out[i] = (loc[i] @ A.transpose(1, 0, 2).reshape(3, 3 * N)).reshape(S, 3, N)
-        if t is not None or R is None:
+        if translate:
             o = pose.origin[k] if R is None else Rc @ pose.origin[k] + np.asarray(t, dtype=dt)[:, None]
             out[i] += o[None]
     return out
 
 
-def place_facing(pose, slots, local_points, local_normals, R, t, K=None):
-    """Surface points in camera coordinates and whether each faces the camera.
+class SurfacePlacer:
+    """Limbs' surface points in camera coordinates, and whether each faces the camera.
 
     The bones' linear maps are rotations, so for a point ``p = A p_l + o``
     with normal ``n = A n_l`` the facing test ``n . p < 0`` is
@@ -248,12 +267,13 @@ def place_facing(pose, slots, local_points, local_normals, R, t, K=None):
 
     Each limb's points are one GEMM of its local points, extended by a 1,
     against the columns of ``[A | o]``: the translation costs no extra pass
-    over the points, nor do the intrinsics ``K`` when given.
+    over the points, nor do the intrinsics ``K`` when given. The constant
+    parts are prepared once, for every block of every frame.
 
     Parameters
     ----------
-    pose : PoseBatch
     slots : ndarray of int, shape (L,)
+        Slot in a :class:`PoseBatch`'s joints of each limb's joint.
     local_points, local_normals : ndarray, shape (L, S, 3)
         In the joints' rest frames (file axes).
     R, t : ndarray
@@ -262,6 +282,84 @@ def place_facing(pose, slots, local_points, local_normals, R, t, K=None):
         Intrinsics: the points come out as ``K p``, i.e.
         ``(f_x x + c_x z, f_y y + c_y z, z)``, whose pixels are two divisions
         by z (:func:`~cyclic_motion.tracking.likelihood.dehomogenise`).
+    dtype : numpy dtype
+        Of the poses to be placed (the kinematics' float32).
+    """
+
+    def __init__(self, slots, local_points, local_normals, R, t, K=None, dtype=np.float32):
+        dt = np.dtype(dtype)
+        self.slots = np.asarray(slots)
+        L, S, _ = local_points.shape
+        self.n_points = S
+        R = np.asarray(R, dtype=np.float64)
+        t = np.asarray(t, dtype=np.float64)
+        KR, Kt = (R, t) if K is None else (np.asarray(K, np.float64) @ R, np.asarray(K, np.float64) @ t)
+        self.KR, self.Kt = KR.astype(dt), Kt.astype(dt)[:, None]
+        self.centre = (-R.T @ t).astype(dt)[:, None]
+        ones = np.ones((L, S, 1), dtype=dt)
+        self.lp = np.concatenate([np.asarray(local_points, dtype=dt), ones], axis=2)              # (L, S, 4)
+        ln = np.asarray(local_normals, dtype=dt)
+        self.ln = np.concatenate([ln, (ln * self.lp[..., :3]).sum(axis=2, keepdims=True)], axis=2)  # (L, S, 4)
+
+    def limb(self, pose, i, points=None, facing=None):
+        """Limb ``i``'s points and facing flags.
+
+        Parameters
+        ----------
+        pose : PoseBatch
+        i : int
+        points : ndarray, shape (S, 3, N), optional
+            Written in place (a view of a caller's (L, S, 3, N) array).
+        facing : ndarray of bool, shape (S, N), optional
+            Likewise.
+
+        Returns
+        -------
+        points : ndarray, shape (S, 3, N)
+            Camera coordinates, or ``K`` times them.
+        facing : ndarray of bool, shape (S, N)
+        """
+        dt = pose.linear.dtype
+        N, S = pose.n_poses, self.n_points
+        if points is None:
+            points = np.empty((S, 3, N), dtype=dt)
+        if facing is None:
+            facing = np.empty((S, N), dtype=bool)
+        k = self.slots[i]
+        G, o = pose.linear[k], pose.origin[k]                        # (3, 3, N), (3, N)
+        cols = np.empty((4, 3, N), dtype=dt)    # rows: columns of K A, then K o
+        np.einsum("ij,jcn->cin", self.KR, G, out=cols[:3])
+        np.matmul(self.KR, o, out=cols[3])
+        cols[3] += self.Kt
+        np.matmul(self.lp[i], cols.reshape(4, 3 * N), out=points.reshape(S, 3 * N))
+        back = np.empty((4, N), dtype=dt)       # A^T o, then 1
+        back[3] = 1.0
+        np.einsum("rcn,rn->cn", G, o - self.centre, out=back[:3])
+        np.less(self.ln[i] @ back, 0, out=facing)
+        return points, facing
+
+    def place(self, pose):
+        """Every limb's points and facing flags: shapes (L, S, 3, N) and (L, S, N)."""
+        L, S, N = len(self.slots), self.n_points, pose.n_poses
+        points = np.empty((L, S, 3, N), dtype=pose.linear.dtype)
+        facing = np.empty((L, S, N), dtype=bool)
+        for i in range(L):
+            self.limb(pose, i, points[i], facing[i])
+        return points, facing
+
+
+def place_facing(pose, slots, local_points, local_normals, R, t, K=None):
+    """Every limb's surface points and facing flags at once (:meth:`SurfacePlacer.place`).
+
+    Parameters
+    ----------
+    pose : PoseBatch
+    slots : ndarray of int, shape (L,)
+    local_points, local_normals : ndarray, shape (L, S, 3)
+    R, t : ndarray
+        World-to-camera rotation (3, 3) and translation (3,).
+    K : ndarray, shape (3, 3), optional
+        As for :class:`SurfacePlacer`.
 
     Returns
     -------
@@ -269,32 +367,7 @@ def place_facing(pose, slots, local_points, local_normals, R, t, K=None):
         Camera coordinates, or ``K`` times them.
     facing : ndarray of bool, shape (L, S, N)
     """
-    dt = pose.linear.dtype
-    L, S, _ = local_points.shape
-    N = pose.n_poses
-    points = np.empty((L, S, 3, N), dtype=dt)
-    facing = np.empty((L, S, N), dtype=bool)
-    R = np.asarray(R, dtype=np.float64)
-    t = np.asarray(t, dtype=np.float64)
-    KR, Kt = (R, t) if K is None else (np.asarray(K, np.float64) @ R, np.asarray(K, np.float64) @ t)
-    KR, Kt = KR.astype(dt), Kt.astype(dt)[:, None]
-    centre = (-R.T @ t).astype(dt)[:, None]
-    ones = np.ones((L, S, 1), dtype=dt)
-    lp = np.concatenate([np.asarray(local_points, dtype=dt), ones], axis=2)              # (L, S, 4)
-    ln = np.asarray(local_normals, dtype=dt)
-    ln = np.concatenate([ln, (ln * lp[..., :3]).sum(axis=2, keepdims=True)], axis=2)     # (L, S, 4)
-    cols = np.empty((4, 3, N), dtype=dt)    # rows: columns of K A, then K o
-    back = np.empty((4, N), dtype=dt)       # A^T o, then 1
-    back[3] = 1.0
-    for i, k in enumerate(slots):
-        G, o = pose.linear[k], pose.origin[k]                        # (3, 3, N), (3, N)
-        np.einsum("ij,jcn->cin", KR, G, out=cols[:3])
-        np.matmul(KR, o, out=cols[3])
-        cols[3] += Kt
-        np.matmul(lp[i], cols.reshape(4, 3 * N), out=points[i].reshape(S, 3 * N))
-        np.einsum("rcn,rn->cn", G, o - centre, out=back[:3])
-        np.less(ln[i] @ back, 0, out=facing[i])
-    return points, facing
+    return SurfacePlacer(slots, local_points, local_normals, R, t, K, pose.linear.dtype).place(pose)
 
 
 #: Metres: a foot higher than this above the other foot's lowest point is in swing.
