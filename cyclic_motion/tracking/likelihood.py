@@ -86,15 +86,15 @@ def dehomogenise(P):
 
 
 def _count(mask):
-    """Number of True entries of a bool mask (L, S, N) along S, shape (L, N).
+    """Number of True entries of a bool mask (..., S, N) along S, shape (..., N).
 
     Summed as bytes into the narrowest unsigned type that holds S: ~7x faster
     than ``mask.sum(axis=1)``, which converts every entry to int64 first.
     """
     mask = np.asarray(mask, dtype=bool)
-    S = mask.shape[1]
+    S = mask.shape[-2]
     dtype = np.uint8 if S <= np.iinfo(np.uint8).max else np.uint16 if S <= np.iinfo(np.uint16).max else np.int64
-    return mask.view(np.uint8).sum(axis=1, dtype=dtype)
+    return mask.view(np.uint8).sum(axis=-2, dtype=dtype)
 
 
 def _map(a, rows):
@@ -108,8 +108,20 @@ def _map(a, rows):
     return a if a.strides[1] == a.itemsize and a.strides[0] > 0 else np.ascontiguousarray(a)
 
 
-def bilinear(image, u, v):
+def bilinear(image, u, v, outside=None, out=None):
     """Bilinear samples of ``image`` at (u, v) of any shape, via :func:`cv2.remap`.
+
+    Parameters
+    ----------
+    image : ndarray, shape (H, W), float32
+    u, v : ndarray
+        Pixel coordinates, the same shape.
+    outside : float, optional
+        The value of a sample any of whose four pixels lies outside the
+        image (NaN marks them); by default the edge pixels are repeated.
+    out : ndarray, float32, shape of ``u``, optional
+        Written in place (it may be a strided view, e.g. a block's columns
+        of a larger array, as long as its last axis is contiguous).
 
     Returns
     -------
@@ -117,11 +129,20 @@ def bilinear(image, u, v):
     """
     shape = u.shape
     n = u.size
+    border = ({"borderMode": cv2.BORDER_REPLICATE} if outside is None
+              else {"borderMode": cv2.BORDER_CONSTANT, "borderValue": float(outside)})
     limit = 32767  # remap wants maps smaller than SHRT_MAX in both dimensions
     if u.ndim >= 2 and shape[-1] < limit and n // shape[-1] < limit:
         rows = n // shape[-1]
-        out = cv2.remap(image, _map(u, rows), _map(v, rows), cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-        return out.reshape(shape)
+        dst = None if out is None else out.reshape(rows, -1)
+        if dst is not None and not np.may_share_memory(dst, out):   # reshape had to copy
+            dst = None
+        res = cv2.remap(image, _map(u, rows), _map(v, rows), cv2.INTER_LINEAR, dst=dst, **border)
+        if out is None:
+            return res.reshape(shape)
+        if res is not dst:
+            out[...] = res.reshape(shape)
+        return out
     # Otherwise fold the flat points into rows of a fixed width.
     width = 4096
     rows = -(-n // width)
@@ -129,9 +150,12 @@ def bilinear(image, u, v):
     mv = np.zeros(rows * width, np.float32)
     mu[:n] = u.ravel()
     mv[:n] = v.ravel()
-    out = cv2.remap(image, mu.reshape(rows, width), mv.reshape(rows, width), cv2.INTER_LINEAR,
-                    borderMode=cv2.BORDER_REPLICATE)
-    return out.ravel()[:n].reshape(shape)
+    res = cv2.remap(image, mu.reshape(rows, width), mv.reshape(rows, width), cv2.INTER_LINEAR, **border)
+    res = res.ravel()[:n].reshape(shape)
+    if out is None:
+        return res
+    out[...] = res
+    return out
 
 
 class ImageLikelihood:
@@ -178,12 +202,13 @@ class ImageLikelihood:
         self.log_p_occluded = math.log(p_occluded)
         self.min_points = int(min_points)
 
-    def sample(self, image, points, facing, projected=None):
+    def sample(self, image, points, facing, projected=None, out=None):
         """Read ``image`` at the projected surface points.
 
         Parameters
         ----------
         image : ndarray, shape (H, W), float32
+            Non-negative (the frames are in [0, 1]).
         points : ndarray, shape (L, S, 3, N), or None
             Camera coordinates (unused, may be None, with ``projected``).
         facing : ndarray of bool, shape (L, S, N)
@@ -191,17 +216,27 @@ class ImageLikelihood:
             (:func:`~cyclic_motion.tracking.pose_batch.place_facing`).
         projected : tuple of ndarray, shape (L, S, N) each, optional
             ``project(self.K, points)`` if the caller has it already.
+        out : tuple of ndarray, optional
+            ``(values, visible)`` to write into (e.g. a block's columns of the
+            frame's arrays).
 
         Returns
         -------
         values : ndarray, shape (L, S, N), float32
+            0 where not inside the image.
         visible : ndarray of bool, shape (L, S, N)
-            In front of the camera, inside the image and facing it.
+            In front of the camera, inside the image (all four pixels of the
+            bilinear sample) and facing it.
         """
         u, v, z = project(self.K, points) if projected is None else projected
-        w, h = self.size
-        visible = facing & (z > 1e-3) & (u >= 0) & (u <= w - 1) & (v >= 0) & (v <= h - 1)
-        return bilinear(image, u, v), visible
+        # Samples off the image come back NaN: one test instead of four bounds.
+        values = bilinear(image, u, v, outside=np.nan, out=None if out is None else out[0])
+        visible = np.empty(values.shape, bool) if out is None else out[1]
+        np.equal(values, values, out=visible)
+        np.fmax(values, 0, out=values)     # NaN -> 0 (finite for the masked products downstream)
+        visible &= facing
+        visible &= z > 1e-3
+        return values, visible
 
     def cos_alpha(self, axes):
         """cos of the angle between each limb axis and the image plane, shape (L, N).
@@ -303,17 +338,52 @@ class ImageLikelihood:
         occluded : ndarray of bool, shape (L, N)
             Limbs that counted as occluded (by depth order or too few points).
         """
+        mse, n = self.residual(now, now_visible, prev, prev_visible)
+        if template is not None:
+            mse = mse + self.residual(now, now_visible, template[0], template[1])[0]
+        return self.combine(mse, n, axes, projected_axes)
+
+    @staticmethod
+    def residual(now, now_visible, prev, prev_visible):
+        """Mean squared difference over the points visible in both, per limb.
+
+        Parameters
+        ----------
+        now, prev : ndarray, shape (..., S, N)
+            ``prev`` may be (..., S, 1) (the template).
+        now_visible, prev_visible : ndarray of bool, shapes as ``now``, ``prev``
+
+        Returns
+        -------
+        mse : ndarray, shape (..., N), float64
+        n : ndarray of unsigned int, shape (..., N)
+            Points visible in both.
+        """
         both = now_visible & prev_visible
         n = _count(both)
         # Masking by a product, not np.where: the same numbers (the samples are
         # finite) at a fraction of the cost on these random masks. The counts
         # divide as float64, the type the quotient always had.
         diff = (now - prev) * both
-        mse = np.einsum("lsn,lsn->ln", diff, diff) / np.maximum(n, 1, dtype=np.float64)
-        if template is not None:
-            tboth = now_visible & template[1]
-            tdiff = (now - template[0]) * tboth
-            mse = mse + np.einsum("lsn,lsn->ln", tdiff, tdiff) / np.maximum(_count(tboth), 1, dtype=np.float64)
+        mse = np.einsum("...sn,...sn->...n", diff, diff) / np.maximum(n, 1, dtype=np.float64)
+        return mse, n
+
+    def combine(self, mse, n, axes, projected_axes=None):
+        """Eq. (5) from the limbs' residuals: the second half of :meth:`log_likelihood`.
+
+        Parameters
+        ----------
+        mse : ndarray, shape (L, N)
+        n : ndarray of int, shape (L, N)
+            Points visible in both poses.
+        axes : ndarray, shape (L, 2, 3, N)
+        projected_axes : tuple of ndarray, shape (L, 2, N) each, optional
+
+        Returns
+        -------
+        loglik : ndarray, shape (N,)
+        occluded : ndarray of bool, shape (L, N)
+        """
         cos_a = self.cos_alpha(axes)
         sigma = self.sigma0 * (1.0 + self.sigma_slope * (1.0 - cos_a))
         occluded = self.occluded(axes, projected_axes) | (n < self.min_points)

@@ -25,6 +25,8 @@ from .likelihood import bilinear, project
 #: Foreground components kept beside the largest: at least this many pixels and this fraction of it.
 MIN_COMPONENT_PX = 20
 MIN_COMPONENT_FRACTION = 0.02
+#: Outline samples whose distances to every limb of every particle of a block are computed together.
+SAMPLES_AT_ONCE = 8
 
 
 class GroundTerm:
@@ -46,15 +48,24 @@ class GroundTerm:
         self.floor = float(floor)
         self.sigma = float(sigma)
 
-    def heights(self, foot_points):
-        """World heights (Z) of camera-coordinate points (F, S, 3, N): shape (F, S, N)."""
-        # Z_world = (R^T (p - t))_z = R[:, 2] . p - R[:, 2] . t
-        return np.einsum("k,fskn->fsn", self.up, foot_points) - self.offset
+    def heights(self, foot_points, K=None):
+        """World heights (Z) of camera-coordinate points (..., 3, N): shape (..., N).
 
-    def __call__(self, foot_points):
-        """Log-density per particle, shape (N,), from the feet's points (F, S, 3, N)."""
-        low = self.heights(foot_points).min(axis=(0, 1))
+        With intrinsics ``K`` the points are ``K`` times their camera
+        coordinates (:class:`~cyclic_motion.tracking.pose_batch.SurfacePlacer`):
+        the height is linear in them too, ``(K^-T up) . (K p)``.
+        """
+        # Z_world = (R^T (p - t))_z = R[:, 2] . p - R[:, 2] . t
+        up = self.up if K is None else (np.linalg.inv(np.asarray(K, np.float64)).T @ self.up).astype(np.float32)
+        return np.einsum("k,...kn->...n", up, foot_points) - self.offset
+
+    def log_density(self, low):
+        """Log-density per particle of the lowest foot point's height ``low`` (N,)."""
         return -0.5 * ((low - self.floor) / self.sigma) ** 2
+
+    def __call__(self, foot_points, K=None):
+        """Log-density per particle, shape (N,), from the feet's points (F, S, 3, N) (see :meth:`heights`)."""
+        return self.log_density(self.heights(foot_points, K).min(axis=(0, 1)))
 
 
 class SilhouetteTerm:
@@ -180,22 +191,60 @@ class SilhouetteTerm:
 
         A frame without foreground contributes 0.
         """
-        m = self._masks[t]
-        if m is None:
-            return np.zeros(axes.shape[-1], dtype=np.float32)
-        dist, samples, outline_px, fg_area = m
-        cap = np.float32(3.0 * self.sigma_px)
-        s2 = np.float32(2.0 * self.sigma_px**2)
-        patch = np.float32(self.sigma_px**2)
         if projected is None:
             u, v, _ = project(self.K, points[:, :: self.stride])
         else:
             u, v = projected[0][:, :: self.stride], projected[1][:, :: self.stride]
         u, v = u.reshape(-1, u.shape[-1]), v.reshape(-1, v.shape[-1])
-        off = np.minimum(bilinear(dist, u, v), cap)
+        return self.combine(t, self.body_cost(t, u, v), u.shape[0], axes, radii, projected_axes)
+
+    def body_cost(self, t, u, v):
+        """Sum of the squared truncated distances to the foreground of body points, per particle.
+
+        Parameters
+        ----------
+        t : int
+        u, v : ndarray, shape (P, N)
+            Pixels of the body points to count (every ``stride``-th of a limb's).
+
+        Returns
+        -------
+        ndarray, shape (N,), float32
+            0 for a frame without foreground.
+        """
+        m = self._masks[t]
+        if m is None:
+            return np.zeros(u.shape[-1], dtype=np.float32)
+        off = np.minimum(bilinear(m[0], u, v), np.float32(3.0 * self.sigma_px))
+        off *= off
+        return off.sum(axis=0)
+
+    def combine(self, t, body_sum, body_count, axes, radii, projected_axes=None):
+        """The term from the body side's :meth:`body_cost` (summed over ``body_count`` points) and the outline side.
+
+        Parameters
+        ----------
+        t : int
+        body_sum : ndarray, shape (N,)
+        body_count : int
+        axes : ndarray, shape (L, 2, 3, N)
+        radii : ndarray, shape (L, 2)
+        projected_axes : tuple of ndarray, shape (L, 2, N) each, optional
+
+        Returns
+        -------
+        ndarray, shape (N,), float32
+        """
+        m = self._masks[t]
+        if m is None:
+            return np.zeros(axes.shape[-1], dtype=np.float32)
+        _, samples, outline_px, fg_area = m
+        cap = np.float32(3.0 * self.sigma_px)
+        s2 = np.float32(2.0 * self.sigma_px**2)
+        patch = np.float32(self.sigma_px**2)
         au, av, az = project(self.K, axes) if projected_axes is None else projected_axes   # (L, 2, N)
         unc = self._uncovered(samples, au, av, az, radii, cap)
-        body_side = (off * off).mean(axis=0) * np.float32(fg_area / patch)
+        body_side = body_sum * np.float32(fg_area / patch / body_count)
         fg_side = (unc * unc).mean(axis=0) * np.float32(outline_px / self.sigma_px)
         return -(body_side + fg_side) / s2
 
@@ -223,37 +272,44 @@ class SilhouetteTerm:
         """
         f32 = np.float32
         L, _, N = au.shape
-        x, y = samples[0][:, None], samples[1][:, None]                      # (K, 1)
+        # Pixels relative to the principal point keep the squares below small
+        # (the expanded |p - a|^2 below loses float32 digits as |p| grows).
+        c = np.array([self.K[0, 2], self.K[1, 2]], f32)
+        x, y = samples[0] - c[0], samples[1] - c[1]                          # (K,)
+        au0, av0 = au[:, 0] - c[0], av[:, 0] - c[1]                          # (L, N)
         r = f32(self.K[0, 0]) * np.asarray(radii, f32)[..., None] / np.maximum(az, f32(1e-3))   # (L, 2, N)
         r0, dr = r[:, 0], r[:, 1] - r[:, 0]
         du, dv = au[:, 1] - au[:, 0], av[:, 1] - av[:, 0]                    # (L, N)
-        inv = 1.0 / np.maximum(du * du + dv * dv, f32(1e-6))
-        # s = ((x - a_u) d_u + (y - a_v) d_v) / |d|^2 is affine in (x, y): one
-        # GEMM gives it for all samples, limbs and particles.
-        coef = np.empty((3, L, N), f32)
-        np.multiply(du, inv, out=coef[0])
-        np.multiply(dv, inv, out=coef[1])
-        coef[2] = -(au[:, 0] * coef[0] + av[:, 0] * coef[1])
-        xy1 = np.stack([samples[0], samples[1], np.ones_like(samples[0])], axis=1)   # (K, 3)
-        s_all = (xy1 @ coef.reshape(3, L * N)).reshape(-1, L, N)
-        np.clip(s_all, f32(0), f32(1), out=s_all)
-        # Then limb by limb on (K, N) buffers that stay in cache.
-        best = np.full((len(xy1), N), np.inf, f32)
-        ex, ey, tmp = (np.empty_like(best) for _ in range(3))
-        for l in range(L):
-            s = s_all[:, l]
-            np.subtract(x, au[l, 0], out=ex)
-            np.multiply(s, du[l], out=tmp)
-            ex -= tmp
-            np.subtract(y, av[l, 0], out=ey)
-            np.multiply(s, dv[l], out=tmp)
-            ey -= tmp
-            ex *= ex
-            ey *= ey
-            ex += ey
-            np.sqrt(ex, out=ex)
-            np.multiply(s, dr[l], out=tmp)
-            tmp += r0[l]
-            ex -= tmp
-            np.minimum(best, ex, out=best)
+        d2 = np.maximum(du * du + dv * dv, f32(1e-6))
+        # With g = (p - a) . d / |d|^2 (the unclipped segment parameter) and s = clip(g, 0, 1):
+        #   |p - a - s d|^2 = |p - a|^2 + |d|^2 s (s - 2 g).
+        # g and |p - a|^2 are affine in (x, y, x^2 + y^2, 1): one GEMM gives both for all
+        # samples, limbs and particles, and the rest is a dozen passes over (K, L, N)
+        # arrays long enough for numpy to release the GIL for a while (the block
+        # threads then run in parallel; per limb, 14 short passes each did not).
+        coef = np.zeros((4, 2, L, N), f32)
+        np.divide(du, d2, out=coef[0, 0])
+        np.divide(dv, d2, out=coef[1, 0])
+        coef[3, 0] = -(au0 * coef[0, 0] + av0 * coef[1, 0])
+        np.multiply(au0, f32(-2), out=coef[0, 1])
+        np.multiply(av0, f32(-2), out=coef[1, 1])
+        coef[2, 1] = 1.0
+        coef[3, 1] = au0 * au0 + av0 * av0
+        feats = np.stack([x, y, x * x + y * y, np.ones_like(x)], axis=1)     # (K, 4)
+        coef = coef.reshape(4, -1)
+        best = np.empty((len(feats), N), f32)
+        for k in range(0, len(feats), SAMPLES_AT_ONCE):   # (k, L, N) arrays that stay in L2
+            g, pa2 = (feats[k:k + SAMPLES_AT_ONCE] @ coef).reshape(-1, 2, L, N).transpose(1, 0, 2, 3)
+            s = np.clip(g, f32(0), f32(1))
+            g *= f32(-2)
+            g += s
+            g *= s
+            g *= d2
+            g += pa2
+            np.maximum(g, f32(0), out=g)
+            np.sqrt(g, out=g)
+            s *= dr
+            s += r0
+            g -= s
+            g.min(axis=1, out=best[k:k + SAMPLES_AT_ONCE])
         return np.clip(best, f32(0), cap, out=best)
