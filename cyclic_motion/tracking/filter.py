@@ -30,7 +30,7 @@ from ..core.errors import TrackingError
 from ..core.joints import evaluation_joints
 from ..core.rotations import matrix_to_euler
 from .likelihood import ImageLikelihood, adjacency, calibrate_sigma, dehomogenise, project
-from .pose_batch import BodyPoser, FootContact, ModelAngles, place_facing, place_points, tracked_channels
+from .pose_batch import BodyPoser, FootContact, ModelAngles, SurfacePlacer, place_facing, place_points, tracked_channels
 from .scene_terms import GroundTerm, SilhouetteTerm
 from .state import AngleDynamics, ModelDynamics, NoiseLevels, Particles
 
@@ -251,6 +251,8 @@ class ParticleFilter:
         self.likelihood = ImageLikelihood(cam.K, (w, h), r, adjacency(self.body.names), sigma0=1.0,
                                           sigma_slope=options.sigma_slope)
         self.feet = np.array([i for i, n in enumerate(self.body.names) if n.endswith("foot")])
+        self.placer = SurfacePlacer(self.slots, self.body.local_points, self.body.local_normals,
+                                    self.poser.R, self.poser.t, cam.K)
         self.sigma0 = float("nan")
         self.template = None
         self.result = None
@@ -325,19 +327,26 @@ class ParticleFilter:
             self.likelihood = ImageLikelihood(prob.camera.K, self.likelihood.size, self.likelihood.radii,
                                               self.likelihood.adjacent, self.sigma0, opt.sigma_slope)
         N, F = opt.particles, len(prob.frames)
+        L, S = len(self.body.limbs), self.body.n_points
         out = {k: [] for k in ("angles", "root", "rotation", "joints", "phase", "speed", "spread", "ess",
                                "occluded", "limb_axes")}
         particles = self.dynamics.init(prob.start, N, rng)
         logw = np.zeros(N)
-        prev = None
+        # Each frame's samples of I_t at every particle's pose (and their
+        # visibility), read back at t + 1 as I_{t-1}: two buffers, used in turn.
+        buffers = [(np.empty((L, S, N), np.float32), np.empty((L, S, N), bool)) for _ in range(2)] \
+            if use_image else [None, None]
+        prev, parents = None, None
         seconds = []
         # Shut down with the generator, also when a caller stops iterating early.
         with ThreadPoolExecutor(opt.threads) if opt.threads > 1 else nullcontext() as pool:
+            blocks = functools.partial(self._map_blocks, pool=pool)
             for t in range(F):
                 tic = time.perf_counter()
                 if t > 0:
                     particles = self.dynamics.propagate(particles, rng)
-                ll, lg, now, occluded, J = self._weigh(t, particles, prev, use_image, pool)
+                now = buffers[t % 2]
+                ll, lg, occluded, J = self._weigh(t, particles, prev, parents, now, use_image, blocks)
                 if t > 0:
                     logw = logw + opt.temper * ll + lg
                 w = np.exp(logw - logw.max())
@@ -347,11 +356,12 @@ class ParticleFilter:
                 mean_j = J @ w
                 spread = float(np.sqrt(w @ ((J - mean_j[..., None]) ** 2).sum(axis=1).mean(axis=0)))
                 occ = occluded.astype(np.float64) @ w
+                parents = None
                 if ess < opt.resample_threshold:
-                    idx = systematic_resample(w, rng)
-                    particles = particles.take(idx)
-                    if now is not None:
-                        now = (now[0][..., idx], now[1][..., idx])
+                    # The samples stay where they are: the next frame reads each
+                    # particle's at its parent's column.
+                    parents = systematic_resample(w, rng)
+                    particles = particles.take(parents)
                     logw = np.zeros(N)
                 prev = now
                 if t > 0:
@@ -360,24 +370,42 @@ class ParticleFilter:
                 yield Progress(t, F, float(ess), seconds[-1] if seconds else 0.0)
         self.result = self._finish(out, seconds)
 
-    def _weigh(self, t, particles, prev, use_image, pool=None):
-        """Log-likelihood of every particle at frame ``t``, in blocks of ``options.block`` particles.
+    def _map_blocks(self, fn, n, pool=None):
+        """``fn(sl)`` for slices of ``options.block`` covering ``range(n)``, their results in order.
 
-        Blocks keep the per-point arrays (L x S x block) in cache: the work
-        per particle is the same, and it runs several times faster than on
-        all N at once. With a ``pool`` the blocks run on its threads (numpy
-        and OpenCV release the GIL in their loops); each block writes only its
-        own slices of the outputs, so the result does not depend on the order.
+        Blocks keep the per-point arrays (S x block per limb) in cache: the
+        work per particle is the same, and it runs several times faster than
+        on all N at once. With a ``pool`` the blocks run on its threads (numpy
+        and OpenCV release the GIL in their loops); a block writes only its
+        own slices of shared outputs, so the result does not depend on the
+        order.
+        """
+        blocks = [slice(a, min(a + self.options.block, n)) for a in range(0, n, self.options.block)]
+        if pool is None:
+            return [fn(sl) for sl in blocks]
+        # BLAS's own threads would compete with the pool's for the same cores
+        # (measured at N = 10^4 on 2 cores: 0.17-0.18 s per frame with both, 0.11-0.12 with
+        # BLAS on one thread per block, 0.14 on one thread alone).
+        with blas_controller().limit(limits=1, user_api="blas"):
+            futures = [pool.submit(fn, sl) for sl in blocks]
+            return [f.result() for f in futures]  # re-raises a block's exception here
+
+    def _weigh(self, t, particles, prev, parents, now, use_image, map_blocks):
+        """Log-likelihood of every particle at frame ``t``, block by block (:meth:`_map_blocks`).
 
         Parameters
         ----------
         t : int
         particles : Particles
         prev : tuple of ndarray, shape (L, S, N), or None
-            Samples of I_{t-1} at the particles' previous poses and their visibility.
+            Samples of I_{t-1} and their visibility, at the poses of frame t - 1.
+        parents : ndarray of int, shape (N,), or None
+            Column of ``prev`` of each particle (after a resampling; None: its own).
+        now : tuple of ndarray, shape (L, S, N), or None
+            Filled with the samples of I_t and their visibility (None without the image term).
         use_image : bool
-        pool : concurrent.futures.Executor, optional
-            Runs the blocks; serially in this thread if omitted.
+        map_blocks : callable
+            :meth:`_map_blocks` with the filter's pool.
 
         Returns
         -------
@@ -385,59 +413,53 @@ class ParticleFilter:
             Image terms (eq. 5 and the silhouette), to be tempered.
         lg : ndarray, shape (N,)
             The ground term (geometry, not tempered).
-        now : tuple of ndarray, shape (L, S, N), or None
-            Samples of I_t and their visibility (None without the image term).
         occluded : ndarray of bool, shape (L, N)
         joints : ndarray, shape (15, 3, N)
             World evaluation joints of every particle.
         """
-        opt = self.options
-        N, L, S = opt.particles, len(self.body.limbs), self.body.n_points
+        N, L = self.options.particles, len(self.body.limbs)
         out = {"ll": np.zeros(N), "lg": np.zeros(N), "occluded": np.zeros((L, N), dtype=bool),
-               "joints": np.empty((15, 3, N), dtype=np.float32),
-               "now": (np.empty((L, S, N), np.float32), np.empty((L, S, N), bool)) if use_image else None}
-        blocks = [slice(a, min(a + opt.block, N)) for a in range(0, N, opt.block)]
-        args = (t, particles, prev, use_image, out)
-        if pool is None:
-            for sl in blocks:
-                self._weigh_block(sl, *args)
-        else:
-            # BLAS's own threads would compete with the pool's for the same cores
-            # (measured at N = 10^4 on 2 cores: 0.17-0.18 s per frame with both, 0.11-0.12 with
-            # BLAS on one thread per block, 0.14 on one thread alone).
-            with blas_controller().limit(limits=1, user_api="blas"):
-                for f in [pool.submit(self._weigh_block, sl, *args) for sl in blocks]:
-                    f.result()  # re-raises a block's exception here
-        return out["ll"], out["lg"], out["now"], out["occluded"], out["joints"]
+               "joints": np.empty((15, 3, N), dtype=np.float32), "now": now}
+        map_blocks(functools.partial(self._weigh_block, t=t, particles=particles, prev=prev, parents=parents,
+                                     use_image=use_image, out=out), N)
+        return out["ll"], out["lg"], out["occluded"], out["joints"]
 
-    def _weigh_block(self, sl, t, particles, prev, use_image, out):
+    def _weigh_block(self, sl, t, particles, prev, parents, use_image, out):
         """:meth:`_weigh` for the particles ``sl``, written into the arrays of ``out`` at ``sl``."""
         opt, prob = self.options, self.problem
+        K = prob.camera.K
+        lik = self.likelihood
         part = particles.take(sl)
+        pose = self.poser.pose(self.dynamics.angles(part), part.root, part.rotation)
+        out["joints"][..., sl] = self._joints(pose)
         # The points come placed with the camera's K folded in and are projected
         # in place, once for the likelihood and the silhouette (both use that K).
-        Ph, facing, axes, pose = self._place(self.dynamics.angles(part), part.root, part.rotation,
-                                             prob.camera.K)
-        out["joints"][..., sl] = self._joints(pose)
+        Ph, facing = self.placer.place(pose)
+        low = None
+        if t > 0 and self.ground is not None:   # the feet's heights are linear in K p too
+            low = self.ground.heights(Ph[self.feet], K).min(axis=(0, 1))
+        if not use_image:
+            if low is not None:
+                out["lg"][sl] += self.ground.log_density(low)
+            return
         uvz = dehomogenise(Ph)
-        axes_uvz = project(prob.camera.K, axes)
-        if use_image:
-            values, visible = self.likelihood.sample(prob.frames[t], None, facing, uvz)
-            out["now"][0][..., sl], out["now"][1][..., sl] = values, visible
+        values, visible = lik.sample(prob.frames[t], None, facing, uvz,
+                                     out=(out["now"][0][..., sl], out["now"][1][..., sl]))
         if t == 0:
             return
+        axes = place_points(pose, self.slots, self.axis_local, self.poser.R, self.poser.t)
+        axes_uvz = project(K, axes)
+        # Resampling leaves the previous samples in place: gather this block's parents' here, on the block's thread.
+        cols = sl if parents is None else parents[sl]
+        li, out["occluded"][:, sl] = lik.log_likelihood(
+            values, visible, prev[0][..., cols], prev[1][..., cols], axes,
+            self.template if opt.template else None, axes_uvz)
         ll = out["ll"]
-        if use_image:
-            li, out["occluded"][:, sl] = self.likelihood.log_likelihood(
-                values, visible, prev[0][..., sl], prev[1][..., sl], axes,
-                self.template if opt.template else None, axes_uvz)
-            ll[sl] += li
-        if self.ground is not None:
-            feet = place_points(pose, self.slots[self.feet], self.body.local_points[self.feet],
-                                self.poser.R, self.poser.t)
-            out["lg"][sl] += self.ground(feet)
+        ll[sl] += li
         if self.silhouette is not None:
-            ll[sl] += self.silhouette(t, None, axes, self.likelihood.radii, uvz, axes_uvz)
+            ll[sl] += self.silhouette(t, None, axes, lik.radii, uvz, axes_uvz)
+        if low is not None:
+            out["lg"][sl] += self.ground.log_density(low)
 
     # ---------------------------------------------------------------- estimates
     def _store(self, out, est, spread, ess, occ):

@@ -1,0 +1,115 @@
+"""The filter's per-block weighing against the whole-array terms it is built from, and its geometry shortcuts."""
+
+import functools
+
+import numpy as np
+
+from cyclic_motion.core.kinematics import PoseBatch
+from cyclic_motion.tracking.filter import ParticleFilter, TrackerOptions
+from cyclic_motion.tracking.likelihood import bilinear, dehomogenise, project
+from cyclic_motion.tracking.pose_batch import place_points
+from cyclic_motion.tracking.scene_terms import SilhouetteTerm
+
+
+def test_blocks_weigh_as_the_whole_array_terms(problem):
+    # Three frames in, after a resampling (parents gathered in the blocks), the
+    # block weighing (points placed with K folded in, ground heights from them,
+    # samples written into the frame's buffers) equals eq. (5) + silhouette +
+    # ground evaluated on all particles at once from camera coordinates.
+    pf = ParticleFilter(problem, TrackerOptions(particles=600, seed=3, block=256, threads=1))
+    run = pf.run()
+    for _ in range(3):
+        next(run)
+    state = run.gi_frame.f_locals
+    particles, prev, parents = state["particles"], state["prev"], state["parents"]
+    assert parents is not None                      # resampled at frame 2
+    t, K = 3, problem.camera.K
+    particles = pf.dynamics.propagate(particles, np.random.default_rng(1))
+    now = (np.empty_like(prev[0]), np.empty_like(prev[1]))
+    ll, lg, occluded, joints = pf._weigh(t, particles, prev, parents, now, True,
+                                         functools.partial(pf._map_blocks, pool=None))
+
+    P, facing, axes, pose = pf._place(pf.dynamics.angles(particles), particles.root, particles.rotation)
+    values, visible = pf.likelihood.sample(problem.frames[t], P, facing)
+    eq5, occ = pf.likelihood.log_likelihood(values, visible, prev[0][..., parents], prev[1][..., parents], axes)
+    sil = pf.silhouette(t, P, axes, pf.likelihood.radii)
+    feet = place_points(pose, pf.slots[pf.feet], pf.body.local_points[pf.feet], pf.poser.R, pf.poser.t)
+    # K folded into the placement rounds differently in float32: a few samples
+    # move across remap's 1/32-pixel grid, and points at the image border flip.
+    assert np.abs(now[0] - values).max() < 0.01 and np.mean(np.abs(now[0] - values) > 1e-4) < 1e-3
+    assert np.mean(now[1] != visible) < 1e-4
+    np.testing.assert_allclose(ll, eq5 + sil, rtol=1e-4, atol=0.05)
+    np.testing.assert_allclose(lg, pf.ground(feet), rtol=1e-3, atol=1e-3)
+    assert np.array_equal(occluded, occ)
+    np.testing.assert_allclose(joints, pf._joints(pose), atol=1e-6)
+
+
+def test_samples_off_the_image_are_invisible_and_zero():
+    img = np.full((4, 5), 0.5, np.float32)
+    u = np.array([[-0.5, 0.0, 2.0, 3.9, 4.5, 2.0]], np.float32)
+    v = np.array([[1.0, 1.0, 2.0, 1.0, 1.0, 3.5]], np.float32)
+    from cyclic_motion.tracking.likelihood import ImageLikelihood
+
+    lik = ImageLikelihood(np.eye(3), (5, 4), np.ones((1, 2)), np.eye(1, dtype=bool), sigma0=0.1)
+    z = np.ones_like(u)
+    values, visible = lik.sample(img, None, np.ones(u.shape, bool), (u, v, z))
+    assert visible.tolist() == [[False, True, True, True, False, False]]
+    assert np.all(values[~visible] == 0) and np.all(values[visible] == 0.5)
+    # Behind the camera never counts, whatever the division gave.
+    _, behind = lik.sample(img, None, np.ones(u.shape, bool), (u, v, -z))
+    assert not behind.any()
+    # Written in place into a strided block of a larger array.
+    big = np.zeros((3, 20), np.float32)
+    out = bilinear(img, u, v, out=big[1:2, 4:10])
+    assert np.shares_memory(out, big) and np.allclose(big[1, 4:10], 0.5)
+
+
+def test_outline_distance_is_the_distance_to_the_nearest_capsule():
+    # _uncovered expands |p - a - s d|^2 for one GEMM over all limbs: compare with
+    # the distance to each projected capsule (tapered) computed point by point.
+    rng = np.random.default_rng(0)
+    L, N, n_s = 5, 7, 20
+    K = np.array([[500.0, 0, 320], [0, 500.0, 240], [0, 0, 1]])
+    term = SilhouetteTerm.__new__(SilhouetteTerm)
+    term.K = K
+    samples = (rng.random((2, n_s)) * [[640], [480]]).astype(np.float32)
+    au = (rng.random((L, 2, N)) * 640).astype(np.float32)
+    av = (rng.random((L, 2, N)) * 480).astype(np.float32)
+    az = (4 + 2 * rng.random((L, 2, N))).astype(np.float32)
+    radii = 0.03 + 0.05 * rng.random((L, 2))
+    cap = np.float32(40.0)
+    got = term._uncovered(samples, au, av, az, radii, cap)
+    want = np.empty((n_s, N))
+    for k in range(n_s):
+        p = samples[:, k].astype(np.float64)
+        for n in range(N):
+            best = np.inf
+            for l in range(L):
+                a = np.array([au[l, 0, n], av[l, 0, n]], np.float64)
+                d = np.array([au[l, 1, n], av[l, 1, n]], np.float64) - a
+                s = np.clip((p - a) @ d / (d @ d), 0, 1)
+                r = K[0, 0] * radii[l] / np.maximum(az[l, :, n], 1e-3)
+                best = min(best, np.linalg.norm(p - a - s * d) - (r[0] + s * (r[1] - r[0])))
+            want[k, n] = np.clip(best, 0, cap)
+    np.testing.assert_allclose(got, want, atol=0.02)
+
+
+def test_small_point_groups_are_placed_like_large_ones():
+    rng = np.random.default_rng(2)
+    J, N = 6, 9
+    lin = rng.normal(size=(J, 3, 3, N)).astype(np.float32)
+    org = rng.normal(size=(J, 3, N)).astype(np.float32)
+    pose = PoseBatch(tuple(range(J)), lin, org, np.eye(3))
+    slots = np.array([1, 4, 2])
+    R, t = np.linalg.qr(rng.normal(size=(3, 3)))[0], rng.normal(size=3)
+    for S in (1, 2):
+        local = rng.normal(size=(3, S, 3))
+        for args in ((None, None), (R, t), (R, None)):
+            got = place_points(pose, slots, local, *args)
+            A = lin[slots].astype(np.float64)
+            want = np.einsum("lsk,likn->lsin", local, A)
+            if args[1] is not None or args[0] is None:
+                want += org[slots][:, None]
+            if args[0] is not None:
+                want = np.einsum("ij,lsjn->lsin", R, want) + (0 if args[1] is None else t[:, None])
+            np.testing.assert_allclose(got, want, atol=1e-5)
