@@ -373,9 +373,9 @@ class ParticleFilter:
     def _map_blocks(self, fn, n, pool=None):
         """``fn(sl)`` for slices of ``options.block`` covering ``range(n)``, their results in order.
 
-        Blocks keep the per-point arrays (S x block per limb) in cache: the
-        work per particle is the same, and it runs several times faster than
-        on all N at once. With a ``pool`` the blocks run on its threads (numpy
+        Blocks keep the per-point arrays (L x S x block) in cache: the work
+        per particle is the same, and it runs several times faster than on
+        all N at once. With a ``pool`` the blocks run on its threads (numpy
         and OpenCV release the GIL in their loops); a block writes only its
         own slices of shared outputs, so the result does not depend on the
         order.
