@@ -116,8 +116,10 @@ def _print(data):
     for row in data["speed"]:
         print(f"N = {row['particles']}: {row['seconds_per_frame']:.3f} s/frame ({row['fps']:.1f} frames/s), "
               f"peak RSS {row['peak_rss_mb']:.0f} MB, {row['limbs']} limbs x {row['points_per_limb']} points")
+    # From the runs themselves: a merged speed file (run with --seeds 0) must not relabel the table.
+    seeds = max([len(v["runs"]) for k, v in data["accuracy"].items() if k != "model floor"] or [0])
     print(f"\n{data['source']}: {data['frames']} frames {data['resolution'][0]}x{data['resolution'][1]}, "
-          f"N = {data['particles']}, {data['seeds']} seeds (mean ± std)\n")
+          f"N = {data['particles']}, {seeds} seeds (mean ± std)\n")
     print("| run | " + " | ".join(METRICS) + " |")
     print("|---|" + "---|" * len(METRICS))
     order = [label for label, _ in CONFIGS] + ["model floor"]
