@@ -33,7 +33,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 
 #: (label, extra track arguments).
-#: The defaults (ground, gait with foot contact, silhouette, temper 0.1; template off) were
+#: The defaults (ground, gait with foot contact and gait scale, silhouette, temper 0.1; template off) were
 #: chosen on three tuning renderings of the walk (seeds 13, 21, 5 at azimuths 70, 105, 160),
 #: not on the benchmark clip; each ablation row turns one default off (or the template on).
 CONFIGS = (
@@ -42,6 +42,7 @@ CONFIGS = (
     ("no-model baseline", ["--baseline", "no-model"]),
     ("  without ground", ["--no-ground"]),
     ("  without foot contact (speed x stride)", ["--no-contact"]),
+    ("  without gait scale", ["--no-gait-scale"]),
     ("  without gait translation", ["--no-gait"]),
     ("  without silhouette", ["--no-silhouette"]),
     ("  with frame-0 template", ["--template"]),

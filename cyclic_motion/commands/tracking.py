@@ -46,11 +46,14 @@ def add_parser(subparsers):
                                 ("gait", True, "root moves with the gait instead of a free random walk"),
                                 ("contact", True, "with --gait: the stance foot stays planted (else speed x stride "
                                                   "along the heading)"),
+                                ("gait_scale", True, "with --contact: a gait scale in the state, the root's "
+                                                     "displacement over the planted foot's"),
                                 ("silhouette", True, "two-sided silhouette from a median background"),
                                 ("template", False, "compare limbs with their frame-0 appearance too")):
         g = p.add_mutually_exclusive_group()
-        g.add_argument(f"--{name}", dest=name, action="store_true", help=f"{what} (default {'on' if default else 'off'})")
-        g.add_argument(f"--no-{name}", dest=name, action="store_false")
+        flag = name.replace("_", "-")
+        g.add_argument(f"--{flag}", dest=name, action="store_true", help=f"{what} (default {'on' if default else 'off'})")
+        g.add_argument(f"--no-{flag}", dest=name, action="store_false")
         p.set_defaults(**{name: default})
     p.add_argument("--no-overlay", dest="overlay", action="store_false", help="skip overlay.mp4")
     p.add_argument("--overwrite", action="store_true", help="replace an existing RDIR")
@@ -92,7 +95,8 @@ def run_track(args):
     if args.pyramid < 0:
         raise TrackingError(f"--pyramid must be >= 0, got {args.pyramid}")
     options = TrackerOptions(particles=args.particles, seed=args.seed, n_points=args.points, ground=args.ground,
-                             gait=args.gait, contact=args.contact, silhouette=args.silhouette, template=args.template,
+                             gait=args.gait, contact=args.contact, gait_scale=args.gait_scale,
+                             silhouette=args.silhouette, template=args.template,
                              temper=args.temper, baseline=args.baseline,
                              **({} if args.threads is None else {"threads": args.threads}))
     options.check()
@@ -107,8 +111,8 @@ def run_track(args):
     result["joint_names"] = np.array(JOINT_NAMES, dtype=str)
     result["baseline"] = np.array(args.baseline or "")
     result["options"] = np.array(json.dumps({k: getattr(args, k) for k in
-                                             ("ground", "gait", "contact", "silhouette", "template", "temper", "points",
-                                              "pyramid", "blur")}))
+                                             ("ground", "gait", "contact", "gait_scale", "silhouette", "template",
+                                              "temper", "points", "pyramid", "blur")}))
     tmp = tempfile.mkdtemp(prefix=".tmp-track-", dir=os.path.dirname(out))
     os.chmod(tmp, 0o755)
     try:

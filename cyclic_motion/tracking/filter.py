@@ -65,6 +65,9 @@ class TrackerOptions:
         With ``gait``: the root moves by what keeps the stance foot planted
         (:class:`~cyclic_motion.tracking.pose_batch.FootContact`) rather than by
         the model's stride along a heading.
+    gait_scale : bool
+        With ``contact``: a gait scale kappa in the state, the factor between the
+        planted foot's displacement and the root's (:class:`ModelDynamics`).
     silhouette : bool
         :class:`~cyclic_motion.tracking.scene_terms.SilhouetteTerm`.
     template : bool
@@ -99,6 +102,7 @@ class TrackerOptions:
     ground: bool = True
     gait: bool = True
     contact: bool = True
+    gait_scale: bool = True
     silhouette: bool = True
     template: bool = False
     temper: float = 0.1
@@ -229,7 +233,7 @@ class ParticleFilter:
         else:
             contact = FootContact(self.body, self.channels, problem.rotation_order) if options.contact else None
             self.dynamics = ModelDynamics(model, self.model_angles, skel, options.noise, gait=options.gait,
-                                          contact=contact)
+                                          contact=contact, gait_scale=options.gait_scale)
         posed = self.poser.kinematics.joints  # the slots of a PoseBatch
         self.slots = np.array([posed.index(int(j)) for j in self.body.joints])
         self.eval_slots = np.array([posed.index(int(j)) for j in self.poser.eval_joints.joints])
@@ -312,7 +316,7 @@ class ParticleFilter:
         ones for no-model), ``root_position`` (F, 3) file axes,
         ``root_rotation`` (F, 3) Euler in the problem's order, ``joints``
         (F, 15, 3) world, ``phase`` (F,) (NaN for no-model), ``speed`` (F,),
-        ``spread`` (F,) weighted RMS distance (m) of the particles' 15 joints
+        ``gait_scale`` (F,) (NaN without it), ``spread`` (F,) weighted RMS distance (m) of the particles' 15 joints
         from their mean, ``ess`` (F,) fraction before resampling,
         ``occluded`` (F, L) weighted fraction of particles counting each limb
         occluded, ``limb_axes`` (F, L, 2, 3) of the estimate in camera
@@ -328,8 +332,8 @@ class ParticleFilter:
                                               self.likelihood.adjacent, self.sigma0, opt.sigma_slope)
         N, F = opt.particles, len(prob.frames)
         L, S = len(self.body.limbs), self.body.n_points
-        out = {k: [] for k in ("angles", "root", "rotation", "joints", "phase", "speed", "spread", "ess",
-                               "occluded", "limb_axes")}
+        out = {k: [] for k in ("angles", "root", "rotation", "joints", "phase", "speed", "gait_scale", "spread",
+                               "ess", "occluded", "limb_axes")}
         particles = self.dynamics.init(prob.start, N, rng)
         logw = np.zeros(N)
         # Each frame's samples of I_t at every particle's pose (and their
@@ -469,11 +473,13 @@ class ParticleFilter:
             tracked = self.model_angles(np.array([est["phase"]]), est["coeffs"][None])
             out["phase"].append(est["phase"])
             out["speed"].append(est["speed"])
+            out["gait_scale"].append(est["gait_scale"])
         else:
             angles = est["angles"]
             tracked = est["angles"][None]
             out["phase"].append(np.nan)
             out["speed"].append(np.nan)
+            out["gait_scale"].append(np.nan)
         pose = self.poser.pose(tracked, est["root"][None], est["rotation"][None])
         out["joints"].append(self._joints(pose)[..., 0].astype(np.float64))
         out["limb_axes"].append(place_points(pose, self.slots, self.axis_local, self.poser.R, self.poser.t)[..., 0])
@@ -495,6 +501,7 @@ class ParticleFilter:
             "joints": np.array(out["joints"]),
             "phase": np.array(out["phase"]),
             "speed": np.array(out["speed"]),
+            "gait_scale": np.array(out["gait_scale"]),
             "spread": np.array(out["spread"]),
             "ess": np.array(out["ess"]),
             "occluded": np.array(out["occluded"]),

@@ -20,9 +20,17 @@ Dynamics, per video frame, all increments Gaussian and independent:
 * ``theta' = exp([rotation_step eps]_x) theta`` (small rotation about file axes);
 * translation, the paper's prior: ``tau' = tau + root_step eps``; with
   ``gait=True`` and a :class:`~cyclic_motion.tracking.pose_batch.FootContact`
-  (the tracker's default) ``tau' = tau + d + gait_root_step eps`` with d the
+  (the tracker's default) ``tau' = tau + kappa' d + gait_root_step eps`` with d the
   horizontal displacement that keeps the stance foot's contact point where it
-  was between the old and the new pose; or, with ``gait=True`` and no contact,
+  was between the old and the new pose, and ``kappa' = kappa (1 + gait_scale_step eps)``
+  the gait scale, started at ``1 + init_gait_scale eps`` (``gait_scale=True``, the
+  default; else kappa = 1). The model's legs are a training subject's: on a new
+  walker they swing by more or less than the walker's, and the planted foot
+  then carries the root too far or too short (subject 05 under the subject-07
+  model: the model-floor poses give 7-9 % more travel than the walker's). The
+  image measures the sideways part of that error and hardly the part along the
+  viewing ray; kappa is a state that keeps what the image taught it from frame
+  to frame, where the root's own noise forgets it. Or, with ``gait=True`` and no contact,
   ``tau' = tau + rho L h(theta) + gait_root_step eps``: the root
   moves along the walking direction h by the stride L per cycle. h is part
   of the state, started at the initial root rotation's heading (the rest
@@ -75,9 +83,11 @@ class NoiseLevels:
         Fraction of its distance to the initial speed the speed returns per frame.
     rotation_step : tuple of float
         Radians per frame about the file's X, Y (vertical: heading), Z axes.
-    init_coeff, init_phase, init_speed, init_root, init_rotation, init_stride : float
+    gait_scale_step : float
+        Relative step per frame of the gait scale kappa (foot contact).
+    init_coeff, init_phase, init_speed, init_root, init_rotation, init_stride, init_gait_scale : float
         Initial-state spread: prior sigmas, cycles, fraction of the speed,
-        metres per axis, radians per axis, fraction of the stride.
+        metres per axis, radians per axis, fraction of the stride, of kappa.
     """
 
     coeff_step: float = 0.1
@@ -89,12 +99,14 @@ class NoiseLevels:
     heading_step: float = 0.003
     speed_reversion: float = 0.02
     rotation_step: tuple = (0.01, 0.01, 0.01)
+    gait_scale_step: float = 0.02
     init_coeff: float = 0.25
     init_phase: float = 0.03
     init_speed: float = 0.05
     init_root: float = 0.03
     init_rotation: float = 0.03
     init_stride: float = 0.1
+    init_gait_scale: float = 0.1
 
 
 @dataclass
@@ -113,6 +125,8 @@ class Particles:
         Metres per cycle, with the gait translation.
     heading : ndarray, shape (N, 3), optional
         Unit horizontal walking direction (file axes), with the gait translation.
+    gait_scale : ndarray, shape (N,), optional
+        kappa, the root's displacement over the planted foot's, with foot contact.
     tracked : ndarray, shape (N, m_s), float32, optional
         Cache, not state: the tracked-channel angles of (c, psi), as
         :class:`~cyclic_motion.tracking.pose_batch.ModelAngles` returns them.
@@ -136,6 +150,7 @@ class Particles:
     angles: np.ndarray = None
     stride: np.ndarray = None
     heading: np.ndarray = None
+    gait_scale: np.ndarray = None
     tracked: np.ndarray = None
     feet: np.ndarray = None
 
@@ -274,14 +289,17 @@ class ModelDynamics:
         (:class:`~cyclic_motion.tracking.pose_batch.FootContact`) instead of by
         speed x stride along the heading; stride and heading are then not part
         of the state.
+    gait_scale : bool
+        With ``contact``: the gait scale kappa is part of the state (else 1).
     """
 
-    def __init__(self, model, angles, skeleton, noise, gait=True, contact=None):
+    def __init__(self, model, angles, skeleton, noise, gait=True, contact=None, gait_scale=True):
         self.model = model
         self.angles_of = angles
         self.noise = noise
         self.gait = bool(gait)
         self.contact = contact if self.gait else None
+        self.gait_scale = bool(gait_scale) and self.contact is not None
         self.sigma = np.asarray(model.sigma_, dtype=np.float64)
         self.forward = forward_direction(skeleton)
         ratio = leg_length(skeleton) / leg_length(model.skeleton_) if model.skeleton_ is not None else 1.0
@@ -307,7 +325,8 @@ class ModelDynamics:
             speed=start.speed * (1.0 + nz.init_speed * rng.standard_normal(n)),
             stride=self.stride * (1.0 + nz.init_stride * rng.standard_normal(n)) if self._strides else None,
             heading=self.heading(small_rotations(rng, n, (0.0, nz.init_rotation, 0.0)) @ start.rotation)
-            if self._strides else None)
+            if self._strides else None,
+            gait_scale=1.0 + nz.init_gait_scale * rng.standard_normal(n) if self.gait_scale else None)
         return self._cached(p)
 
     def _cached(self, p):
@@ -335,12 +354,16 @@ class ModelDynamics:
         coeffs = a * p.coeffs + nz.coeff_step * self.sigma * rng.standard_normal(p.coeffs.shape)
         phase = (p.phase + p.speed + nz.phase_step * rng.standard_normal(n)) % 1.0
         speed = p.speed + nz.speed_reversion * (self.speed0 - p.speed) + nz.speed_step * rng.standard_normal(n)
-        stride = heading = None
+        stride = heading = scale = None
         rotation = small_rotations(rng, n, nz.rotation_step) @ p.rotation
         # The root is still p's: with foot contact the new root depends on the new feet, which do not depend on it.
         new = self._cached(Particles(root=p.root, rotation=rotation, coeffs=coeffs, phase=phase, speed=speed))
         if self.contact is not None:
-            root = p.root + self.planted(p, new) + nz.gait_root_step * rng.standard_normal((n, 3))
+            step = self.planted(p, new)
+            if self.gait_scale:
+                scale = p.gait_scale * (1.0 + nz.gait_scale_step * rng.standard_normal(n))
+                step = scale[:, None] * step
+            root = p.root + step + nz.gait_root_step * rng.standard_normal((n, 3))
         elif self.gait:
             root = (p.root + (p.speed * p.stride)[:, None] * p.heading
                     + nz.gait_root_step * rng.standard_normal((n, 3)))
@@ -348,7 +371,7 @@ class ModelDynamics:
             heading = np.einsum("nij,nj->ni", small_rotations(rng, n, (0.0, nz.heading_step, 0.0)), p.heading)
         else:
             root = p.root + nz.root_step * rng.standard_normal((n, 3))
-        return replace(new, root=root, stride=stride, heading=heading)
+        return replace(new, root=root, stride=stride, heading=heading, gait_scale=scale)
 
     def planted(self, p0, p1):
         """Root displacement from particles ``p0`` to ``p1`` that keeps the stance foot in place.
@@ -386,11 +409,13 @@ class ModelDynamics:
         Returns
         -------
         dict
-            ``coeffs`` (q,), ``phase``, ``speed``, ``root`` (3,), ``rotation`` (3, 3).
+            ``coeffs`` (q,), ``phase``, ``speed``, ``root`` (3,), ``rotation`` (3, 3),
+            ``gait_scale`` (NaN without it).
         """
         z = (w * np.exp(2j * np.pi * p.phase)).sum()
         return {"coeffs": w @ p.coeffs, "phase": float(np.angle(z) / (2 * np.pi) % 1.0),
-                "speed": float(w @ p.speed), "root": w @ p.root, "rotation": mean_rotation(p.rotation, w)}
+                "speed": float(w @ p.speed), "root": w @ p.root, "rotation": mean_rotation(p.rotation, w),
+                "gait_scale": float(w @ p.gait_scale) if p.gait_scale is not None else float("nan")}
 
 
 class AngleDynamics:

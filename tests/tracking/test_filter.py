@@ -131,3 +131,33 @@ def test_planted_foot_moves_the_root_as_the_walker_moved(problem, truth):
     travel = np.linalg.norm(true.sum(axis=0))
     assert abs(np.linalg.norm(step.sum(axis=0)) - travel) < 0.02 * travel
     assert np.sqrt(((step - true) ** 2).sum(axis=1).mean()) < 0.006
+
+
+def test_gait_scale_multiplies_the_planted_step(problem):
+    # With every other increment zero the prior is deterministic: the root moves by
+    # kappa times the planted-foot displacement, kappa each particle's own.
+    from cyclic_motion.tracking.state import NoiseLevels
+
+    still = NoiseLevels(coeff_step=0.0, phase_step=0.0, speed_step=0.0, gait_root_step=0.0,
+                        rotation_step=(0.0, 0.0, 0.0), gait_scale_step=0.0, init_gait_scale=0.2)
+    for scaled in (True, False):
+        pf = ParticleFilter(problem, TrackerOptions(particles=64, noise=still, gait_scale=scaled))
+        dyn = pf.dynamics
+        rng = np.random.default_rng(4)
+        p = dyn.init(problem.start, 64, rng)
+        q = dyn.propagate(p, rng)
+        step = dyn.planted(p, q)
+        kappa = p.gait_scale[:, None] if scaled else 1.0
+        np.testing.assert_allclose(q.root - p.root, kappa * step, atol=1e-9)
+        if scaled:
+            assert 0.1 < p.gait_scale.std() < 0.3 and np.array_equal(q.gait_scale, p.gait_scale)
+        else:
+            assert p.gait_scale is None and q.gait_scale is None
+
+
+def test_gait_scale_is_reported(tracked):
+    # A travel ratio: measured 0.70-1.05 over seeds 0-2 on this clip (N = 500), where
+    # the model-floor poses would need 1.24 (subject 02 walks 2.33 m, the floor's legs 1.88).
+    kappa = tracked["gait_scale"]
+    assert kappa.shape == tracked["speed"].shape and np.all(np.isfinite(kappa))
+    assert kappa[0] == pytest.approx(1.0, abs=0.02) and np.all((kappa > 0.6) & (kappa < 1.5))
