@@ -262,15 +262,11 @@ class ParticleFilter:
         self.result = None
 
     # ----------------------------------------------------------------- geometry
-    def _place(self, angles, root, rotation, K=None):
-        """Surface points, their facing flags, limb axes (camera; N-last) and the pose.
-
-        With intrinsics ``K`` the points are ``K`` times their camera
-        coordinates (:func:`~.pose_batch.place_facing`).
-        """
+    def _place(self, angles, root, rotation):
+        """Surface points, their facing flags, limb axes (camera; N-last) and the pose."""
         pose = self.poser.pose(angles, root, rotation)
         R, t = self.poser.R, self.poser.t
-        points, facing = place_facing(pose, self.slots, self.body.local_points, self.body.local_normals, R, t, K)
+        points, facing = place_facing(pose, self.slots, self.body.local_points, self.body.local_normals, R, t)
         axes = place_points(pose, self.slots, self.axis_local, R, t)
         return points, facing, axes, pose
 
@@ -439,12 +435,9 @@ class ParticleFilter:
         # The points come placed with the camera's K folded in and are projected
         # in place, once for the likelihood and the silhouette (both use that K).
         Ph, facing = self.placer.place(pose)
-        low = None
         if t > 0 and self.ground is not None:   # the feet's heights are linear in K p too
-            low = self.ground.heights(Ph[self.feet], K).min(axis=(0, 1))
+            out["lg"][sl] += self.ground(Ph[self.feet], K)
         if not use_image:
-            if low is not None:
-                out["lg"][sl] += self.ground.log_density(low)
             return
         uvz = dehomogenise(Ph)
         values, visible = lik.sample(prob.frames[t], None, facing, uvz,
@@ -462,8 +455,6 @@ class ParticleFilter:
         ll[sl] += li
         if self.silhouette is not None:
             ll[sl] += self.silhouette(t, None, axes, lik.radii, uvz, axes_uvz)
-        if low is not None:
-            out["lg"][sl] += self.ground.log_density(low)
 
     # ---------------------------------------------------------------- estimates
     def _store(self, out, est, spread, ess, occ):

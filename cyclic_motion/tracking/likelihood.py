@@ -341,7 +341,14 @@ class ImageLikelihood:
         mse, n = self.residual(now, now_visible, prev, prev_visible)
         if template is not None:
             mse = mse + self.residual(now, now_visible, template[0], template[1])[0]
-        return self.combine(mse, n, axes, projected_axes)
+        cos_a = self.cos_alpha(axes)
+        sigma = self.sigma0 * (1.0 + self.sigma_slope * (1.0 - cos_a))
+        occluded = self.occluded(axes, projected_axes) | (n < self.min_points)
+        with np.errstate(divide="ignore"):
+            visible_term = np.log(cos_a) - np.log(math.sqrt(2 * math.pi) * sigma) - mse / (2 * sigma**2)
+            hidden_term = np.log1p(-cos_a) + self.log_p_occluded
+        per_limb = np.where(occluded, self.log_p_occluded, np.logaddexp(visible_term, hidden_term))
+        return per_limb.sum(axis=0), occluded
 
     @staticmethod
     def residual(now, now_visible, prev, prev_visible):
@@ -367,31 +374,6 @@ class ImageLikelihood:
         diff = (now - prev) * both
         mse = np.einsum("...sn,...sn->...n", diff, diff) / np.maximum(n, 1, dtype=np.float64)
         return mse, n
-
-    def combine(self, mse, n, axes, projected_axes=None):
-        """Eq. (5) from the limbs' residuals: the second half of :meth:`log_likelihood`.
-
-        Parameters
-        ----------
-        mse : ndarray, shape (L, N)
-        n : ndarray of int, shape (L, N)
-            Points visible in both poses.
-        axes : ndarray, shape (L, 2, 3, N)
-        projected_axes : tuple of ndarray, shape (L, 2, N) each, optional
-
-        Returns
-        -------
-        loglik : ndarray, shape (N,)
-        occluded : ndarray of bool, shape (L, N)
-        """
-        cos_a = self.cos_alpha(axes)
-        sigma = self.sigma0 * (1.0 + self.sigma_slope * (1.0 - cos_a))
-        occluded = self.occluded(axes, projected_axes) | (n < self.min_points)
-        with np.errstate(divide="ignore"):
-            visible_term = np.log(cos_a) - np.log(math.sqrt(2 * math.pi) * sigma) - mse / (2 * sigma**2)
-            hidden_term = np.log1p(-cos_a) + self.log_p_occluded
-        per_limb = np.where(occluded, self.log_p_occluded, np.logaddexp(visible_term, hidden_term))
-        return per_limb.sum(axis=0), occluded
 
 
 def calibrate_sigma(now, now_visible, prev, prev_visible):

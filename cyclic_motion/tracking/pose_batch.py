@@ -301,50 +301,34 @@ class SurfacePlacer:
         ln = np.asarray(local_normals, dtype=dt)
         self.ln = np.concatenate([ln, (ln * self.lp[..., :3]).sum(axis=2, keepdims=True)], axis=2)  # (L, S, 4)
 
-    def limb(self, pose, i, points=None, facing=None):
-        """Limb ``i``'s points and facing flags.
+    def place(self, pose):
+        """Every limb's points and facing flags.
 
         Parameters
         ----------
         pose : PoseBatch
-        i : int
-        points : ndarray, shape (S, 3, N), optional
-            Written in place (a view of a caller's (L, S, 3, N) array).
-        facing : ndarray of bool, shape (S, N), optional
-            Likewise.
 
         Returns
         -------
-        points : ndarray, shape (S, 3, N)
+        points : ndarray, shape (L, S, 3, N)
             Camera coordinates, or ``K`` times them.
-        facing : ndarray of bool, shape (S, N)
+        facing : ndarray of bool, shape (L, S, N)
         """
         dt = pose.linear.dtype
-        N, S = pose.n_poses, self.n_points
-        if points is None:
-            points = np.empty((S, 3, N), dtype=dt)
-        if facing is None:
-            facing = np.empty((S, N), dtype=bool)
-        k = self.slots[i]
-        G, o = pose.linear[k], pose.origin[k]                        # (3, 3, N), (3, N)
+        L, S, N = len(self.slots), self.n_points, pose.n_poses
+        points = np.empty((L, S, 3, N), dtype=dt)
+        facing = np.empty((L, S, N), dtype=bool)
         cols = np.empty((4, 3, N), dtype=dt)    # rows: columns of K A, then K o
-        np.einsum("ij,jcn->cin", self.KR, G, out=cols[:3])
-        np.matmul(self.KR, o, out=cols[3])
-        cols[3] += self.Kt
-        np.matmul(self.lp[i], cols.reshape(4, 3 * N), out=points.reshape(S, 3 * N))
         back = np.empty((4, N), dtype=dt)       # A^T o, then 1
         back[3] = 1.0
-        np.einsum("rcn,rn->cn", G, o - self.centre, out=back[:3])
-        np.less(self.ln[i] @ back, 0, out=facing)
-        return points, facing
-
-    def place(self, pose):
-        """Every limb's points and facing flags: shapes (L, S, 3, N) and (L, S, N)."""
-        L, S, N = len(self.slots), self.n_points, pose.n_poses
-        points = np.empty((L, S, 3, N), dtype=pose.linear.dtype)
-        facing = np.empty((L, S, N), dtype=bool)
-        for i in range(L):
-            self.limb(pose, i, points[i], facing[i])
+        for i, k in enumerate(self.slots):
+            G, o = pose.linear[k], pose.origin[k]                        # (3, 3, N), (3, N)
+            np.einsum("ij,jcn->cin", self.KR, G, out=cols[:3])
+            np.matmul(self.KR, o, out=cols[3])
+            cols[3] += self.Kt
+            np.matmul(self.lp[i], cols.reshape(4, 3 * N), out=points[i].reshape(S, 3 * N))
+            np.einsum("rcn,rn->cn", G, o - self.centre, out=back[:3])
+            np.less(self.ln[i] @ back, 0, out=facing[i])
         return points, facing
 
 

@@ -59,13 +59,10 @@ class GroundTerm:
         up = self.up if K is None else (np.linalg.inv(np.asarray(K, np.float64)).T @ self.up).astype(np.float32)
         return np.einsum("k,...kn->...n", up, foot_points) - self.offset
 
-    def log_density(self, low):
-        """Log-density per particle of the lowest foot point's height ``low`` (N,)."""
-        return -0.5 * ((low - self.floor) / self.sigma) ** 2
-
     def __call__(self, foot_points, K=None):
         """Log-density per particle, shape (N,), from the feet's points (F, S, 3, N) (see :meth:`heights`)."""
-        return self.log_density(self.heights(foot_points, K).min(axis=(0, 1)))
+        low = self.heights(foot_points, K).min(axis=(0, 1))
+        return -0.5 * ((low - self.floor) / self.sigma) ** 2
 
 
 class SilhouetteTerm:
