@@ -54,7 +54,7 @@ def landscape(footage, model_path, frames):
             root = truth["root_position"][t][None] + (SHIFTS[:, None] * ray[None]) @ to_file.T
             rotation = np.repeat(euler_to_matrix(truth["root_rotation"][t:t + 1], order), len(SHIFTS), axis=0)
             a = np.repeat(angles[t:t + 1].astype(np.float32), len(SHIFTS), axis=0)
-            P, _, axes, _ = pf._place(a, root, rotation)
+            P, _, axes, _ = pf.place(a, root, rotation)
             u, v, _ = project(problem.camera.K, P[:, :: sil.stride])
             u, v = u.reshape(-1, len(SHIFTS)), v.reshape(-1, len(SHIFTS))
             body = sil.body_cost(t, u, v)

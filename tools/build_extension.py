@@ -2,8 +2,8 @@
 
     python tools/build_extension.py [--platforms linux-x64,windows-x64,macos-arm64] [--out dist]
 
-Downloads (pip, into dist/wheels, reused by later builds) scipy and
-opencv-contrib-python-headless wheels (and the pure-Python threadpoolctl) for
+Downloads (pip, into dist/wheels, reused by later builds) scipy,
+opencv-contrib-python-headless, numba and llvmlite wheels (and the pure-Python threadpoolctl) for
 every platform the manifest claims and for both Python ABIs of the supported
 Blender versions (3.11: Blender 4.5/5.0, 3.13: Blender 5.1+). numpy is not
 bundled: Blender ships it, and these wheels
@@ -25,7 +25,7 @@ import sys
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 #: Pinned bundled packages: versions whose wheels work with each Blender's numpy.
-PACKAGES = {"scipy": "1.15.3", "opencv-contrib-python-headless": "4.11.0.86"}
+PACKAGES = {"scipy": "1.15.3", "opencv-contrib-python-headless": "4.11.0.86", "numba": "0.68.1", "llvmlite": "0.50.0"}
 #: Pure-Python bundled packages: one ``py3-none-any`` wheel serves every platform and Python.
 PURE_PACKAGES = {"threadpoolctl": "3.8.0"}
 #: Python ABIs of the supported Blender versions.

@@ -29,7 +29,8 @@ from ..core.body import BodyModel
 from ..core.errors import TrackingError
 from ..core.joints import evaluation_joints
 from ..core.rotations import matrix_to_euler
-from .likelihood import ImageLikelihood, adjacency, calibrate_sigma, dehomogenise, project
+from .kernels import surface_samples
+from .likelihood import ImageLikelihood, adjacency, calibrate_sigma, project
 from .pose_batch import BodyPoser, FootContact, ModelAngles, SurfacePlacer, place_facing, place_points, tracked_channels
 from .scene_terms import GroundTerm, SilhouetteTerm
 from .state import AngleDynamics, ModelDynamics, NoiseLevels, Particles
@@ -257,18 +258,70 @@ class ParticleFilter:
         self.feet = np.array([i for i, n in enumerate(self.body.names) if n.endswith("foot")])
         self.placer = SurfacePlacer(self.slots, self.body.local_points, self.body.local_normals,
                                     self.poser.R, self.poser.t, cam.K)
+        self.is_foot = np.isin(np.arange(len(self.body.limbs)), self.feet)
+        self.up_K = self.ground.up_direction(cam.K) if self.ground is not None else np.zeros(3, np.float32)
         self.sigma0 = float("nan")
         self.template = None
         self.result = None
 
     # ----------------------------------------------------------------- geometry
-    def _place(self, angles, root, rotation):
-        """Surface points, their facing flags, limb axes (camera; N-last) and the pose."""
+    def place(self, angles, root, rotation):
+        """Camera-coordinate geometry of N poses, for analysis and tests (the weighing uses :meth:`_surface`).
+
+        Returns
+        -------
+        points : ndarray, shape (L, S, 3, N)
+        facing : ndarray of bool, shape (L, S, N)
+        axes : ndarray, shape (L, 2, 3, N)
+        pose : PoseBatch
+        """
         pose = self.poser.pose(angles, root, rotation)
         R, t = self.poser.R, self.poser.t
         points, facing = place_facing(pose, self.slots, self.body.local_points, self.body.local_normals, R, t)
         axes = place_points(pose, self.slots, self.axis_local, R, t)
         return points, facing, axes, pose
+
+    def _surface(self, t, pose, now=None, prev=None, cols=None):
+        """The surface points of ``pose`` in frame ``t``: :func:`~.kernels.surface_samples`.
+
+        Parameters
+        ----------
+        t : int
+        pose : PoseBatch
+            n poses.
+        now : tuple of ndarray, shape (L, S, n), optional
+            ``(values, visible)`` to fill with the samples of frame ``t``
+            (None: no image term, only the feet's heights).
+        prev : tuple of ndarray, shape (L, S, N_prev), optional
+            The previous frame's samples to compare with, at columns ``cols`` (n,).
+
+        Returns
+        -------
+        residual : tuple of ndarray, shape (L, n) each
+            Mean squared difference with ``prev`` over the points visible in
+            both (float64), and their number.
+        body : ndarray, shape (n,)
+            The silhouette's body side (:meth:`SilhouetteTerm.body_cost`), 0 without it.
+        low : ndarray, shape (n,)
+            World height of the feet's lowest point (inf without the ground term).
+        """
+        L, S, n = len(self.body.limbs), self.body.n_points, pose.n_poses
+        pl, sil = self.placer, self.silhouette
+        none2, none3 = np.zeros((0, 0), np.float32), (np.zeros((L, S, 0), np.float32), np.zeros((L, S, 0), bool))
+        image = self.problem.frames[t] if now is not None else none2
+        values, visible = now if now is not None else none3
+        dist = sil.distance(t) if sil is not None and now is not None else None
+        sq_sum, counts = np.empty((L, n)), np.empty((L, n), np.int64)
+        body, low = np.empty(n), np.empty(n)
+        feet = self.is_foot if self.ground is not None else np.zeros(L, bool)
+        surface_samples(pose.linear, pose.origin, pl.slots, pl.lp, pl.ln, pl.KR, pl.Kt[:, 0], pl.centre[:, 0],
+                        image, values, visible, *(prev if prev is not None else none3),
+                        np.arange(n) if cols is None else cols, sq_sum, counts,
+                        none2 if dist is None else dist, np.float32(3.0 * sil.sigma_px) if sil else np.float32(0),
+                        sil.stride if sil else 1, body, self.up_K, feet, low)
+        mse = sq_sum / np.maximum(counts, 1)
+        low -= self.ground.offset if self.ground is not None else 0.0
+        return (mse, counts), body, low
 
     def _joints(self, pose):
         """World evaluation joints (15, 3, N)."""
@@ -295,11 +348,12 @@ class ParticleFilter:
             a0 = self.model_angles(np.array([start.phase]), start.coeffs[None])
             a1 = self.model_angles(np.array([start.phase + start.speed]), start.coeffs[None])
             roots = (start.root[None], start.root[None])
-        frames = self.problem.frames
+        L, S = len(self.body.limbs), self.body.n_points
         vals = []
         for k, (a, r) in enumerate(((a0, roots[0]), (a1, roots[1]))):
-            P, Nn, _, _ = self._place(a, r, start.rotation[None])
-            vals.append(self.likelihood.sample(frames[min(k, len(frames) - 1)], P, Nn))
+            now = np.empty((L, S, 1), np.float32), np.empty((L, S, 1), bool)
+            self._surface(min(k, len(self.problem.frames) - 1), self.poser.pose(a, r, start.rotation[None]), now)
+            vals.append(now)
         self.template = (vals[0][0], vals[0][1])
         return calibrate_sigma(vals[1][0], vals[1][1], vals[0][0], vals[0][1])
 
@@ -426,35 +480,29 @@ class ParticleFilter:
 
     def _weigh_block(self, sl, t, particles, prev, parents, use_image, out):
         """:meth:`_weigh` for the particles ``sl``, written into the arrays of ``out`` at ``sl``."""
-        opt, prob = self.options, self.problem
-        K = prob.camera.K
+        opt = self.options
         lik = self.likelihood
         part = particles.take(sl)
         pose = self.poser.pose(self.dynamics.angles(part), part.root, part.rotation)
         out["joints"][..., sl] = self._joints(pose)
-        # The points come placed with the camera's K folded in and are projected
-        # in place, once for the likelihood and the silhouette (both use that K).
-        Ph, facing = self.placer.place(pose)
-        if t > 0 and self.ground is not None:   # the feet's heights are linear in K p too
-            out["lg"][sl] += self.ground(Ph[self.feet], K)
-        if not use_image:
-            return
-        uvz = dehomogenise(Ph)
-        values, visible = lik.sample(prob.frames[t], None, facing, uvz,
-                                     out=(out["now"][0][..., sl], out["now"][1][..., sl]))
-        if t == 0:
+        now = (out["now"][0][..., sl], out["now"][1][..., sl]) if use_image else None
+        # Resampling leaves the previous samples in place: the kernel reads each particle's parent's column.
+        cols = np.arange(sl.start, sl.stop) if parents is None else parents[sl]
+        residual, body, low = self._surface(t, pose, now, prev if use_image and t > 0 else None, cols)
+        if t > 0 and self.ground is not None:
+            out["lg"][sl] += self.ground.log_density(low)
+        if not use_image or t == 0:
             return
         axes = place_points(pose, self.slots, self.axis_local, self.poser.R, self.poser.t)
-        axes_uvz = project(K, axes)
-        # Resampling leaves the previous samples in place: gather this block's parents' here, on the block's thread.
-        cols = sl if parents is None else parents[sl]
+        axes_uvz = project(lik.K, axes)
         li, out["occluded"][:, sl] = lik.log_likelihood(
-            values, visible, prev[0][..., cols], prev[1][..., cols], axes,
-            self.template if opt.template else None, axes_uvz)
+            now[0], now[1], None, None, axes, self.template if opt.template else None, axes_uvz, residual)
         ll = out["ll"]
         ll[sl] += li
         if self.silhouette is not None:
-            ll[sl] += self.silhouette(t, None, axes, lik.radii, uvz, axes_uvz)
+            S = self.body.n_points
+            body_count = len(self.body.limbs) * len(range(0, S, self.silhouette.stride))
+            ll[sl] += self.silhouette.combine(t, body, body_count, axes, lik.radii, axes_uvz)
 
     # ---------------------------------------------------------------- estimates
     def _store(self, out, est, spread, ess, occ):

@@ -312,7 +312,8 @@ class ImageLikelihood:
         hidden[self._hidden_limbs] = np.logical_or.reduceat(covered, self._pair_starts, axis=0)
         return 2 * hidden.sum(axis=1) > len(OCCLUSION_TESTS)
 
-    def log_likelihood(self, now, now_visible, prev, prev_visible, axes, template=None, projected_axes=None):
+    def log_likelihood(self, now, now_visible, prev, prev_visible, axes, template=None, projected_axes=None,
+                       residual=None):
         """Log of eq. (5) per particle.
 
         Parameters
@@ -331,6 +332,10 @@ class ImageLikelihood:
             (both change little), the template does not.
         projected_axes : tuple of ndarray, shape (L, 2, N) each, optional
             ``project(self.K, axes)`` if the caller has it already.
+        residual : tuple of ndarray, shape (L, N) each, optional
+            ``self.residual(now, now_visible, prev, prev_visible)`` if the
+            caller has it already (:func:`~cyclic_motion.tracking.kernels.surface_samples`);
+            ``prev`` and ``prev_visible`` are then unused.
 
         Returns
         -------
@@ -338,7 +343,7 @@ class ImageLikelihood:
         occluded : ndarray of bool, shape (L, N)
             Limbs that counted as occluded (by depth order or too few points).
         """
-        mse, n = self.residual(now, now_visible, prev, prev_visible)
+        mse, n = self.residual(now, now_visible, prev, prev_visible) if residual is None else residual
         if template is not None:
             mse = mse + self.residual(now, now_visible, template[0], template[1])[0]
         cos_a = self.cos_alpha(axes)

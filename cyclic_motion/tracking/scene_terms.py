@@ -20,13 +20,12 @@ Two terms constrain depth with things that are measured, not guessed:
 import cv2
 import numpy as np
 
+from .kernels import outline_distances
 from .likelihood import bilinear, project
 
 #: Foreground components kept beside the largest: at least this many pixels and this fraction of it.
 MIN_COMPONENT_PX = 20
 MIN_COMPONENT_FRACTION = 0.02
-#: Outline samples whose distances to every limb of every particle of a block are computed together.
-SAMPLES_AT_ONCE = 8
 
 
 class GroundTerm:
@@ -48,21 +47,27 @@ class GroundTerm:
         self.floor = float(floor)
         self.sigma = float(sigma)
 
-    def heights(self, foot_points, K=None):
-        """World heights (Z) of camera-coordinate points (..., 3, N): shape (..., N).
+    def up_direction(self, K=None):
+        """``u`` with world height ``Z = u . p - offset`` for camera points ``p``, or for ``K p`` with ``K``; (3,) float32.
 
-        With intrinsics ``K`` the points are ``K`` times their camera
-        coordinates (:class:`~cyclic_motion.tracking.pose_batch.SurfacePlacer`):
-        the height is linear in them too, ``(K^-T up) . (K p)``.
+        The height is linear in ``K p`` too: ``(K^-T up) . (K p)``
+        (:class:`~cyclic_motion.tracking.pose_batch.SurfacePlacer` places the
+        points with ``K`` folded in).
         """
+        return self.up if K is None else (np.linalg.inv(np.asarray(K, np.float64)).T @ self.up).astype(np.float32)
+
+    def heights(self, foot_points, K=None):
+        """World heights (Z) of camera-coordinate points (..., 3, N), or of ``K`` times them: shape (..., N)."""
         # Z_world = (R^T (p - t))_z = R[:, 2] . p - R[:, 2] . t
-        up = self.up if K is None else (np.linalg.inv(np.asarray(K, np.float64)).T @ self.up).astype(np.float32)
-        return np.einsum("k,...kn->...n", up, foot_points) - self.offset
+        return np.einsum("k,...kn->...n", self.up_direction(K), foot_points) - self.offset
+
+    def log_density(self, low):
+        """Log-density per particle from the lowest foot point's world height ``low`` (N,)."""
+        return -0.5 * ((low - self.floor) / self.sigma) ** 2
 
     def __call__(self, foot_points, K=None):
         """Log-density per particle, shape (N,), from the feet's points (F, S, 3, N) (see :meth:`heights`)."""
-        low = self.heights(foot_points, K).min(axis=(0, 1))
-        return -0.5 * ((low - self.floor) / self.sigma) ** 2
+        return self.log_density(self.heights(foot_points, K).min(axis=(0, 1)))
 
 
 class SilhouetteTerm:
@@ -163,6 +168,11 @@ class SilhouetteTerm:
         samples = outline[pick].T
         return dist, samples, float(len(outline)), float(fg.sum())
 
+    def distance(self, t):
+        """Distance (pixels) to the foreground of frame ``t``, (H, W) float32 (0 on it), or None without any."""
+        m = self._masks[t]
+        return None if m is None else m[0]
+
     def mask(self, t):
         """Foreground of frame ``t`` as bool (H, W), or None."""
         m = self._masks[t]
@@ -230,83 +240,17 @@ class SilhouetteTerm:
 
         Returns
         -------
-        ndarray, shape (N,), float32
+        ndarray, shape (N,), float64
         """
         m = self._masks[t]
         if m is None:
-            return np.zeros(axes.shape[-1], dtype=np.float32)
+            return np.zeros(axes.shape[-1])
         _, samples, outline_px, fg_area = m
         cap = np.float32(3.0 * self.sigma_px)
         s2 = np.float32(2.0 * self.sigma_px**2)
         patch = np.float32(self.sigma_px**2)
         au, av, az = project(self.K, axes) if projected_axes is None else projected_axes   # (L, 2, N)
-        unc = self._uncovered(samples, au, av, az, radii, cap)
-        body_side = body_sum * np.float32(fg_area / patch / body_count)
-        fg_side = (unc * unc).mean(axis=0) * np.float32(outline_px / self.sigma_px)
+        uncovered = outline_distances(samples, au, av, az, np.asarray(radii, np.float32), np.float32(self.K[0, 0]), cap)
+        body_side = body_sum * (fg_area / patch / body_count)
+        fg_side = uncovered * (outline_px / self.sigma_px)
         return -(body_side + fg_side) / s2
-
-    def _uncovered(self, samples, au, av, az, radii, cap):
-        """Image distance of each outline sample outside the body, clipped to [0, cap].
-
-        The distance to limb l is the distance to its projected axis segment
-        less its projected radius there, ``|p - a - s d| - (r_0 + s (r_1 - r_0))``
-        with ``s`` the clipped segment parameter of the nearest point; the
-        sample's distance is the least over limbs.
-
-        Parameters
-        ----------
-        samples : ndarray, shape (2, K), float32
-            Outline pixels (x, y).
-        au, av, az : ndarray, shape (L, 2, N)
-            Projected axis ends.
-        radii : ndarray, shape (L, 2)
-            Metres.
-        cap : float32
-
-        Returns
-        -------
-        ndarray, shape (K, N), float32
-        """
-        f32 = np.float32
-        L, _, N = au.shape
-        # Pixels relative to the principal point keep the squares below small
-        # (the expanded |p - a|^2 below loses float32 digits as |p| grows).
-        c = np.array([self.K[0, 2], self.K[1, 2]], f32)
-        x, y = samples[0] - c[0], samples[1] - c[1]                          # (K,)
-        au0, av0 = au[:, 0] - c[0], av[:, 0] - c[1]                          # (L, N)
-        r = f32(self.K[0, 0]) * np.asarray(radii, f32)[..., None] / np.maximum(az, f32(1e-3))   # (L, 2, N)
-        r0, dr = r[:, 0], r[:, 1] - r[:, 0]
-        du, dv = au[:, 1] - au[:, 0], av[:, 1] - av[:, 0]                    # (L, N)
-        d2 = np.maximum(du * du + dv * dv, f32(1e-6))
-        # With g = (p - a) . d / |d|^2 (the unclipped segment parameter) and s = clip(g, 0, 1):
-        #   |p - a - s d|^2 = |p - a|^2 + |d|^2 s (s - 2 g).
-        # g and |p - a|^2 are affine in (x, y, x^2 + y^2, 1): one GEMM gives both for all
-        # samples, limbs and particles, and the rest is a dozen passes over (K, L, N)
-        # arrays long enough for numpy to release the GIL for a while (the block
-        # threads then run in parallel; per limb, 14 short passes each did not).
-        coef = np.zeros((4, 2, L, N), f32)
-        np.divide(du, d2, out=coef[0, 0])
-        np.divide(dv, d2, out=coef[1, 0])
-        coef[3, 0] = -(au0 * coef[0, 0] + av0 * coef[1, 0])
-        np.multiply(au0, f32(-2), out=coef[0, 1])
-        np.multiply(av0, f32(-2), out=coef[1, 1])
-        coef[2, 1] = 1.0
-        coef[3, 1] = au0 * au0 + av0 * av0
-        feats = np.stack([x, y, x * x + y * y, np.ones_like(x)], axis=1)     # (K, 4)
-        coef = coef.reshape(4, -1)
-        best = np.empty((len(feats), N), f32)
-        for k in range(0, len(feats), SAMPLES_AT_ONCE):   # (k, L, N) arrays that stay in L2
-            g, pa2 = (feats[k:k + SAMPLES_AT_ONCE] @ coef).reshape(-1, 2, L, N).transpose(1, 0, 2, 3)
-            s = np.clip(g, f32(0), f32(1))
-            g *= f32(-2)
-            g += s
-            g *= s
-            g *= d2
-            g += pa2
-            np.maximum(g, f32(0), out=g)
-            np.sqrt(g, out=g)
-            s *= dr
-            s += r0
-            g -= s
-            g.min(axis=1, out=best[k:k + SAMPLES_AT_ONCE])
-        return np.clip(best, f32(0), cap, out=best)

@@ -6,9 +6,9 @@ import numpy as np
 
 from cyclic_motion.core.kinematics import PoseBatch
 from cyclic_motion.tracking.filter import ParticleFilter, TrackerOptions
-from cyclic_motion.tracking.likelihood import bilinear, dehomogenise, project
+from cyclic_motion.tracking.kernels import outline_distances
+from cyclic_motion.tracking.likelihood import bilinear
 from cyclic_motion.tracking.pose_batch import place_points
-from cyclic_motion.tracking.scene_terms import SilhouetteTerm
 
 
 def test_blocks_weigh_as_the_whole_array_terms(problem):
@@ -29,18 +29,35 @@ def test_blocks_weigh_as_the_whole_array_terms(problem):
     ll, lg, occluded, joints = pf._weigh(t, particles, prev, parents, now, True,
                                          functools.partial(pf._map_blocks, pool=None))
 
-    P, facing, axes, pose = pf._place(pf.dynamics.angles(particles), particles.root, particles.rotation)
+    P, facing, axes, pose = pf.place(pf.dynamics.angles(particles), particles.root, particles.rotation)
     values, visible = pf.likelihood.sample(problem.frames[t], P, facing)
     eq5, occ = pf.likelihood.log_likelihood(values, visible, prev[0][..., parents], prev[1][..., parents], axes)
     sil = pf.silhouette(t, P, axes, pf.likelihood.radii)
     feet = place_points(pose, pf.slots[pf.feet], pf.body.local_points[pf.feet], pf.poser.R, pf.poser.t)
-    # K folded into the placement rounds differently in float32: a few samples
-    # move across remap's 1/32-pixel grid, and points at the image border flip.
-    assert np.abs(now[0] - values).max() < 0.01 and np.mean(np.abs(now[0] - values) > 1e-4) < 1e-3
+    # The kernel interpolates exactly where remap rounds to 1/32 pixel, and K
+    # folded into the placement rounds differently in float32 (points at the
+    # image border may flip).
     assert np.mean(now[1] != visible) < 1e-4
-    # The same numbers but for those few samples: most particles agree to float32 rounding.
-    gap = np.abs(ll - (eq5 + sil))
-    assert np.median(gap) < 1e-3 and np.mean(gap > 0.05) < 0.02 and gap.max() < 0.5
+    both = now[1] & visible
+    assert np.abs(now[0] - values)[both].max() < 0.01 and np.all(now[0][~now[1]] == 0)
+    # The kernel's own residuals and body side, on all particles at once: its
+    # residuals are those of its samples, and the blocks add up its terms.
+    fresh = (np.empty_like(now[0]), np.empty_like(now[1]))
+    residual, body, low = pf._surface(t, pose, fresh, prev, parents)
+    assert np.array_equal(fresh[0], now[0]) and np.array_equal(fresh[1], now[1])
+    mse, n = pf.likelihood.residual(now[0], now[1], prev[0][..., parents], prev[1][..., parents])
+    assert np.array_equal(residual[1], n)
+    np.testing.assert_allclose(residual[0], mse, rtol=1e-5, atol=1e-9)
+    eq5_kernel, _ = pf.likelihood.log_likelihood(now[0], now[1], None, None, axes, residual=residual)
+    count = len(pf.body.limbs) * len(range(0, pf.body.n_points, pf.silhouette.stride))
+    sil_kernel = pf.silhouette.combine(t, body, count, axes, pf.likelihood.radii)
+    np.testing.assert_allclose(ll, eq5_kernel + sil_kernel, rtol=1e-6, atol=1e-4)
+    # Against the numpy terms: the same up to remap's rounding (the silhouette
+    # reads the distance map through it too), a few hundredths of a nat per
+    # particle where the particles differ by hundreds.
+    assert np.median(np.abs(eq5_kernel - eq5)) < 0.01 and np.abs(eq5_kernel - eq5).max() < 0.1
+    assert np.median(np.abs(sil_kernel - sil)) < 0.1 and np.abs(sil_kernel - sil).max() < 0.5
+    assert np.ptp(ll) > 100
     np.testing.assert_allclose(lg, pf.ground(feet), rtol=1e-3, atol=1e-3)
     assert np.array_equal(occluded, occ)
     np.testing.assert_allclose(joints, pf._joints(pose), atol=1e-6)
@@ -67,20 +84,18 @@ def test_samples_off_the_image_are_invisible_and_zero():
 
 
 def test_outline_distance_is_the_distance_to_the_nearest_capsule():
-    # _uncovered expands |p - a - s d|^2 for one GEMM over all limbs: compare with
-    # the distance to each projected capsule (tapered) computed point by point.
+    # The kernel against the distance to each projected capsule (tapered)
+    # computed point by point in float64.
     rng = np.random.default_rng(0)
     L, N, n_s = 5, 7, 20
     K = np.array([[500.0, 0, 320], [0, 500.0, 240], [0, 0, 1]])
-    term = SilhouetteTerm.__new__(SilhouetteTerm)
-    term.K = K
     samples = (rng.random((2, n_s)) * [[640], [480]]).astype(np.float32)
     au = (rng.random((L, 2, N)) * 640).astype(np.float32)
     av = (rng.random((L, 2, N)) * 480).astype(np.float32)
     az = (4 + 2 * rng.random((L, 2, N))).astype(np.float32)
     radii = 0.03 + 0.05 * rng.random((L, 2))
     cap = np.float32(40.0)
-    got = term._uncovered(samples, au, av, az, radii, cap)
+    got = outline_distances(samples, au, av, az, radii.astype(np.float32), np.float32(K[0, 0]), cap)
     want = np.empty((n_s, N))
     for k in range(n_s):
         p = samples[:, k].astype(np.float64)
@@ -93,7 +108,8 @@ def test_outline_distance_is_the_distance_to_the_nearest_capsule():
                 r = K[0, 0] * radii[l] / np.maximum(az[l, :, n], 1e-3)
                 best = min(best, np.linalg.norm(p - a - s * d) - (r[0] + s * (r[1] - r[0])))
             want[k, n] = np.clip(best, 0, cap)
-    np.testing.assert_allclose(got, want, atol=0.02)
+    assert (want == 0).any() and ((want > 0) & (want < cap)).any() and (want == cap).any()   # covered, between, capped
+    np.testing.assert_allclose(got, (want**2).mean(axis=0), rtol=1e-4)
 
 
 def test_small_point_groups_are_placed_like_large_ones():

@@ -26,7 +26,7 @@ def test_far_arm_behind_torso_is_occluded_in_side_view(problem, truth):
     # The camera is on the walker's left (azimuth 90): the right upper arm swings behind the torso.
     hidden = []
     for t in range(0, 30, 3):
-        _, _, axes, _ = pf._place(*truth_state(pf, truth, t))
+        _, _, axes, _ = pf.place(*truth_state(pf, truth, t))
         hidden.append(pf.likelihood.occluded(axes)[:, 0])
     hidden = np.array(hidden)
     frac = hidden.mean(axis=0)
@@ -46,8 +46,8 @@ def test_truth_scores_better_than_shifted_poses(problem, truth):
     shifts = np.array([np.zeros(3), 0.1 * side, -0.1 * side, 0.1 * up, -0.1 * up])
     total = np.zeros(len(shifts))
     for t in range(3, 15):
-        P0, F0, _, _ = pf._place(*truth_state(pf, truth, t - 1, shifts))
-        P1, F1, A1, _ = pf._place(*truth_state(pf, truth, t, shifts))
+        P0, F0, _, _ = pf.place(*truth_state(pf, truth, t - 1, shifts))
+        P1, F1, A1, _ = pf.place(*truth_state(pf, truth, t, shifts))
         v0, v1 = lik.sample(problem.frames[t - 1], P0, F0), lik.sample(problem.frames[t], P1, F1)
         ll, _ = lik.log_likelihood(v1[0], v1[1], v0[0], v0[1], A1, pf.template)
         total += ll
@@ -56,7 +56,7 @@ def test_truth_scores_better_than_shifted_poses(problem, truth):
 
 def test_back_facing_points_are_not_visible(problem, truth):
     pf = _filter(problem)
-    P, facing, _, _ = pf._place(*truth_state(pf, truth, 5))
+    P, facing, _, _ = pf.place(*truth_state(pf, truth, 5))
     frac = facing.mean(axis=1)[:, 0]
     # A convex limb shows about half of its surface.
     assert np.all((frac > 0.25) & (frac < 0.75)), frac
@@ -82,7 +82,7 @@ def test_silhouette_measures_depth_and_side_shifts(problem, truth):
         ray = (pelvis - camera) / np.linalg.norm(pelvis - camera)
         side = truth["R"][0]
         shifts = np.array([np.zeros(3), 0.2 * ray, -0.2 * ray, 0.05 * side, -0.05 * side])
-        P, _, axes, _ = pf._place(*truth_state(pf, truth, t, shifts))
+        P, _, axes, _ = pf.place(*truth_state(pf, truth, t, shifts))
         total += pf.silhouette(t, P, axes, pf.likelihood.radii)
     gain = total[0] - total[1:]
     assert np.all(gain[:2] > 50.0) and np.all(gain[2:] > 300.0), gain
@@ -95,7 +95,7 @@ def test_silhouette_keeps_the_head_apart_from_the_body(problem, truth):
     names = list(pf.body.names)
     head = names.index("head")
     for t in (0, 15, 29):
-        P, facing, _, _ = pf._place(*truth_state(pf, truth, t))
+        P, facing, _, _ = pf.place(*truth_state(pf, truth, t))
         u, v, _ = project(problem.camera.K, P[head])
         inside = pf.silhouette.mask(t)[np.round(v).astype(int).clip(0, 239), np.round(u).astype(int).clip(0, 319)]
         assert inside[facing[head]].mean() > 0.8, (t, inside.mean())

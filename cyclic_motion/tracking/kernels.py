@@ -1,0 +1,229 @@
+"""Compiled per-point loops of the filter's weighing (numba, no GIL).
+
+The weighing of a block of particles is element-wise work on millions of
+surface points per frame. As numpy passes it was some thirty calls of 3-9 µs
+each per block: most of the time was Python and temporaries, and the Python
+part held the GIL, so the second core gained almost nothing (measured: 0.121
+against 0.113 s per frame with one and two threads). These loops do the same
+arithmetic in one pass per limb, without the GIL, on the filter's block
+threads.
+
+:func:`surface_samples` places every limb's surface points with the camera's
+``K`` folded in, tests which face the camera, projects them, reads the frame
+bilinearly (the numpy path used :func:`cv2.remap`; here the four pixel reads
+follow the placement in the same loop, and the weights are exact instead of
+remap's 1/32 pixel), compares with the previous frame's samples, and sums the
+silhouette's body side and the feet's lowest height on the way.
+:func:`outline_distances` is the silhouette's outline side. The numpy
+functions they replace (:meth:`.pose_batch.SurfacePlacer.place`,
+:meth:`.likelihood.ImageLikelihood.sample`,
+:meth:`.likelihood.ImageLikelihood.residual`,
+:meth:`.scene_terms.SilhouetteTerm.body_cost`,
+:meth:`.scene_terms.SilhouetteTerm._uncovered`) stay the readable definition;
+the tests compare the two.
+"""
+
+import numba
+import numpy as np
+
+_jit = numba.njit(nogil=True, cache=True, error_model="numpy")
+
+
+@_jit
+def _bilinear(img, u, v):
+    """Bilinear sample of ``img`` (H, W) at (u, v), the edge pixels repeated outside (cv2.BORDER_REPLICATE)."""
+    h, w = img.shape
+    u = min(max(u, np.float32(0)), np.float32(w - 1))
+    v = min(max(v, np.float32(0)), np.float32(h - 1))
+    x0, y0 = int(u), int(v)
+    x1, y1 = min(x0 + 1, w - 1), min(y0 + 1, h - 1)
+    fx, fy = u - np.float32(x0), v - np.float32(y0)
+    top = img[y0, x0] + fx * (img[y0, x1] - img[y0, x0])
+    return top + fy * (img[y1, x0] + fx * (img[y1, x1] - img[y1, x0]) - top)
+
+
+@_jit
+def surface_samples(linear, origin, slots, lp, ln, KR, Kt, centre, image, values, visible,
+                    prev_values, prev_visible, cols, sq_sum, counts,
+                    dist, cap, stride, body, up, feet, low):
+    """Place, test, project and sample every limb's surface points of a block of particles.
+
+    Parameters
+    ----------
+    linear : ndarray, shape (J, 3, 3, n), float32
+        The bones' linear maps (world) of the block's poses (:class:`~cyclic_motion.core.kinematics.PoseBatch`).
+    origin : ndarray, shape (J, 3, n), float32
+        The bones' origins (world).
+    slots : ndarray of int, shape (L,)
+        Slot in ``linear`` of each limb's joint.
+    lp, ln : ndarray, shape (L, S, 4), float32
+        Local points extended by 1, local normals extended by ``n . p``
+        (:class:`~cyclic_motion.tracking.pose_batch.SurfacePlacer`).
+    KR : ndarray, shape (3, 3), float32
+        Intrinsics times the world-to-camera rotation.
+    Kt : ndarray, shape (3,), float32
+        Intrinsics times the world-to-camera translation.
+    centre : ndarray, shape (3,), float32
+        Camera centre, world.
+    image : ndarray, shape (H, W), float32
+        The frame; shape (0, 0) to skip sampling (prior-only).
+    values : ndarray, shape (L, S, n), float32
+        Written: the frame at each visible point, 0 at the others.
+    visible : ndarray of bool, shape (L, S, n)
+        Written: in front of the camera (z > 1 mm), inside the image (all
+        four pixels of the bilinear sample) and facing the camera.
+    prev_values, prev_visible : ndarray, shape (L, S, N_prev)
+        The previous frame's samples; N_prev = 0 to skip the comparison.
+    cols : ndarray of int, shape (n,)
+        Column of ``prev_*`` of each particle (its parent's after a resampling).
+    sq_sum : ndarray, shape (L, n), float64
+        Written: sum of squared differences over the points visible in both.
+    counts : ndarray of int, shape (L, n)
+        Written: the number of those points.
+    dist : ndarray, shape (H, W), float32
+        Distance to the foreground; shape (0, 0) for none (no silhouette, or
+        no foreground in the frame).
+    cap : float
+        Truncation of the distance, pixels.
+    stride : int
+        Every ``stride``-th point of a limb counts for the body side.
+    body : ndarray, shape (n,), float64
+        Written: sum of the squared truncated distances of the counted points.
+    up : ndarray, shape (3,), float32
+        Height direction for ``K p`` (world Z is ``up . K p`` plus a constant).
+    feet : ndarray of bool, shape (L,)
+        Limbs whose lowest point is wanted.
+    low : ndarray, shape (n,), float64
+        Written: the least ``up . K p`` over the feet's points (inf without feet).
+    """
+    L, S = lp.shape[0], lp.shape[1]
+    n = linear.shape[-1]
+    has_image = image.shape[0] > 0
+    compare = prev_values.shape[-1] > 0
+    has_dist = dist.shape[0] > 0
+    h, w = image.shape
+    M = np.empty((12, n), np.float32)      # rows: K A (column-major 3 x 3), then K o + K t
+    B = np.empty((3, n), np.float32)       # A^T (o - c)
+    U = np.empty(n, np.float32)
+    V = np.empty(n, np.float32)
+    Zs = np.empty(n, np.float32)
+    for i in range(n):
+        body[i] = 0.0
+        low[i] = np.inf
+    sq_sum[:] = 0.0
+    counts[:] = 0
+    for limb in range(L):
+        is_foot = feet[limb]
+        if not (has_image or has_dist or is_foot):
+            continue
+        k = slots[limb]
+        for i in range(n):
+            for r in range(3):
+                for c in range(3):
+                    M[3 * c + r, i] = KR[r, 0] * linear[k, 0, c, i] + KR[r, 1] * linear[k, 1, c, i] \
+                        + KR[r, 2] * linear[k, 2, c, i]
+                M[9 + r, i] = KR[r, 0] * origin[k, 0, i] + KR[r, 1] * origin[k, 1, i] \
+                    + KR[r, 2] * origin[k, 2, i] + Kt[r]
+            for c in range(3):
+                B[c, i] = linear[k, 0, c, i] * (origin[k, 0, i] - centre[0]) \
+                    + linear[k, 1, c, i] * (origin[k, 1, i] - centre[1]) \
+                    + linear[k, 2, c, i] * (origin[k, 2, i] - centre[2])
+        for s in range(S):
+            px, py, pz = lp[limb, s, 0], lp[limb, s, 1], lp[limb, s, 2]
+            nx, ny, nz, nw = ln[limb, s, 0], ln[limb, s, 1], ln[limb, s, 2], ln[limb, s, 3]
+            # Separate loops over the particles: the placement vectorises (the image reads do not).
+            for i in range(n):
+                X = M[0, i] * px + M[3, i] * py + M[6, i] * pz + M[9, i]
+                Y = M[1, i] * px + M[4, i] * py + M[7, i] * pz + M[10, i]
+                Z = M[2, i] * px + M[5, i] * py + M[8, i] * pz + M[11, i]
+                U[i] = X / Z
+                V[i] = Y / Z
+                Zs[i] = Z
+            if is_foot:
+                for i in range(n):
+                    Zi = Zs[i]
+                    low[i] = min(low[i], Zi * (up[0] * U[i] + up[1] * V[i] + up[2]))
+            if has_image:
+                vals = values[limb, s]
+                vis = visible[limb, s]
+                sq = sq_sum[limb]
+                cn = counts[limb]
+                for i in range(n):
+                    u, v = U[i], V[i]
+                    # Only the visible points are read (about half face away).
+                    seen = (u >= 0) & (v >= 0) & (u < w - 1) & (v < h - 1) & (Zs[i] > np.float32(1e-3)) \
+                        & (nx * B[0, i] + ny * B[1, i] + nz * B[2, i] + nw < 0)           # False for NaN
+                    vis[i] = seen
+                    if not seen:
+                        vals[i] = np.float32(0)
+                        continue
+                    val = _bilinear(image, u, v)
+                    vals[i] = val
+                    if compare:
+                        j = cols[i]
+                        if prev_visible[limb, s, j]:
+                            d = val - prev_values[limb, s, j]
+                            sq[i] += d * d
+                            cn[i] += 1
+            if has_dist and s % stride == 0:
+                for i in range(n):
+                    u, v = U[i], V[i]
+                    d = min(_bilinear(dist, u, v), cap) if (u == u) & (v == v) else cap
+                    body[i] += d * d
+
+
+@_jit
+def outline_distances(samples, au, av, az, radii, fx, cap):
+    """Mean over outline samples of the squared distance outside the body, per particle.
+
+    A sample's distance to limb l is its distance to the limb's projected
+    axis segment less the projected radius there,
+    ``|p - a - s d| - (r_0 + s (r_1 - r_0))`` with ``s`` the clipped segment
+    parameter of the nearest point; the sample's distance is the least over
+    limbs, clipped to [0, cap].
+
+    Parameters
+    ----------
+    samples : ndarray, shape (2, K), float32
+        Outline pixels (x, y).
+    au, av, az : ndarray, shape (L, 2, n), float32
+        Projected axis ends (pixels, depth).
+    radii : ndarray, shape (L, 2), float32
+        Metres.
+    fx : float
+        Focal length, pixels.
+    cap : float
+
+    Returns
+    -------
+    ndarray, shape (n,), float64
+    """
+    L, n = au.shape[0], au.shape[-1]
+    K = samples.shape[1]
+    zero, unit = np.float32(0), np.float32(1)
+    best = np.full((K, n), np.inf, np.float32)
+    ax, ay = np.empty(n, np.float32), np.empty(n, np.float32)
+    dx, dy = np.empty(n, np.float32), np.empty(n, np.float32)
+    inv, r0, dr = np.empty(n, np.float32), np.empty(n, np.float32), np.empty(n, np.float32)
+    for limb in range(L):
+        for i in range(n):
+            ax[i], ay[i] = au[limb, 0, i], av[limb, 0, i]
+            dx[i], dy[i] = au[limb, 1, i] - ax[i], av[limb, 1, i] - ay[i]
+            inv[i] = unit / max(dx[i] * dx[i] + dy[i] * dy[i], np.float32(1e-6))
+            r0[i] = fx * radii[limb, 0] / max(az[limb, 0, i], np.float32(1e-3))
+            dr[i] = fx * radii[limb, 1] / max(az[limb, 1, i], np.float32(1e-3)) - r0[i]
+        for k in range(K):
+            x, y = samples[0, k], samples[1, k]
+            b = best[k]
+            for i in range(n):   # vectorises over the particles
+                ex, ey = x - ax[i], y - ay[i]
+                s = min(max((ex * dx[i] + ey * dy[i]) * inv[i], zero), unit)
+                ex -= s * dx[i]
+                ey -= s * dy[i]
+                b[i] = min(b[i], np.sqrt(ex * ex + ey * ey) - (r0[i] + s * dr[i]))
+    out = np.zeros(n)
+    for k in range(K):
+        for i in range(n):
+            g = min(max(best[k, i], zero), cap)
+            out[i] += g * g
+    return out / K

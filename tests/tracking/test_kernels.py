@@ -1,0 +1,73 @@
+"""The compiled weighing loops on hand-made points whose pixels, visibility and samples are known."""
+
+import numpy as np
+
+from cyclic_motion.tracking.kernels import surface_samples
+
+
+def _run(points, normals, image, prev=None, cols=None, dist=None, cap=2.0, stride=1, feet=(True,)):
+    """surface_samples for one limb of one particle per point set: camera = world, K = identity."""
+    points = np.asarray(points, np.float32)            # (S, 3)
+    normals = np.asarray(normals, np.float32)
+    S, n = len(points), 2
+    linear = np.repeat(np.eye(3, dtype=np.float32)[None, :, :, None], n, axis=3)    # (1, 3, 3, n)
+    # Particle 1 is particle 0 moved by (0, 0, 1): farther, its pixels closer to the centre.
+    origin = np.zeros((1, 3, n), np.float32)
+    origin[0, 2, 1] = 1.0
+    lp = np.concatenate([points, np.ones((S, 1), np.float32)], axis=1)[None]
+    ln = np.concatenate([normals, (normals * points).sum(axis=1, keepdims=True)], axis=1)[None]
+    values, visible = np.empty((1, S, n), np.float32), np.empty((1, S, n), bool)
+    pv, pb = prev if prev is not None else (np.zeros((1, S, 0), np.float32), np.zeros((1, S, 0), bool))
+    sq, cnt, body, low = np.empty((1, n)), np.empty((1, n), np.int64), np.empty(n), np.empty(n)
+    surface_samples(linear, origin, np.array([0]), lp, ln, np.eye(3, dtype=np.float32), np.zeros(3, np.float32),
+                    np.zeros(3, np.float32), image, values, visible, pv, pb,
+                    np.arange(n) if cols is None else np.asarray(cols), sq, cnt,
+                    np.zeros((0, 0), np.float32) if dist is None else dist, np.float32(cap), stride, body,
+                    np.array([0, 1, 0], np.float32), np.array(feet), low)
+    return values, visible, sq, cnt, body, low
+
+
+def test_pixels_visibility_and_exact_bilinear_samples():
+    h, w = 4, 5
+    image = (np.arange(w)[None, :] + 10 * np.arange(h)[:, None]).astype(np.float32)   # I(u, v) = u + 10 v
+    u = np.array([-0.5, 0.0, 2.25, 3.9, 4.0, 2.0, 1.5, 1.0])
+    v = np.array([1.0, 1.0, 2.5, 1.0, 1.0, 3.5, 0.5, 1.0])
+    z = np.ones_like(u)
+    z[7] = -1.0                                         # behind the camera: pixel (1, 1) again, never visible
+    points = np.stack([u * z, v * z, z], axis=1)
+    toward = np.tile([0.0, 0.0, -1.0], (len(u), 1))
+    toward[6] = [0.0, 0.0, 1.0]                         # faces away
+    toward[7] = [0.0, 0.0, 1.0]                         # faces the camera from behind it
+    values, visible, *_ = _run(points, toward, image)
+    # Inside means all four pixels of the bilinear sample are: 0 <= u < w - 1, 0 <= v < h - 1.
+    assert visible[0, :, 0].tolist() == [False, True, True, True, False, False, False, False]
+    np.testing.assert_allclose(values[0, visible[0, :, 0], 0], (u + 10 * v)[visible[0, :, 0]], rtol=1e-6)
+    assert np.all(values[~visible] == 0)
+    # Particle 1, one metre farther: (u, v) / 2 for the points at z = 1, so points 4 and 5 come
+    # inside; point 7 is now in the camera's plane.
+    assert visible[0, :, 1].tolist() == [False, True, True, True, True, True, False, False]
+    np.testing.assert_allclose(values[0, :6, 1][visible[0, :6, 1]], ((u + 10 * v) / 2)[:6][visible[0, :6, 1]],
+                               rtol=1e-6)
+
+
+def test_residual_against_the_parents_samples_and_the_body_side_and_feet():
+    image = np.full((6, 8), 0.5, np.float32)
+    points = [[1.0, 1.0, 1.0], [2.0, 3.0, 1.0], [7.5, 1.0, 1.0], [4.0, 2.0, 1.0]]
+    normals = np.tile([0.0, 0.0, -1.0], (4, 1))
+    # Previous samples of three particles; both of ours descend from particle 2.
+    pv = np.array([[[0.0, 0.0, 0.1], [0.0, 0.0, 0.9], [0.0, 0.0, 0.5], [0.0, 0.0, 0.7]]], np.float32)
+    pb = np.array([[[False, False, True], [False, False, True], [False, False, True], [False, False, False]]])
+    dist = (np.arange(8)[None, :] * np.ones((6, 1))).astype(np.float32)     # distance = u
+    values, visible, sq, cnt, body, low = _run(points, normals, image, (pv, pb), cols=[2, 2], dist=dist,
+                                               cap=3.0, stride=2)
+    # Particle 0: points 0, 1 visible in both (point 2 is off the image, point 3 was hidden).
+    assert cnt[0, 0] == 2
+    np.testing.assert_allclose(sq[0, 0], 0.4**2 + 0.4**2, rtol=1e-6)
+    # Body side: points 0 and 2 (stride 2), distances u = 1 and 7.5, the second capped at 3.
+    np.testing.assert_allclose(body[0], 1.0**2 + 3.0**2, rtol=1e-6)
+    # Lowest point: the least y (world up is +y here; the particles differ in depth only).
+    np.testing.assert_allclose(low, [1.0, 1.0], rtol=1e-6)
+    # Particle 1 (at z = 2): pixels halved, point 2 now inside and visible in both.
+    assert cnt[0, 1] == 3
+    np.testing.assert_allclose(sq[0, 1], 0.4**2 + 0.4**2 + 0.0, rtol=1e-5)
+    np.testing.assert_allclose(body[1], 0.5**2 + 3.0**2, rtol=1e-6)
