@@ -227,3 +227,62 @@ def outline_distances(samples, au, av, az, radii, fx, cap):
             g = min(max(best[k, i], zero), cap)
             out[i] += g * g
     return out / K
+
+
+@_jit
+def occluded_limbs(axes, au, av, az, fx, fy, cx, cy, radii, hidden_limb, hider, tests, out):
+    """Limbs hidden behind other limbs, by the depth order of their axes (:meth:`.likelihood.ImageLikelihood.occluded`).
+
+    Point ``t`` of limb j's axis (``A + t (B - A)``, camera coordinates) is
+    covered by limb k when its pixel lies within k's projected radius of k's
+    projected axis segment, at a segment parameter in [0, 1] where k's axis is
+    nearer the camera. Limb j is occluded when most of its test points are
+    covered by some k.
+
+    Parameters
+    ----------
+    axes : ndarray, shape (L, 2, 3, n), float32
+        Axis start and end, camera coordinates.
+    au, av, az : ndarray, shape (L, 2, n), float32
+        Their pixels and depths.
+    fx, fy, cx, cy : float32
+        Focal lengths and principal point, pixels (``K[0, 0]``, ``K[1, 1]``, ``K[0, 2]``, ``K[1, 2]``).
+    radii : ndarray, shape (L, 2), float32
+        Lateral radii at the axis ends, metres.
+    hidden_limb, hider : ndarray of int, shape (P,)
+        The pairs (j, k) for which k may hide j.
+    tests : ndarray, shape (T,), float32
+        Fractions along the axis tested.
+    out : ndarray of bool, shape (L, n)
+        Written.
+    """
+    L, n = au.shape[0], au.shape[-1]
+    T = tests.shape[0]
+    covered = np.zeros((L, T, n), np.bool_)
+    qu, qv, qz = np.empty(n, np.float32), np.empty(n, np.float32), np.empty(n, np.float32)
+    for p in range(hidden_limb.shape[0]):
+        j, k = hidden_limb[p], hider[p]
+        r0, dr = radii[k, 0], radii[k, 1] - radii[k, 0]
+        for a in range(T):
+            t = tests[a]
+            for i in range(n):
+                x = axes[j, 0, 0, i] + t * (axes[j, 1, 0, i] - axes[j, 0, 0, i])
+                y = axes[j, 0, 1, i] + t * (axes[j, 1, 1, i] - axes[j, 0, 1, i])
+                qz[i] = axes[j, 0, 2, i] + t * (axes[j, 1, 2, i] - axes[j, 0, 2, i])
+                qu[i] = fx * x / qz[i] + cx
+                qv[i] = fy * y / qz[i] + cy
+            hit = covered[j, a]
+            for i in range(n):   # vectorises over the particles
+                du, dv, dz = au[k, 1, i] - au[k, 0, i], av[k, 1, i] - av[k, 0, i], az[k, 1, i] - az[k, 0, i]
+                pu, pv = qu[i] - au[k, 0, i], qv[i] - av[k, 0, i]
+                s = (pu * du + pv * dv) / max(du * du + dv * dv, np.float32(1e-6))
+                eu, ev = pu - s * du, pv - s * dv
+                zk = az[k, 0, i] + s * dz
+                rk = fx * (r0 + s * dr) / max(zk, np.float32(1e-3))
+                hit[i] |= (eu * eu + ev * ev < rk * rk) & (s >= 0) & (s <= 1) & (zk < qz[i])
+    for j in range(L):
+        for i in range(n):
+            c = 0
+            for a in range(T):
+                c += covered[j, a, i]
+            out[j, i] = 2 * c > T

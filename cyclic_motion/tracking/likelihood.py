@@ -31,6 +31,8 @@ import math
 import cv2
 import numpy as np
 
+from .kernels import occluded_limbs
+
 #: Points along each limb axis tested for occlusion (fractions of its length).
 OCCLUSION_TESTS = (0.5,)
 #: Limb-name pairs that share a joint (never occlude each other in the test).
@@ -194,7 +196,6 @@ class ImageLikelihood:
         width = self.radii.mean(axis=1)
         self.can_hide = ~self.adjacent & (width[None, :] >= 0.5 * width[:, None])
         self.pairs = np.nonzero(self.can_hide)
-        self._hidden_limbs, self._pair_starts = np.unique(self.pairs[0], return_index=True)
         self.sigma0 = float(sigma0)
         self.sigma_slope = float(sigma_slope)
         if p_occluded is None:
@@ -265,52 +266,11 @@ class ImageLikelihood:
         ndarray of bool, shape (L, N)
         """
         u, v, z = project(self.K, axes) if projected is None else projected   # (L, 2, N)
-        fx = np.float32(self.K[0, 0])
-        t = np.asarray(OCCLUSION_TESTS, dtype=np.float32)[None, :, None]
-        A, B = axes[:, 0][:, None], axes[:, 1][:, None]       # (L, 1, 3, N)
-        Q = A + t[:, :, None] * (B - A)                       # (L, T, 3, N)
-        qu, qv, qz = project(self.K, Q)                       # (L, T, N)
-        # Each hider's segment once per limb, (L, N), then gathered per pair:
-        # the same numbers as computing them per pair, L rather than P times.
-        du, dv, dz = u[:, 1] - u[:, 0], v[:, 1] - v[:, 0], z[:, 1] - z[:, 0]
-        norm2 = np.maximum(du * du + dv * dv, 1e-6)
-        r0, dr = self.radii[:, 0, None, None], (self.radii[:, 1] - self.radii[:, 0])[:, None, None]
-        # Only the pairs (hidden j, hider k) that can_hide allows: shapes (P, T, N),
-        # updated in place (P is ~100: each temporary is ~1/3 of L2, and fewer of
-        # them is most of the gain here).
-        j, k = self.pairs
-        Du, Dv = du[k][:, None], dv[k][:, None]               # (P, 1, N)
-        pu = qu[j]
-        pu -= u[k, 0][:, None]
-        pv = qv[j]
-        pv -= v[k, 0][:, None]
-        s = pu * Du                                           # (pu du + pv dv) / norm2
-        tmp = pv * Dv
-        s += tmp
-        s /= norm2[k][:, None]
-        dist2 = pu                                            # (pu - s du)^2 + (pv - s dv)^2
-        dist2 -= np.multiply(s, Du, out=tmp)
-        dist2 *= dist2
-        pv -= np.multiply(s, Dv, out=tmp)
-        pv *= pv
-        dist2 += pv
-        zk = s * dz[k][:, None]                               # depth of the hider's axis at s
-        zk += z[k, 0][:, None]
-        # The hider's radius in pixels there. s is taken unclipped: it only
-        # matters where 0 <= s <= 1, where clipping it would change nothing.
-        rk = s * dr[k]
-        rk += r0[k]
-        rk *= fx
-        rk /= np.maximum(zk, 1e-3, out=tmp)
-        rk *= rk
-        covered = dist2 < rk                                  # (P, T, N)
-        covered &= s >= 0
-        covered &= s <= 1
-        covered &= zk < qz[j]
-        hidden = np.zeros(qu.shape, dtype=bool)                             # (L, T, N)
-        # The pairs are sorted by j: one OR-reduction per run of equal j.
-        hidden[self._hidden_limbs] = np.logical_or.reduceat(covered, self._pair_starts, axis=0)
-        return 2 * hidden.sum(axis=1) > len(OCCLUSION_TESTS)
+        K = self.K.astype(np.float32)
+        out = np.empty(u[:, 0].shape, dtype=bool)
+        occluded_limbs(axes, u, v, z, K[0, 0], K[1, 1], K[0, 2], K[1, 2], self.radii, self.pairs[0], self.pairs[1],
+                       np.asarray(OCCLUSION_TESTS, dtype=np.float32), out)
+        return out
 
     def log_likelihood(self, now, now_visible, prev, prev_visible, axes, template=None, projected_axes=None,
                        residual=None):

@@ -1,7 +1,7 @@
 """The built extension zip, installed as Blender installs it, works on each Blender version.
 
 Run by ``make test-extension`` (not part of ``make test``: it needs the zip and
-bpy-only environments). CM_EXT_PYTHONS lists Pythons whose bpy has no scipy/cv2/threadpoolctl;
+bpy-only environments). CM_EXT_PYTHONS lists Pythons whose bpy has no scipy/cv2/threadpoolctl/numba;
 CM_EXT_ZIP is the linux-x64 zip.
 """
 
@@ -33,11 +33,12 @@ def test_installed_zip_learns_and_synthesises(tmp_path, python):
     assert line is not None, run.stdout[-2000:] + run.stderr[-2000:]
     r = json.loads(line[len("RESULT "):])
     # The environment had no scipy/cv2: what the add-on imports is what the zip brought.
-    assert not r["scipy_before_install"] and not r["cv2_before_install"] and not r["threadpoolctl_before_install"]
+    assert not any(r[f"{mod}_before_install"] for mod in ("scipy", "cv2", "threadpoolctl", "numba"))
     site = str(user / "extensions" / ".local" / "lib")
-    for mod in ("scipy", "cv2", "threadpoolctl"):
+    for mod in ("scipy", "cv2", "threadpoolctl", "numba"):
         assert r[f"{mod}_file"].startswith(site), (mod, r[f"{mod}_file"])
     assert r["package"] == "bl_ext.user_default.cyclic_motion"
     assert r["converged"] and all(120 < p < 155 for p in r["periods"])
     assert r["synth_frames"] > 200 and r["synth_finite"]
     assert r["imported_action"] == "07_01"
+    assert r["track_frames"] == 4 and r["track_finite"]

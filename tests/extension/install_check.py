@@ -18,7 +18,7 @@ assert os.environ.get("BLENDER_USER_RESOURCES") == user_dir
 import bpy  # noqa: E402
 
 out = {"blender": bpy.app.version_string}
-for mod in ("scipy", "cv2", "threadpoolctl"):
+for mod in ("scipy", "cv2", "threadpoolctl", "numba"):
     try:
         importlib.import_module(mod)
         out[f"{mod}_before_install"] = True
@@ -34,10 +34,12 @@ importlib.import_module("bl_ext.user_default.cyclic_motion.cyclic_motion.trackin
 import scipy  # noqa: E402
 import cv2  # noqa: E402
 import threadpoolctl  # noqa: E402
+import numba  # noqa: E402
 
 out["scipy_file"] = scipy.__file__
 out["cv2_file"] = cv2.__file__
 out["threadpoolctl_file"] = threadpoolctl.__file__
+out["numba_file"] = numba.__file__
 out["numpy"] = __import__("numpy").__version__
 files = sorted(glob.glob(os.path.join(mocap_dir, "07_0*.bvh")))
 seqs = [mocap_io.read_sequence(f) for f in files]
@@ -47,6 +49,17 @@ out["periods"] = [float(p) for p in model.periods_]
 out["converged"] = bool(model.converged_)
 out["synth_frames"] = int(walk.n_frames)
 out["synth_finite"] = bool(__import__("numpy").isfinite(walk.angles).all())
+# The tracker's compiled kernels run in this Python (numba from the zip): a few
+# frames of the shipped footage with the model just learned.
+inputs = importlib.import_module("bl_ext.user_default.cyclic_motion.cyclic_motion.tracking.inputs")
+filt = importlib.import_module("bl_ext.user_default.cyclic_motion.cyclic_motion.tracking.filter")
+footage = os.path.join(os.path.dirname(mocap_dir), "footage")
+problem = inputs.load_problem(footage, model, n_frames=4, seed=0)
+tracker = filt.ParticleFilter(problem, filt.TrackerOptions(particles=300, seed=0))
+for _ in tracker.run():
+    pass
+out["track_frames"] = int(len(tracker.result["joints"]))
+out["track_finite"] = bool(__import__("numpy").isfinite(tracker.result["joints"]).all())
 # The operators are registered by the installed add-on.
 bpy.ops.cyclic_motion.import_mocap(filepath=files[0])
 out["imported_action"] = bpy.context.view_layer.objects.active.animation_data.action.name
