@@ -83,6 +83,9 @@ class NoiseLevels:
         Fraction of its distance to the initial speed the speed returns per frame.
     rotation_step : tuple of float
         Radians per frame about the file's X, Y (vertical: heading), Z axes.
+        The heading's is the smallest: with foot contact the root travels the
+        way the body faces, and in a side view a heading error turns travel
+        into depth, which the image hardly measures.
     gait_scale_step : float
         Relative step per frame of the gait scale kappa (foot contact).
     init_coeff, init_phase, init_speed, init_root, init_rotation, init_stride, init_gait_scale : float
@@ -98,7 +101,7 @@ class NoiseLevels:
     stride_step: float = 0.003
     heading_step: float = 0.003
     speed_reversion: float = 0.02
-    rotation_step: tuple = (0.01, 0.01, 0.01)
+    rotation_step: tuple = (0.01, 0.004, 0.01)
     gait_scale_step: float = 0.02
     init_coeff: float = 0.25
     init_phase: float = 0.03
