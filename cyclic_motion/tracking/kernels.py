@@ -10,17 +10,20 @@ threads.
 
 :func:`surface_samples` places every limb's surface points with the camera's
 ``K`` folded in, tests which face the camera, projects them, reads the frame
-bilinearly (the numpy path used :func:`cv2.remap`; here the four pixel reads
-follow the placement in the same loop, and the weights are exact instead of
-remap's 1/32 pixel), compares with the previous frame's samples, and sums the
-silhouette's body side and the feet's lowest height on the way.
-:func:`outline_distances` is the silhouette's outline side. The numpy
-functions they replace (:meth:`.pose_batch.SurfacePlacer.place`,
-:meth:`.likelihood.ImageLikelihood.sample`,
-:meth:`.likelihood.ImageLikelihood.residual`,
+bilinearly at the visible ones (exact weights, where :func:`cv2.remap` rounds
+them to 1/32 pixel: OpenCV has no call that samples, compares and sums in one
+pass), compares with the previous frame's samples, and sums the silhouette's
+body side and the feet's lowest height on the way. The numpy functions it
+stands for (:meth:`.pose_batch.SurfacePlacer.place`,
+:meth:`.likelihood.ImageLikelihood.sample` and ``residual``,
 :meth:`.scene_terms.SilhouetteTerm.body_cost`,
-:meth:`.scene_terms.SilhouetteTerm._uncovered`) stay the readable definition;
-the tests compare the two.
+:meth:`.scene_terms.GroundTerm.heights`) stay as the readable definition for
+analysis on a few poses; the tests compare the two.
+
+:func:`outline_distances` (the silhouette's outline side) and
+:func:`occluded_limbs` (the likelihood's occlusion test) are the only
+implementations of theirs: loops with the particles innermost, which
+vectorise.
 """
 
 import numba

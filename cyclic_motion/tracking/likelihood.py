@@ -72,21 +72,6 @@ def project(K, P):
     return out[0], out[1], z
 
 
-def dehomogenise(P):
-    """Pixels of N-last homogeneous pixel coordinates ``K p``, in place: P (..., 3, N) -> u, v, z each (..., N).
-
-    ``u = X / z``, ``v = Y / z`` overwrite X and Y (views of P are returned):
-    with ``K`` folded into the placement of the points
-    (:func:`~cyclic_motion.tracking.pose_batch.place_facing`) this is all
-    that projecting them costs.
-    """
-    X, Y, z = P[..., 0, :], P[..., 1, :], P[..., 2, :]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        np.divide(X, z, out=X)
-        np.divide(Y, z, out=Y)
-    return X, Y, z
-
-
 def _count(mask):
     """Number of True entries of a bool mask (..., S, N) along S, shape (..., N).
 

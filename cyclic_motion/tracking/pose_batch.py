@@ -281,7 +281,7 @@ class SurfacePlacer:
     K : ndarray, shape (3, 3), optional
         Intrinsics: the points come out as ``K p``, i.e.
         ``(f_x x + c_x z, f_y y + c_y z, z)``, whose pixels are two divisions
-        by z (:func:`~cyclic_motion.tracking.likelihood.dehomogenise`).
+        by z (:func:`~cyclic_motion.tracking.kernels.surface_samples`).
     dtype : numpy dtype
         Of the poses to be placed (the kinematics' float32).
     """
