@@ -49,6 +49,7 @@ CONFIGS = (
     ("  without tempering (temper 1)", ["--temper", "1"]),
     ("paper's likelihood only (no options)", ["--no-ground", "--no-gait", "--no-silhouette", "--no-template",
                                               "--temper", "1"]),
+    ("  without feet row", ["--no-feet-row"]),
 )
 METRICS = ("mpjpe_mm", "mpjpe_root_relative_mm", "angle_error_deg", "reprojection_px", "depth_error_mm",
            "tracking_fps")

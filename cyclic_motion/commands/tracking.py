@@ -49,6 +49,8 @@ def add_parser(subparsers):
                                 ("gait_scale", True, "with --contact: a gait scale in the state, the root's "
                                                      "displacement over the planted foot's"),
                                 ("silhouette", True, "two-sided silhouette from a median background"),
+                                ("feet_row", True, "with --silhouette: the feet's lowest image row on the "
+                                                   "foreground's lower edge"),
                                 ("template", False, "compare limbs with their frame-0 appearance too")):
         g = p.add_mutually_exclusive_group()
         flag = name.replace("_", "-")
@@ -96,7 +98,7 @@ def run_track(args):
         raise TrackingError(f"--pyramid must be >= 0, got {args.pyramid}")
     options = TrackerOptions(particles=args.particles, seed=args.seed, n_points=args.points, ground=args.ground,
                              gait=args.gait, contact=args.contact, gait_scale=args.gait_scale,
-                             silhouette=args.silhouette, template=args.template,
+                             silhouette=args.silhouette, feet_row=args.feet_row, template=args.template,
                              temper=args.temper, baseline=args.baseline,
                              **({} if args.threads is None else {"threads": args.threads}))
     options.check()
@@ -111,7 +113,8 @@ def run_track(args):
     result["joint_names"] = np.array(JOINT_NAMES, dtype=str)
     result["baseline"] = np.array(args.baseline or "")
     result["options"] = np.array(json.dumps({k: getattr(args, k) for k in
-                                             ("ground", "gait", "contact", "gait_scale", "silhouette", "template",
+                                             ("ground", "gait", "contact", "gait_scale", "silhouette", "feet_row",
+                                              "template",
                                               "temper", "points", "pyramid", "blur")}))
     tmp = tempfile.mkdtemp(prefix=".tmp-track-", dir=os.path.dirname(out))
     os.chmod(tmp, 0o755)

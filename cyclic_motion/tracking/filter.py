@@ -71,6 +71,12 @@ class TrackerOptions:
         planted foot's displacement and the root's (:class:`ModelDynamics`).
     silhouette : bool
         :class:`~cyclic_motion.tracking.scene_terms.SilhouetteTerm`.
+    feet_row : bool
+        With ``silhouette``: the feet's lowest image row lies on the
+        foreground's lower edge, N(0, ``feet_row_px``). With the feet on the
+        known floor (``ground``) that row measures the distance along the
+        viewing ray, independently of how well the model's legs fit.
+        Not tempered: one number per frame, not a product over correlated points.
     template : bool
         Also compare each limb with its appearance in frame 0 at the initial
         pose (:meth:`ImageLikelihood.log_likelihood`).
@@ -87,6 +93,8 @@ class TrackerOptions:
         Metres.
     silhouette_px : float
         Pixel scale of the silhouette term at 640 pixels width (scaled with the width).
+    feet_row_px : float
+        Pixels, at 640 pixels width (scaled with the width).
     resample_threshold : float
         Resample when ESS < this fraction of N.
     block : int
@@ -105,12 +113,14 @@ class TrackerOptions:
     contact: bool = True
     gait_scale: bool = True
     silhouette: bool = True
+    feet_row: bool = True
     template: bool = False
     temper: float = 0.1
     baseline: str = None
     sigma_slope: float = 1.0
     ground_sigma: float = 0.02
     silhouette_px: float = 6.0
+    feet_row_px: float = 2.0
     resample_threshold: float = 0.5
     block: int = 1024
     threads: int = field(default_factory=lambda: min(2, os.cpu_count() or 1))
@@ -259,6 +269,7 @@ class ParticleFilter:
         self.placer = SurfacePlacer(self.slots, self.body.local_points, self.body.local_normals,
                                     self.poser.R, self.poser.t, cam.K)
         self.is_foot = np.isin(np.arange(len(self.body.limbs)), self.feet)
+        self.feet_row_px = options.feet_row_px * w / 640.0 if options.feet_row and self.silhouette is not None else None
         self.up_K = self.ground.up_direction(cam.K) if self.ground is not None else np.zeros(3, np.float32)
         self.sigma0 = float("nan")
         self.template = None
@@ -303,7 +314,9 @@ class ParticleFilter:
         body : ndarray, shape (n,)
             The silhouette's body side (:meth:`SilhouetteTerm.body_cost`), 0 without it.
         low : ndarray, shape (n,)
-            World height of the feet's lowest point (inf without the ground term).
+            World height of the feet's lowest point (inf without the ground term and the feet row).
+        row : ndarray, shape (n,)
+            The feet's lowest image row (-inf likewise).
         """
         L, S, n = len(self.body.limbs), self.body.n_points, pose.n_poses
         pl, sil = self.placer, self.silhouette
@@ -312,16 +325,16 @@ class ParticleFilter:
         values, visible = now if now is not None else none3
         dist = sil.distance(t) if sil is not None and now is not None else None
         sq_sum, counts = np.empty((L, n)), np.empty((L, n), np.int64)
-        body, low = np.empty(n), np.empty(n)
-        feet = self.is_foot if self.ground is not None else np.zeros(L, bool)
+        body, low, row = np.empty(n), np.empty(n), np.empty(n)
+        feet = self.is_foot if self.ground is not None or self.feet_row_px else np.zeros(L, bool)
         surface_samples(pose.linear, pose.origin, pl.slots, pl.lp, pl.ln, pl.KR, pl.Kt[:, 0], pl.centre[:, 0],
                         image, values, visible, *(prev if prev is not None else none3),
                         np.arange(n) if cols is None else cols, sq_sum, counts,
                         none2 if dist is None else dist, np.float32(3.0 * sil.sigma_px) if sil else np.float32(0),
-                        sil.stride if sil else 1, body, self.up_K, feet, low)
+                        sil.stride if sil else 1, body, self.up_K, feet, low, row)
         mse = sq_sum / np.maximum(counts, 1)
         low -= self.ground.offset if self.ground is not None else 0.0
-        return (mse, counts), body, low
+        return (mse, counts), body, low, row
 
     def _joints(self, pose):
         """World evaluation joints (15, 3, N)."""
@@ -488,9 +501,11 @@ class ParticleFilter:
         now = (out["now"][0][..., sl], out["now"][1][..., sl]) if use_image else None
         # Resampling leaves the previous samples in place: the kernel reads each particle's parent's column.
         cols = np.arange(sl.start, sl.stop) if parents is None else parents[sl]
-        residual, body, low = self._surface(t, pose, now, prev if use_image and t > 0 else None, cols)
+        residual, body, low, row = self._surface(t, pose, now, prev if use_image and t > 0 else None, cols)
         if t > 0 and self.ground is not None:
             out["lg"][sl] += self.ground.log_density(low)
+        if t > 0 and self.feet_row_px and self.silhouette.bottom(t) is not None:
+            out["lg"][sl] += -0.5 * ((row - self.silhouette.bottom(t)) / self.feet_row_px) ** 2
         if not use_image or t == 0:
             return
         axes = place_points(pose, self.slots, self.axis_local, self.poser.R, self.poser.t)

@@ -13,7 +13,7 @@ threads.
 bilinearly at the visible ones (exact weights, where :func:`cv2.remap` rounds
 them to 1/32 pixel: OpenCV has no call that samples, compares and sums in one
 pass), compares with the previous frame's samples, and sums the silhouette's
-body side and the feet's lowest height on the way. The numpy functions it
+body side, the feet's lowest height and their lowest image row on the way. The numpy functions it
 stands for (:meth:`.pose_batch.SurfacePlacer.place`,
 :meth:`.likelihood.ImageLikelihood.sample` and ``residual``,
 :meth:`.scene_terms.SilhouetteTerm.body_cost`,
@@ -48,7 +48,7 @@ def _bilinear(img, u, v):
 @_jit
 def surface_samples(linear, origin, slots, lp, ln, KR, Kt, centre, image, values, visible,
                     prev_values, prev_visible, cols, sq_sum, counts,
-                    dist, cap, stride, body, up, feet, low):
+                    dist, cap, stride, body, up, feet, low, row):
     """Place, test, project and sample every limb's surface points of a block of particles.
 
     Parameters
@@ -98,6 +98,9 @@ def surface_samples(linear, origin, slots, lp, ln, KR, Kt, centre, image, values
         Limbs whose lowest point is wanted.
     low : ndarray, shape (n,), float64
         Written: the least ``up . K p`` over the feet's points (inf without feet).
+    row : ndarray, shape (n,), float64
+        Written: the largest image row v over the feet's points, the body's
+        lowest point in the image (-inf without feet).
     """
     L, S = lp.shape[0], lp.shape[1]
     n = linear.shape[-1]
@@ -113,6 +116,7 @@ def surface_samples(linear, origin, slots, lp, ln, KR, Kt, centre, image, values
     for i in range(n):
         body[i] = 0.0
         low[i] = np.inf
+        row[i] = -np.inf
     sq_sum[:] = 0.0
     counts[:] = 0
     for limb in range(L):
@@ -146,6 +150,7 @@ def surface_samples(linear, origin, slots, lp, ln, KR, Kt, centre, image, values
                 for i in range(n):
                     Zi = Zs[i]
                     low[i] = min(low[i], Zi * (up[0] * U[i] + up[1] * V[i] + up[2]))
+                    row[i] = max(row[i], V[i])
             if has_image:
                 vals = values[limb, s]
                 vis = visible[limb, s]

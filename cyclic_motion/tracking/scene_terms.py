@@ -149,6 +149,8 @@ class SilhouetteTerm:
             Length of the outline in pixels.
         fg_area : float
             Foreground pixels.
+        bottom : float
+            The foreground's lowest image row (its lower edge, pixel centres at integers).
         """
         m = (diff > self.threshold).astype(np.uint8)
         k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))
@@ -166,12 +168,18 @@ class SilhouetteTerm:
         outline = np.concatenate([c[:, 0, :] for c in contours]).astype(np.float32)   # (P, 2) x, y
         pick = np.linspace(0, len(outline), min(self.n_fg, len(outline)), endpoint=False).astype(int)
         samples = outline[pick].T
-        return dist, samples, float(len(outline)), float(fg.sum())
+        bottom = float(np.nonzero(fg.any(axis=1))[0].max()) + 0.5
+        return dist, samples, float(len(outline)), float(fg.sum()), bottom
 
     def distance(self, t):
         """Distance (pixels) to the foreground of frame ``t``, (H, W) float32 (0 on it), or None without any."""
         m = self._masks[t]
         return None if m is None else m[0]
+
+    def bottom(self, t):
+        """The foreground's lowest image row in frame ``t`` (its lower edge), or None without foreground."""
+        m = self._masks[t]
+        return None if m is None else m[4]
 
     def mask(self, t):
         """Foreground of frame ``t`` as bool (H, W), or None."""
@@ -245,7 +253,7 @@ class SilhouetteTerm:
         m = self._masks[t]
         if m is None:
             return np.zeros(axes.shape[-1])
-        _, samples, outline_px, fg_area = m
+        _, samples, outline_px, fg_area, _ = m
         cap = np.float32(3.0 * self.sigma_px)
         s2 = np.float32(2.0 * self.sigma_px**2)
         patch = np.float32(self.sigma_px**2)

@@ -18,13 +18,13 @@ def _run(points, normals, image, prev=None, cols=None, dist=None, cap=2.0, strid
     ln = np.concatenate([normals, (normals * points).sum(axis=1, keepdims=True)], axis=1)[None]
     values, visible = np.empty((1, S, n), np.float32), np.empty((1, S, n), bool)
     pv, pb = prev if prev is not None else (np.zeros((1, S, 0), np.float32), np.zeros((1, S, 0), bool))
-    sq, cnt, body, low = np.empty((1, n)), np.empty((1, n), np.int64), np.empty(n), np.empty(n)
+    sq, cnt, body, low, row = np.empty((1, n)), np.empty((1, n), np.int64), np.empty(n), np.empty(n), np.empty(n)
     surface_samples(linear, origin, np.array([0]), lp, ln, np.eye(3, dtype=np.float32), np.zeros(3, np.float32),
                     np.zeros(3, np.float32), image, values, visible, pv, pb,
                     np.arange(n) if cols is None else np.asarray(cols), sq, cnt,
                     np.zeros((0, 0), np.float32) if dist is None else dist, np.float32(cap), stride, body,
-                    np.array([0, 1, 0], np.float32), np.array(feet), low)
-    return values, visible, sq, cnt, body, low
+                    np.array([0, 1, 0], np.float32), np.array(feet), low, row)
+    return values, visible, sq, cnt, body, low, row
 
 
 def test_pixels_visibility_and_exact_bilinear_samples():
@@ -38,7 +38,9 @@ def test_pixels_visibility_and_exact_bilinear_samples():
     toward = np.tile([0.0, 0.0, -1.0], (len(u), 1))
     toward[6] = [0.0, 0.0, 1.0]                         # faces away
     toward[7] = [0.0, 0.0, 1.0]                         # faces the camera from behind it
-    values, visible, *_ = _run(points, toward, image)
+    values, visible, *_, row = _run(points, toward, image)
+    # The lowest image row over the feet's points (this limb is a foot), NaN pixels aside.
+    np.testing.assert_allclose(row[0], 3.5)
     # Inside means all four pixels of the bilinear sample are: 0 <= u < w - 1, 0 <= v < h - 1.
     assert visible[0, :, 0].tolist() == [False, True, True, True, False, False, False, False]
     np.testing.assert_allclose(values[0, visible[0, :, 0], 0], (u + 10 * v)[visible[0, :, 0]], rtol=1e-6)
@@ -58,8 +60,8 @@ def test_residual_against_the_parents_samples_and_the_body_side_and_feet():
     pv = np.array([[[0.0, 0.0, 0.1], [0.0, 0.0, 0.9], [0.0, 0.0, 0.5], [0.0, 0.0, 0.7]]], np.float32)
     pb = np.array([[[False, False, True], [False, False, True], [False, False, True], [False, False, False]]])
     dist = (np.arange(8)[None, :] * np.ones((6, 1))).astype(np.float32)     # distance = u
-    values, visible, sq, cnt, body, low = _run(points, normals, image, (pv, pb), cols=[2, 2], dist=dist,
-                                               cap=3.0, stride=2)
+    values, visible, sq, cnt, body, low, _ = _run(points, normals, image, (pv, pb), cols=[2, 2], dist=dist,
+                                                  cap=3.0, stride=2)
     # Particle 0: points 0, 1 visible in both (point 2 is off the image, point 3 was hidden).
     assert cnt[0, 0] == 2
     np.testing.assert_allclose(sq[0, 0], 0.4**2 + 0.4**2, rtol=1e-6)

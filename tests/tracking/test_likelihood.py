@@ -88,6 +88,26 @@ def test_silhouette_measures_depth_and_side_shifts(problem, truth):
     assert np.all(gain[:2] > 50.0) and np.all(gain[2:] > 300.0), gain
 
 
+def test_feet_row_measures_depth_on_the_floor(problem, truth):
+    # The true feet's lowest image row lies on the foreground's lower edge to about
+    # a pixel; the body 0.2 m nearer or farther along the ray (feet still on the
+    # floor's plane through them) moves it by pixels, and the term prefers the truth.
+    pf = _filter(problem)
+    camera = -truth["R"].T @ truth["t"]
+    gaps, total = [], np.zeros(3)
+    for t in range(1, 30, 3):
+        pelvis = truth["joints"][t, 0]
+        ray = (pelvis - camera) / np.linalg.norm(pelvis - camera)
+        shifts = np.array([np.zeros(3), 0.2 * ray, -0.2 * ray])
+        P, _, _, _ = pf.place(*truth_state(pf, truth, t, shifts))
+        _, v, _ = project(problem.camera.K, P[pf.feet])
+        row = v.max(axis=(0, 1))
+        gaps.append(row[0] - pf.silhouette.bottom(t))
+        total += -0.5 * ((row - pf.silhouette.bottom(t)) / pf.feet_row_px) ** 2
+    assert np.all(np.abs(gaps) < 2.5), gaps
+    assert np.all(total[0] - total[1:] > 5.0), total
+
+
 def test_silhouette_keeps_the_head_apart_from_the_body(problem, truth):
     # The head's sphere often separates from the torso in the mask at the neck; a
     # largest-component-only mask would leave the true head on "background".
