@@ -268,8 +268,13 @@ class ParticleFilter:
         self.feet = np.array([i for i, n in enumerate(self.body.names) if n.endswith("foot")])
         self.placer = SurfacePlacer(self.slots, self.body.local_points, self.body.local_normals,
                                     self.poser.R, self.poser.t, cam.K)
-        self.is_foot = np.isin(np.arange(len(self.body.limbs)), self.feet)
         self.feet_row_px = options.feet_row_px * w / 640.0 if options.feet_row and self.silhouette is not None else None
+        # The limbs whose lowest height and image row the kernel reports (none when no term uses them).
+        self.kernel_feet = np.isin(np.arange(len(self.body.limbs)), self.feet) \
+            & (self.ground is not None or self.feet_row_px is not None)
+        # Points the silhouette's body side counts: every stride-th of each limb's.
+        self.body_count = len(self.body.limbs) * len(range(0, self.body.n_points, self.silhouette.stride)) \
+            if self.silhouette is not None else 0
         self.up_K = self.ground.up_direction(cam.K) if self.ground is not None else np.zeros(3, np.float32)
         self.sigma0 = float("nan")
         self.template = None
@@ -326,12 +331,11 @@ class ParticleFilter:
         dist = sil.distance(t) if sil is not None and now is not None else None
         sq_sum, counts = np.empty((L, n)), np.empty((L, n), np.int64)
         body, low, row = np.empty(n), np.empty(n), np.empty(n)
-        feet = self.is_foot if self.ground is not None or self.feet_row_px else np.zeros(L, bool)
         surface_samples(pose.linear, pose.origin, pl.slots, pl.lp, pl.ln, pl.KR, pl.Kt[:, 0], pl.centre[:, 0],
                         image, values, visible, *(prev if prev is not None else none3),
                         np.arange(n) if cols is None else cols, sq_sum, counts,
                         none2 if dist is None else dist, np.float32(3.0 * sil.sigma_px) if sil else np.float32(0),
-                        sil.stride if sil else 1, body, self.up_K, feet, low, row)
+                        sil.stride if sil else 1, body, self.up_K, self.kernel_feet, low, row)
         mse = sq_sum / np.maximum(counts, 1)
         low -= self.ground.offset if self.ground is not None else 0.0
         return (mse, counts), body, low, row
@@ -504,8 +508,8 @@ class ParticleFilter:
         residual, body, low, row = self._surface(t, pose, now, prev if use_image and t > 0 else None, cols)
         if t > 0 and self.ground is not None:
             out["lg"][sl] += self.ground.log_density(low)
-        if t > 0 and self.feet_row_px and self.silhouette.bottom(t) is not None:
-            out["lg"][sl] += -0.5 * ((row - self.silhouette.bottom(t)) / self.feet_row_px) ** 2
+        if t > 0 and self.feet_row_px is not None:
+            out["lg"][sl] += self.silhouette.feet_row(t, row, self.feet_row_px)
         if not use_image or t == 0:
             return
         axes = place_points(pose, self.slots, self.axis_local, self.poser.R, self.poser.t)
@@ -515,9 +519,7 @@ class ParticleFilter:
         ll = out["ll"]
         ll[sl] += li
         if self.silhouette is not None:
-            S = self.body.n_points
-            body_count = len(self.body.limbs) * len(range(0, S, self.silhouette.stride))
-            ll[sl] += self.silhouette.combine(t, body, body_count, axes, lik.radii, axes_uvz)
+            ll[sl] += self.silhouette.combine(t, body, self.body_count, axes, lik.radii, axes_uvz)
 
     # ---------------------------------------------------------------- estimates
     def _store(self, out, est, spread, ess, occ):

@@ -181,6 +181,14 @@ class SilhouetteTerm:
         m = self._masks[t]
         return None if m is None else m[4]
 
+    def feet_row(self, t, row, sigma):
+        """Log-density of the feet's lowest image row ``row`` (N,) on the lower edge of frame ``t``'s foreground.
+
+        N(0, ``sigma`` pixels); 0 for a frame without foreground.
+        """
+        bottom = self.bottom(t)
+        return 0.0 if bottom is None else -0.5 * ((row - bottom) / sigma) ** 2
+
     def mask(self, t):
         """Foreground of frame ``t`` as bool (H, W), or None."""
         m = self._masks[t]
