@@ -264,7 +264,8 @@ def footage_job(mocap_path, out_dir, options=None, scene=None):
     -------
     dict
         As the generator's return value: ``out``, ``frames``, ``seconds_render``,
-        ``seconds_total``, ``azimuth``, ``distance``, ``min_height_fraction``.
+        ``seconds_total``, ``azimuth``, ``distance``, ``min_height_fraction``,
+        ``tilt_deg`` (:attr:`~cyclic_motion.core.footage_plan.FootagePlan.tilt_deg`).
 
     Raises
     ------
@@ -281,6 +282,7 @@ def footage_job(mocap_path, out_dir, options=None, scene=None):
                         options.azimuth, options.distance)
     F = plan.n_frames
     total = 4 + F
+    yield 0, total, plan.levelling
     if plan.framing.min_height_fraction < 0.4:
         yield 0, total, f"note: the walker is only {100 * plan.framing.min_height_fraction:.0f} % of the frame height"
     before = None if scene is not None else _ids()
@@ -309,7 +311,7 @@ def footage_job(mocap_path, out_dir, options=None, scene=None):
             add_strip(target, files, movie)
             target.render.filepath = "//" + FRAMES + "/" + FRAME_PREFIX
             arrays = truth_arrays(plan.sequence, plan.joints, plan.joint_names, camera, BVH_TO_BLENDER,
-                                  target.frame_start, plan.source_times)
+                                  target.frame_start, plan.source_times, plan.levelling_transform)
             write_truth(os.path.join(tmp, "truth.npz"), arrays)
             blend = os.path.join(tmp, "scene.blend")
             if scene is not None:
@@ -323,7 +325,8 @@ def footage_job(mocap_path, out_dir, options=None, scene=None):
                 bpy.data.batch_remove([idb for idb in _ids() - before])
     return {"out": out, "frames": F, "seconds_render": t_render,
             "seconds_total": time.perf_counter() - t0, "azimuth": plan.framing.azimuth,
-            "distance": plan.framing.distance, "min_height_fraction": plan.framing.min_height_fraction}
+            "distance": plan.framing.distance, "min_height_fraction": plan.framing.min_height_fraction,
+            "tilt_deg": plan.tilt_deg}
 
 
 def render_footage(mocap_path, out_dir, options=None, scene=None, log=print):

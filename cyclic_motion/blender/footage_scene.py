@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import bpy
 import numpy as np
+from mathutils import Matrix
 
 from ..core.retarget import BVH_TO_BLENDER
 from ..core.textures import clutter_texture, limb_texture
@@ -81,8 +82,6 @@ def _placed(verts, centre, yaw):
 
 def _dress_body(scene, plan, arm_obj, rng):
     """One textured mesh per limb, parented to its bone so it moves rigidly with it."""
-    from mathutils import Matrix
-
     C = BVH_TO_BLENDER
     heads = plan.sequence.skeleton.rest_positions() @ C.T
     objs = []
@@ -280,6 +279,8 @@ def build_scene(scene, mocap_path, plan, options):
         arm, _, _ = import_mocap(bpy.context, mocap_path, fps_mode="RESAMPLE", frame_start=1 - plan.start,
                                  update_scene=False)
     arm.hide_render = True
+    # The levelled walk of the truth: the file's motion, turned as a whole.
+    arm.matrix_world = Matrix(plan.levelling_transform.tolist()) @ arm.matrix_world
     limbs = _dress_body(scene, plan, arm, rng)
     background = _room(scene, plan, rng) + _occluders(scene, plan, rng, options.occluders)
     cam_data = bpy.data.cameras.new("footage_camera")

@@ -69,5 +69,6 @@ def run_render(args):
     info = render_footage(args.mocap, args.out, options, scene=bpy.context.scene)
     print(f"wrote {info['out']}: {info['frames']} frames, rendered in {info['seconds_render']:.1f} s "
           f"(total {info['seconds_total']:.1f} s); camera azimuth {info['azimuth']:g} deg, "
-          f"distance {info['distance']:.2f} m, walker >= {100 * info['min_height_fraction']:.0f} % of the height")
+          f"distance {info['distance']:.2f} m, walker >= {100 * info['min_height_fraction']:.0f} % of the height, "
+          f"floor levelled by {info['tilt_deg']:.2f} deg")
     return 0

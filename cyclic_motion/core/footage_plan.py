@@ -1,8 +1,9 @@
 """What synthetic footage will show, computed before Blender builds anything.
 
 From a motion sequence and the footage options: the frames to render (the
-mocap resampled to the footage fps), the body model, the ground-truth joints
-and body surface, and the camera framing. Everything here is numpy, so bad
+mocap resampled to the footage fps, levelled by
+:mod:`~cyclic_motion.core.walk_level`), the body model, the ground-truth
+joints and body surface, and the camera framing. Everything here is numpy, so bad
 options fail before a scene exists, and the truth does not depend on Blender.
 """
 
@@ -17,6 +18,7 @@ from .joints import evaluation_joints
 from .kinematics import Kinematics
 from .resample import resample
 from .retarget import BVH_TO_BLENDER, nan_as_rest
+from .walk_level import level_sequence, levelling, rigid_about
 
 
 @dataclass(frozen=True, eq=False)
@@ -40,6 +42,14 @@ class FootagePlan:
     framing : Framing
     floor : float
         Height of the floor (the lowest body point), metres.
+    levelling_transform : ndarray, shape (4, 4)
+        The rigid world transform that levelled the walk (a rotation about its
+        mean root position, :mod:`~cyclic_motion.core.walk_level`); the scene
+        puts it on the armature object.
+    tilt_deg : float
+        The capture floor's tilt it removed, degrees.
+    levelling : str
+        What levelling did, for the user.
     """
 
     sequence: object
@@ -51,6 +61,9 @@ class FootagePlan:
     surface: np.ndarray
     framing: object
     floor: float
+    levelling_transform: np.ndarray = None
+    tilt_deg: float = 0.0
+    levelling: str = ""
 
     @property
     def n_frames(self):
@@ -145,8 +158,17 @@ def plan_footage(sequence, fps=30.0, frames=None, start=0, resolution=(640, 480)
     kin = Kinematics(sub.skeleton, sub.channels, sub.rotation_order,
                      joints=list(body.joints) + list(ev.joints), axes=BVH_TO_BLENDER, dtype=np.float64)
     pose = kin.sequence(posed)
-    joints = ev.positions(pose)
     surface, _ = body.place(pose)
+    flat = surface.reshape(sub.n_frames, -1, 3)
+    rotation, tilt, note = levelling(flat[np.arange(sub.n_frames), flat[..., 2].argmin(axis=1)])
+    pivot = np.nanmean(sub.root_position, axis=0)
+    transform = rigid_about(rotation, BVH_TO_BLENDER @ pivot)
+    if tilt > 0.0:
+        sub = level_sequence(sub, rotation, BVH_TO_BLENDER, pivot)
+        posed = nan_as_rest(sub)
+        pose = kin.sequence(posed)
+        surface, _ = body.place(pose)
+    joints = ev.positions(pose)
     # The walker faces (left hip - right hip) x up.
     left = joints[:, ev.names.index("left_hip")] - joints[:, ev.names.index("right_hip")]
     facing = np.cross(left.mean(axis=0), (0.0, 0.0, 1.0))
@@ -154,4 +176,4 @@ def plan_footage(sequence, fps=30.0, frames=None, start=0, resolution=(640, 480)
                                facing=facing)
     # Feet (a limb's lowest sample) touch the floor at their lowest.
     floor = float(surface[..., 2].min())
-    return FootagePlan(sub, int(start), times, body, ev.names, joints, surface, framing, floor)
+    return FootagePlan(sub, int(start), times, body, ev.names, joints, surface, framing, floor, transform, tilt, note)

@@ -99,6 +99,38 @@ def matrix_to_euler(R, order):
     return e.reshape(lead + (3,))
 
 
+def euler_near(R, order, reference):
+    """:func:`matrix_to_euler`, choosing per rotation the angles nearest ``reference``.
+
+    Every rotation has two Tait-Bryan decompositions, ``(a, b, c)`` and
+    ``(a + pi, pi - b, c + pi)``, each up to multiples of 2 pi;
+    :func:`matrix_to_euler` returns the one with the middle angle in
+    [-pi/2, pi/2]. A slightly changed rotation should keep the angles it had,
+    whichever branch they were on, so that curves stay continuous.
+
+    Parameters
+    ----------
+    R : array_like, shape (..., 3, 3)
+    order : str
+    reference : array_like, shape (..., 3)
+        Angles (radians) to stay near.
+
+    Returns
+    -------
+    ndarray, shape (..., 3)
+    """
+    ref = np.asarray(reference, dtype=np.float64)
+    a = matrix_to_euler(R, order)
+    b = np.stack([a[..., 0] + np.pi, np.pi - a[..., 1], a[..., 2] + np.pi], axis=-1)
+
+    def near(e):
+        return e + 2.0 * np.pi * np.round((ref - e) / (2.0 * np.pi))
+
+    a, b = near(a), near(b)
+    use_b = (np.abs(b - ref).sum(axis=-1) < np.abs(a - ref).sum(axis=-1))[..., None]
+    return np.where(use_b, b, a)
+
+
 def nan_unwrap(x, axis=0):
     """``numpy.unwrap`` that steps over NaN instead of spreading it.
 

@@ -16,8 +16,11 @@ row k belongs to image k of the footage (0-based):
 Extra keys: ``rotation_order``; ``world_from_file`` (3, 3), the axes map with
 ``world = world_from_file @ file`` for root positions; ``frame_start``, the
 Blender scene frame of image 0; ``source_times`` (F,), seconds since the
-mocap's first kept frame; and the rendered subject's skeleton as
-``skeleton_*`` arrays (:meth:`Skeleton.to_arrays`).
+mocap's first kept frame; ``levelling`` (4, 4), the rigid world transform
+that levelled the mocap's floor (:mod:`~cyclic_motion.core.walk_level`: the
+motion keys are those of the levelled walk, and the scene's armature object
+carries the transform); and the rendered
+subject's skeleton as ``skeleton_*`` arrays (:meth:`Skeleton.to_arrays`).
 """
 
 import os
@@ -35,7 +38,7 @@ TRUTH_KEYS = ("angles", "channels", "root_position", "root_rotation", "joints", 
               "K", "R", "t", "resolution", "fps", "source")
 
 
-def truth_arrays(sequence, joints, joint_names, camera, world_from_file, frame_start, source_times):
+def truth_arrays(sequence, joints, joint_names, camera, world_from_file, frame_start, source_times, levelling=None):
     """The arrays of a truth.npz.
 
     Parameters
@@ -49,6 +52,8 @@ def truth_arrays(sequence, joints, joint_names, camera, world_from_file, frame_s
     world_from_file : ndarray, shape (3, 3)
     frame_start : int
     source_times : ndarray, shape (F,)
+    levelling : ndarray, shape (4, 4), optional
+        Identity when omitted.
 
     Returns
     -------
@@ -64,6 +69,7 @@ def truth_arrays(sequence, joints, joint_names, camera, world_from_file, frame_s
         "world_from_file": np.asarray(world_from_file, dtype=np.float64),
         "frame_start": np.int64(frame_start),
         "source_times": np.asarray(source_times, dtype=np.float64),
+        "levelling": np.eye(4) if levelling is None else np.asarray(levelling, dtype=np.float64),
     })
     return out
 

@@ -79,6 +79,34 @@ def test_projected_limbs_land_on_the_rendered_body_and_nothing_else_changes(empt
     np.testing.assert_allclose(truth["joints"], ev.positions(pose15), atol=1e-9)
 
 
+def test_the_scene_shows_the_levelled_walk_of_the_truth(empty_scene):
+    """02_01's capture floor tilts 0.9 deg: the scene's bones follow the levelled truth, not the file."""
+    from cyclic_motion.blender.footage_scene import build_scene
+    from cyclic_motion.core.footage_plan import plan_footage
+    from cyclic_motion.core.mocap_io import read_sequence
+
+    raw = read_sequence(WALK)
+    plan = plan_footage(raw, fps=30, resolution=(320, 240))
+    assert plan.tilt_deg > 0.5
+    scene = empty_scene.scene
+    built = build_scene(scene, WALK, plan, FootageOptions(resolution=(320, 240)))
+    seq = plan.sequence
+    kin = Kinematics(seq.skeleton, seq.channels, seq.rotation_order, dtype=np.float64)
+    heads = kin.sequence(seq).positions()          # (F, J, 3), world
+    names = seq.skeleton.names
+    arm = built.armature
+    worst_levelled = worst_file = 0.0
+    for k in (0, plan.n_frames // 2, plan.n_frames - 1):
+        scene.frame_set(scene.frame_start + k)
+        got = np.array([arm.matrix_world @ arm.pose.bones[n].head for n in names])
+        worst_levelled = max(worst_levelled, np.abs(got - heads[k]).max())
+        # The same bones without the levelling: where the file alone would put them.
+        unlevelled = np.linalg.inv(plan.levelling_transform) @ np.column_stack([got, np.ones(len(got))]).T
+        worst_file = max(worst_file, np.abs(unlevelled[:3].T - heads[k]).max())
+    assert worst_levelled < 1e-4, f"the scene's bones are {worst_levelled * 1000:.2f} mm off the truth"
+    assert worst_file > 0.01  # the levelling moved the walk by centimetres: the check can tell
+
+
 def test_movie_truth_and_scene_blend(empty_scene, tmp_path):
     out = tmp_path / "movie"
     opts = FootageOptions(resolution=(96, 72), frames=3, start=10, occluders=1, noise=4.0)

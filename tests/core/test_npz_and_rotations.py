@@ -9,7 +9,7 @@ from cyclic_motion.core.mocap_io import read_sequence, write_sequence
 from cyclic_motion.core.npz_io import read_npz, write_npz
 from cyclic_motion.core.resample import resample
 from cyclic_motion.core.rotations import (
-    euler_to_matrix, matrix_to_euler, matrix_to_quaternion, nan_unwrap, quaternion_to_matrix, rotation_between)
+    euler_near, euler_to_matrix, matrix_to_euler, matrix_to_quaternion, nan_unwrap, quaternion_to_matrix, rotation_between)
 from cyclic_motion.core.sequence import MotionSequence
 
 ORDERS = ["XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX"]
@@ -26,6 +26,22 @@ def test_euler_round_trip(order):
     from cyclic_motion.core.rotations import axis_rotation
     manual = axis_rotation(order[0], a[:, 0]) @ axis_rotation(order[1], a[:, 1]) @ axis_rotation(order[2], a[:, 2])
     np.testing.assert_allclose(R, manual, atol=1e-12)
+
+
+@pytest.mark.parametrize("order", ORDERS)
+def test_euler_near_keeps_the_branch_and_turns_of_the_reference(order):
+    """Angles on either decomposition branch, beyond +-pi too, come back as they were."""
+    rng = np.random.default_rng(2)
+    a = rng.uniform(-7.0, 7.0, (500, 3))
+    a[:250, 1] = rng.uniform(1.7, 3.0, 250)  # middle angle off matrix_to_euler's branch
+    R = euler_to_matrix(a, order)
+    np.testing.assert_allclose(euler_near(R, order, a), a, atol=1e-9)
+    # A small extra turn moves the angles a little, on the same branch.
+    tilt = euler_to_matrix(np.array([0.01, -0.01, 0.005]), "XYZ")
+    b = euler_near(tilt @ R, order, a)
+    np.testing.assert_allclose(euler_to_matrix(b, order), tilt @ R, atol=1e-12)
+    near_gimbal = np.abs(np.cos(a[:, 1])) < 0.2
+    assert np.abs(b - a)[~near_gimbal].max() < 0.2
 
 
 def test_quaternions_are_sign_continuous():
