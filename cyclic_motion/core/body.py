@@ -239,6 +239,33 @@ class BodyModel:
         slots = np.array([pose.slot(int(j)) for j in self.joints])
         return pose.place(slots, ends)
 
+    def rings(self, index, n_around=24):
+        """The rim vertices of one limb's mesh (:meth:`mesh`): its extreme points.
+
+        The rendered limb is the convex polyhedron spanned by these rings, so
+        its lowest point, or its lowest point in an image, is one of them; the
+        surface samples, spread over the side, stop short of the rims.
+
+        Parameters
+        ----------
+        index : int
+            Limb index.
+        n_around : int
+            Segments around the axis.
+
+        Returns
+        -------
+        ndarray, shape (2 n_around, 3)
+            The start ring, then the end ring, in the limb's joint rest frame (file axes).
+        """
+        limb = self.limbs[index]
+        (a0, b0), (a1, b1) = limb.radii
+        phi = 2 * np.pi * np.arange(n_around) / n_around
+        c, s = np.cos(phi), np.sin(phi)
+        ring0 = np.column_stack([a0 * c, b0 * s, np.zeros(n_around)])
+        ring1 = np.column_stack([a1 * c, b1 * s, np.full(n_around, limb.length)])
+        return limb.to_bone(np.vstack([ring0, ring1]))
+
     def mesh(self, index, n_around=24):
         """A closed triangle-and-quad mesh of one limb, for rendering.
 
@@ -252,20 +279,18 @@ class BodyModel:
         Returns
         -------
         vertices : ndarray, shape (V, 3)
-            In the limb's joint rest frame (file axes).
+            In the limb's joint rest frame (file axes): :meth:`rings`, then the
+            two cap centres.
         faces : list of tuple of int
         uvs : list of ndarray, shape (len(face), 2)
             Per face corner: side u = angle / 2π, v = along the axis in [0, 0.8];
             the caps in [0, 0.5] x [0.8, 1] and [0.5, 1] x [0.8, 1].
         """
         limb = self.limbs[index]
-        (a0, b0), (a1, b1) = limb.radii
+        centres = limb.to_bone(np.array([[0.0, 0.0, 0.0], [0.0, 0.0, limb.length]]))
+        verts = np.vstack([self.rings(index, n_around), centres])
         phi = 2 * np.pi * np.arange(n_around) / n_around
-        c, s = np.cos(phi), np.sin(phi)
-        ring0 = np.column_stack([a0 * c, b0 * s, np.zeros(n_around)])
-        ring1 = np.column_stack([a1 * c, b1 * s, np.full(n_around, limb.length)])
-        centres = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, limb.length]])
-        verts = limb.to_bone(np.vstack([ring0, ring1, centres]))
+        c, s = np.cos(phi), np.sin(phi)  # the caps' UV discs
         faces, uvs = [], []
         n = n_around
         for k in range(n):

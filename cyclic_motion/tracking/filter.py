@@ -29,7 +29,7 @@ from ..core.body import BodyModel
 from ..core.errors import TrackingError
 from ..core.joints import evaluation_joints
 from ..core.rotations import matrix_to_euler
-from .kernels import surface_samples
+from .kernels import feet_extremes, surface_samples
 from .likelihood import ImageLikelihood, adjacency, calibrate_sigma, project
 from .pose_batch import BodyPoser, FootContact, ModelAngles, SurfacePlacer, place_facing, place_points, tracked_channels
 from .scene_terms import GroundTerm, SilhouetteTerm
@@ -269,9 +269,9 @@ class ParticleFilter:
         self.placer = SurfacePlacer(self.slots, self.body.local_points, self.body.local_normals,
                                     self.poser.R, self.poser.t, cam.K)
         self.feet_row_px = options.feet_row_px * w / 640.0 if options.feet_row and self.silhouette is not None else None
-        # The limbs whose lowest height and image row the kernel reports (none when no term uses them).
-        self.kernel_feet = np.isin(np.arange(len(self.body.limbs)), self.feet) \
-            & (self.ground is not None or self.feet_row_px is not None)
+        # The feet's lowest height and image row come from their rims, the rendered feet's extreme
+        # points: the lowest surface sample sits 0.6-1.4 px above the foreground's edge.
+        self.feet_rims = np.stack([self.body.rings(i) for i in self.feet]).astype(np.float32)
         # Points the silhouette's body side counts: every stride-th of each limb's.
         self.body_count = len(self.body.limbs) * len(range(0, self.body.n_points, self.silhouette.stride)) \
             if self.silhouette is not None else 0
@@ -297,7 +297,21 @@ class ParticleFilter:
         axes = place_points(pose, self.slots, self.axis_local, R, t)
         return points, facing, axes, pose
 
-    def _surface(self, t, pose, now=None, prev=None, cols=None):
+    def _feet(self, pose):
+        """World height and image row of the feet's lowest point (:func:`~.kernels.feet_extremes`).
+
+        Returns
+        -------
+        low, row : ndarray, shape (n,)
+        """
+        pl, n = self.placer, pose.n_poses
+        low, row = np.empty(n), np.empty(n)
+        feet_extremes(pose.linear, pose.origin, self.slots[self.feet], self.feet_rims, pl.KR, pl.Kt[:, 0],
+                      self.up_K, low, row)
+        low -= self.ground.offset if self.ground is not None else 0.0
+        return low, row
+
+    def _surface(self, t, pose, now, prev=None, cols=None):
         """The surface points of ``pose`` in frame ``t``: :func:`~.kernels.surface_samples`.
 
         Parameters
@@ -305,9 +319,8 @@ class ParticleFilter:
         t : int
         pose : PoseBatch
             n poses.
-        now : tuple of ndarray, shape (L, S, n), optional
-            ``(values, visible)`` to fill with the samples of frame ``t``
-            (None: no image term, only the feet's heights).
+        now : tuple of ndarray, shape (L, S, n)
+            ``(values, visible)`` to fill with the samples of frame ``t``.
         prev : tuple of ndarray, shape (L, S, N_prev), optional
             The previous frame's samples to compare with, at columns ``cols`` (n,).
 
@@ -318,27 +331,20 @@ class ParticleFilter:
             both (float64), and their number.
         body : ndarray, shape (n,)
             The silhouette's body side (:meth:`SilhouetteTerm.body_cost`), 0 without it.
-        low : ndarray, shape (n,)
-            World height of the feet's lowest point (inf without the ground term and the feet row).
-        row : ndarray, shape (n,)
-            The feet's lowest image row (-inf likewise).
         """
         L, S, n = len(self.body.limbs), self.body.n_points, pose.n_poses
         pl, sil = self.placer, self.silhouette
         none2, none3 = np.zeros((0, 0), np.float32), (np.zeros((L, S, 0), np.float32), np.zeros((L, S, 0), bool))
-        image = self.problem.frames[t] if now is not None else none2
-        values, visible = now if now is not None else none3
-        dist = sil.distance(t) if sil is not None and now is not None else None
+        dist = sil.distance(t) if sil is not None else None
         sq_sum, counts = np.empty((L, n)), np.empty((L, n), np.int64)
-        body, low, row = np.empty(n), np.empty(n), np.empty(n)
+        body = np.empty(n)
         surface_samples(pose.linear, pose.origin, pl.slots, pl.lp, pl.ln, pl.KR, pl.Kt[:, 0], pl.centre[:, 0],
-                        image, values, visible, *(prev if prev is not None else none3),
+                        self.problem.frames[t], *now, *(prev if prev is not None else none3),
                         np.arange(n) if cols is None else cols, sq_sum, counts,
                         none2 if dist is None else dist, np.float32(3.0 * sil.sigma_px) if sil else np.float32(0),
-                        sil.stride if sil else 1, body, self.up_K, self.kernel_feet, low, row)
+                        sil.stride if sil else 1, body)
         mse = sq_sum / np.maximum(counts, 1)
-        low -= self.ground.offset if self.ground is not None else 0.0
-        return (mse, counts), body, low, row
+        return (mse, counts), body
 
     def _joints(self, pose):
         """World evaluation joints (15, 3, N)."""
@@ -505,12 +511,16 @@ class ParticleFilter:
         now = (out["now"][0][..., sl], out["now"][1][..., sl]) if use_image else None
         # Resampling leaves the previous samples in place: the kernel reads each particle's parent's column.
         cols = np.arange(sl.start, sl.stop) if parents is None else parents[sl]
-        residual, body, low, row = self._surface(t, pose, now, prev if use_image and t > 0 else None, cols)
-        if t > 0 and self.ground is not None:
-            out["lg"][sl] += self.ground.log_density(low)
-        if t > 0 and self.feet_row_px is not None:
-            out["lg"][sl] += self.silhouette.feet_row(t, row, self.feet_row_px)
-        if not use_image or t == 0:
+        if t > 0 and (self.ground is not None or self.feet_row_px is not None):
+            low, row = self._feet(pose)
+            if self.ground is not None:
+                out["lg"][sl] += self.ground.log_density(low)
+            if self.feet_row_px is not None:
+                out["lg"][sl] += self.silhouette.feet_row(t, row, self.feet_row_px)
+        if not use_image:
+            return
+        residual, body = self._surface(t, pose, now, prev if t > 0 else None, cols)
+        if t == 0:
             return
         axes = place_points(pose, self.slots, self.axis_local, self.poser.R, self.poser.t)
         axes_uvz = project(lik.K, axes)

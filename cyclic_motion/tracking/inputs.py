@@ -12,7 +12,7 @@
   ``fps``; optional ``floor``).
 
 Floor height (world Z) for the ground term: the file's ``floor`` if it has
-one, else the lowest body surface sample of the frame-0 pose — the rendered
+one, else the body's lowest point in the frame-0 pose — the rendered
 scene puts its floor at the body's lowest point, and a walker has a foot on
 the floor in almost every frame.
 """
@@ -30,7 +30,7 @@ from ..core.rotations import euler_to_matrix
 from ..core.skeleton import Skeleton
 from ..core.joints import evaluation_joints
 from .filter import Problem
-from .pose_batch import tracked_channels
+from .pose_batch import place_points, tracked_channels
 from .frames import read_frames, scale_intrinsics
 from .state import NoiseLevels, initial_state
 
@@ -57,12 +57,13 @@ def _first(a):
 
 
 def lowest_point(skeleton, channels, angles, root, root_rotation, order):
-    """World Z of the lowest body surface sample of one pose (metres)."""
+    """World Z of the body's lowest point in one pose (metres): a vertex of a limb's rims (``BodyModel.rings``)."""
     body = BodyModel(skeleton)
     kin = Kinematics(skeleton, channels, order, joints=set(body.joints.tolist()), dtype=np.float64)
     pose = kin(angles[None], root[None], root_rotation[None])
-    pts, _ = body.place(pose)
-    return float(pts[..., 2].min())
+    slots = np.array([pose.slot(lb.joint) for lb in body.limbs])
+    rims = place_points(pose, slots, np.stack([body.rings(i) for i in range(len(body.limbs))]))
+    return float(rims[:, :, 2].min())
 
 
 def load_problem(footage, model, init=None, n_frames=None, pyramid=0, blur=1.0, noise=None, seed=0):

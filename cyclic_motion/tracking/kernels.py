@@ -13,12 +13,16 @@ threads.
 bilinearly at the visible ones (exact weights, where :func:`cv2.remap` rounds
 them to 1/32 pixel: OpenCV has no call that samples, compares and sums in one
 pass), compares with the previous frame's samples, and sums the silhouette's
-body side, the feet's lowest height and their lowest image row on the way. The numpy functions it
+body side on the way. The numpy functions it
 stands for (:meth:`.pose_batch.SurfacePlacer.place`,
 :meth:`.likelihood.ImageLikelihood.sample` and ``residual``,
 :meth:`.scene_terms.SilhouetteTerm.body_cost`,
 :meth:`.scene_terms.GroundTerm.heights`) stay as the readable definition for
 analysis on a few poses; the tests compare the two.
+
+:func:`feet_extremes` places the feet's rims (the extreme points of the
+rendered feet, which the surface samples stop short of) for the ground term
+and the feet row.
 
 :func:`outline_distances` (the silhouette's outline side) and
 :func:`occluded_limbs` (the likelihood's occlusion test) are the only
@@ -46,9 +50,56 @@ def _bilinear(img, u, v):
 
 
 @_jit
+def _camera_maps(linear, origin, k, KR, Kt, M):
+    """Fill M (12, n) with ``K R A`` (column-major 3 x 3) and ``K R o + K t`` of bone slot ``k``'s poses."""
+    for i in range(linear.shape[-1]):
+        for r in range(3):
+            for c in range(3):
+                M[3 * c + r, i] = KR[r, 0] * linear[k, 0, c, i] + KR[r, 1] * linear[k, 1, c, i] \
+                    + KR[r, 2] * linear[k, 2, c, i]
+            M[9 + r, i] = KR[r, 0] * origin[k, 0, i] + KR[r, 1] * origin[k, 1, i] \
+                + KR[r, 2] * origin[k, 2, i] + Kt[r]
+
+
+@_jit
+def feet_extremes(linear, origin, slots, points, KR, Kt, up, low, row):
+    """The lowest height and the lowest image row over points fixed in bones (the feet's rims).
+
+    Parameters
+    ----------
+    linear, origin, KR, Kt
+        As :func:`surface_samples`.
+    slots : ndarray of int, shape (F,)
+        Slot in ``linear`` of each group's joint.
+    points : ndarray, shape (F, P, 3), float32
+        Offsets in the joints' rest frames (:meth:`~cyclic_motion.core.body.BodyModel.rings`).
+    up : ndarray, shape (3,), float32
+        Height direction for ``K p`` (world Z is ``up . K p`` plus a constant).
+    low : ndarray, shape (n,), float64
+        Written: the least ``up . K p`` over the points.
+    row : ndarray, shape (n,), float64
+        Written: the largest image row v over the points (the lowest in the image).
+    """
+    n = linear.shape[-1]
+    M = np.empty((12, n), np.float32)
+    low[:] = np.inf
+    row[:] = -np.inf
+    for f in range(points.shape[0]):
+        _camera_maps(linear, origin, slots[f], KR, Kt, M)
+        for q in range(points.shape[1]):
+            px, py, pz = points[f, q, 0], points[f, q, 1], points[f, q, 2]
+            for i in range(n):
+                X = M[0, i] * px + M[3, i] * py + M[6, i] * pz + M[9, i]
+                Y = M[1, i] * px + M[4, i] * py + M[7, i] * pz + M[10, i]
+                Z = M[2, i] * px + M[5, i] * py + M[8, i] * pz + M[11, i]
+                low[i] = min(low[i], up[0] * X + up[1] * Y + up[2] * Z)
+                row[i] = max(row[i], Y / Z)
+
+
+@_jit
 def surface_samples(linear, origin, slots, lp, ln, KR, Kt, centre, image, values, visible,
                     prev_values, prev_visible, cols, sq_sum, counts,
-                    dist, cap, stride, body, up, feet, low, row):
+                    dist, cap, stride, body):
     """Place, test, project and sample every limb's surface points of a block of particles.
 
     Parameters
@@ -92,15 +143,6 @@ def surface_samples(linear, origin, slots, lp, ln, KR, Kt, centre, image, values
         Every ``stride``-th point of a limb counts for the body side.
     body : ndarray, shape (n,), float64
         Written: sum of the squared truncated distances of the counted points.
-    up : ndarray, shape (3,), float32
-        Height direction for ``K p`` (world Z is ``up . K p`` plus a constant).
-    feet : ndarray of bool, shape (L,)
-        Limbs whose lowest point is wanted.
-    low : ndarray, shape (n,), float64
-        Written: the least ``up . K p`` over the feet's points (inf without feet).
-    row : ndarray, shape (n,), float64
-        Written: the largest image row v over the feet's points, the body's
-        lowest point in the image (-inf without feet).
     """
     L, S = lp.shape[0], lp.shape[1]
     n = linear.shape[-1]
@@ -113,24 +155,15 @@ def surface_samples(linear, origin, slots, lp, ln, KR, Kt, centre, image, values
     U = np.empty(n, np.float32)
     V = np.empty(n, np.float32)
     Zs = np.empty(n, np.float32)
-    for i in range(n):
-        body[i] = 0.0
-        low[i] = np.inf
-        row[i] = -np.inf
+    body[:] = 0.0
     sq_sum[:] = 0.0
     counts[:] = 0
+    if not (has_image or has_dist):
+        return
     for limb in range(L):
-        is_foot = feet[limb]
-        if not (has_image or has_dist or is_foot):
-            continue
         k = slots[limb]
+        _camera_maps(linear, origin, k, KR, Kt, M)
         for i in range(n):
-            for r in range(3):
-                for c in range(3):
-                    M[3 * c + r, i] = KR[r, 0] * linear[k, 0, c, i] + KR[r, 1] * linear[k, 1, c, i] \
-                        + KR[r, 2] * linear[k, 2, c, i]
-                M[9 + r, i] = KR[r, 0] * origin[k, 0, i] + KR[r, 1] * origin[k, 1, i] \
-                    + KR[r, 2] * origin[k, 2, i] + Kt[r]
             for c in range(3):
                 B[c, i] = linear[k, 0, c, i] * (origin[k, 0, i] - centre[0]) \
                     + linear[k, 1, c, i] * (origin[k, 1, i] - centre[1]) \
@@ -146,11 +179,6 @@ def surface_samples(linear, origin, slots, lp, ln, KR, Kt, centre, image, values
                 U[i] = X / Z
                 V[i] = Y / Z
                 Zs[i] = Z
-            if is_foot:
-                for i in range(n):
-                    Zi = Zs[i]
-                    low[i] = min(low[i], Zi * (up[0] * U[i] + up[1] * V[i] + up[2]))
-                    row[i] = max(row[i], V[i])
             if has_image:
                 vals = values[limb, s]
                 vis = visible[limb, s]

@@ -33,7 +33,7 @@ def test_blocks_weigh_as_the_whole_array_terms(problem):
     values, visible = pf.likelihood.sample(problem.frames[t], P, facing)
     eq5, occ = pf.likelihood.log_likelihood(values, visible, prev[0][..., parents], prev[1][..., parents], axes)
     sil = pf.silhouette(t, P, axes, pf.likelihood.radii)
-    feet = place_points(pose, pf.slots[pf.feet], pf.body.local_points[pf.feet], pf.poser.R, pf.poser.t)
+    feet = place_points(pose, pf.slots[pf.feet], pf.feet_rims, pf.poser.R, pf.poser.t)
     # The kernel interpolates exactly where remap rounds to 1/32 pixel, and K
     # folded into the placement rounds differently in float32 (points at the
     # image border may flip).
@@ -43,7 +43,7 @@ def test_blocks_weigh_as_the_whole_array_terms(problem):
     # The kernel's own residuals and body side, on all particles at once: its
     # residuals are those of its samples, and the blocks add up its terms.
     fresh = (np.empty_like(now[0]), np.empty_like(now[1]))
-    residual, body, low, _ = pf._surface(t, pose, fresh, prev, parents)
+    residual, body = pf._surface(t, pose, fresh, prev, parents)
     assert np.array_equal(fresh[0], now[0]) and np.array_equal(fresh[1], now[1])
     mse, n = pf.likelihood.residual(now[0], now[1], prev[0][..., parents], prev[1][..., parents])
     assert np.array_equal(residual[1], n)
@@ -58,8 +58,8 @@ def test_blocks_weigh_as_the_whole_array_terms(problem):
     assert np.median(np.abs(eq5_kernel - eq5)) < 0.01 and np.abs(eq5_kernel - eq5).max() < 0.1
     assert np.median(np.abs(sil_kernel - sil)) < 0.1 and np.abs(sil_kernel - sil).max() < 0.5
     assert np.ptp(ll) > 100
-    # The ground term and the feet's lowest image row on the foreground's lower edge.
-    _, v, _ = project(problem.camera.K, P[pf.feet])
+    # The ground term and the feet's lowest image row on the foreground's lower edge, from the feet's rims.
+    _, v, _ = project(problem.camera.K, feet)
     feet_row = -0.5 * ((v.max(axis=(0, 1)) - pf.silhouette.bottom(t)) / pf.feet_row_px) ** 2
     np.testing.assert_allclose(lg, pf.ground(feet) + feet_row, rtol=1e-3, atol=1e-3)
     assert np.array_equal(occluded, occ)

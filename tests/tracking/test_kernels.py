@@ -2,10 +2,10 @@
 
 import numpy as np
 
-from cyclic_motion.tracking.kernels import surface_samples
+from cyclic_motion.tracking.kernels import feet_extremes, surface_samples
 
 
-def _run(points, normals, image, prev=None, cols=None, dist=None, cap=2.0, stride=1, feet=(True,)):
+def _run(points, normals, image, prev=None, cols=None, dist=None, cap=2.0, stride=1):
     """surface_samples for one limb of one particle per point set: camera = world, K = identity."""
     points = np.asarray(points, np.float32)            # (S, 3)
     normals = np.asarray(normals, np.float32)
@@ -18,13 +18,12 @@ def _run(points, normals, image, prev=None, cols=None, dist=None, cap=2.0, strid
     ln = np.concatenate([normals, (normals * points).sum(axis=1, keepdims=True)], axis=1)[None]
     values, visible = np.empty((1, S, n), np.float32), np.empty((1, S, n), bool)
     pv, pb = prev if prev is not None else (np.zeros((1, S, 0), np.float32), np.zeros((1, S, 0), bool))
-    sq, cnt, body, low, row = np.empty((1, n)), np.empty((1, n), np.int64), np.empty(n), np.empty(n), np.empty(n)
+    sq, cnt, body = np.empty((1, n)), np.empty((1, n), np.int64), np.empty(n)
     surface_samples(linear, origin, np.array([0]), lp, ln, np.eye(3, dtype=np.float32), np.zeros(3, np.float32),
                     np.zeros(3, np.float32), image, values, visible, pv, pb,
                     np.arange(n) if cols is None else np.asarray(cols), sq, cnt,
-                    np.zeros((0, 0), np.float32) if dist is None else dist, np.float32(cap), stride, body,
-                    np.array([0, 1, 0], np.float32), np.array(feet), low, row)
-    return values, visible, sq, cnt, body, low, row
+                    np.zeros((0, 0), np.float32) if dist is None else dist, np.float32(cap), stride, body)
+    return values, visible, sq, cnt, body
 
 
 def test_pixels_visibility_and_exact_bilinear_samples():
@@ -38,9 +37,7 @@ def test_pixels_visibility_and_exact_bilinear_samples():
     toward = np.tile([0.0, 0.0, -1.0], (len(u), 1))
     toward[6] = [0.0, 0.0, 1.0]                         # faces away
     toward[7] = [0.0, 0.0, 1.0]                         # faces the camera from behind it
-    values, visible, *_, row = _run(points, toward, image)
-    # The lowest image row over the feet's points (this limb is a foot), NaN pixels aside.
-    np.testing.assert_allclose(row[0], 3.5)
+    values, visible, *_ = _run(points, toward, image)
     # Inside means all four pixels of the bilinear sample are: 0 <= u < w - 1, 0 <= v < h - 1.
     assert visible[0, :, 0].tolist() == [False, True, True, True, False, False, False, False]
     np.testing.assert_allclose(values[0, visible[0, :, 0], 0], (u + 10 * v)[visible[0, :, 0]], rtol=1e-6)
@@ -52,7 +49,7 @@ def test_pixels_visibility_and_exact_bilinear_samples():
                                rtol=1e-6)
 
 
-def test_residual_against_the_parents_samples_and_the_body_side_and_feet():
+def test_residual_against_the_parents_samples_and_the_body_side():
     image = np.full((6, 8), 0.5, np.float32)
     points = [[1.0, 1.0, 1.0], [2.0, 3.0, 1.0], [7.5, 1.0, 1.0], [4.0, 2.0, 1.0]]
     normals = np.tile([0.0, 0.0, -1.0], (4, 1))
@@ -60,16 +57,31 @@ def test_residual_against_the_parents_samples_and_the_body_side_and_feet():
     pv = np.array([[[0.0, 0.0, 0.1], [0.0, 0.0, 0.9], [0.0, 0.0, 0.5], [0.0, 0.0, 0.7]]], np.float32)
     pb = np.array([[[False, False, True], [False, False, True], [False, False, True], [False, False, False]]])
     dist = (np.arange(8)[None, :] * np.ones((6, 1))).astype(np.float32)     # distance = u
-    values, visible, sq, cnt, body, low, _ = _run(points, normals, image, (pv, pb), cols=[2, 2], dist=dist,
-                                                  cap=3.0, stride=2)
+    values, visible, sq, cnt, body = _run(points, normals, image, (pv, pb), cols=[2, 2], dist=dist,
+                                          cap=3.0, stride=2)
     # Particle 0: points 0, 1 visible in both (point 2 is off the image, point 3 was hidden).
     assert cnt[0, 0] == 2
     np.testing.assert_allclose(sq[0, 0], 0.4**2 + 0.4**2, rtol=1e-6)
     # Body side: points 0 and 2 (stride 2), distances u = 1 and 7.5, the second capped at 3.
     np.testing.assert_allclose(body[0], 1.0**2 + 3.0**2, rtol=1e-6)
-    # Lowest point: the least y (world up is +y here; the particles differ in depth only).
-    np.testing.assert_allclose(low, [1.0, 1.0], rtol=1e-6)
     # Particle 1 (at z = 2): pixels halved, point 2 now inside and visible in both.
     assert cnt[0, 1] == 3
     np.testing.assert_allclose(sq[0, 1], 0.4**2 + 0.4**2 + 0.0, rtol=1e-5)
     np.testing.assert_allclose(body[1], 0.5**2 + 3.0**2, rtol=1e-6)
+
+
+def test_feet_extremes_are_the_lowest_height_and_image_row_over_all_groups():
+    """Two groups of points, camera = world, K = identity, height = -y (image rows grow downwards)."""
+    n = 2
+    linear = np.broadcast_to(np.eye(3, dtype=np.float32)[None, :, :, None], (2, 3, 3, n)).copy()
+    origin = np.zeros((2, 3, n), np.float32)
+    origin[:, 2, 1] = 1.0                           # particle 1 is one metre farther
+    points = np.array([[[0.0, 1.0, 1.0], [1.0, 3.0, 1.0], [0.0, 4.0, 4.0]],
+                       [[0.0, 10.0, 2.0], [0.0, 0.0, 1.0], [0.0, 0.0, 1.0]]], np.float32)
+    low, row = np.empty(n), np.empty(n)
+    feet_extremes(linear, origin, np.array([0, 1]), points, np.eye(3, dtype=np.float32), np.zeros(3, np.float32),
+                  np.array([0.0, -1.0, 0.0], np.float32), low, row)
+    # Rows v = y / z: particle 0 [1, 3, 1 | 5, 0, 0], particle 1 [0.5, 1.5, 0.8 | 3.33, 0, 0].
+    np.testing.assert_allclose(row, [5.0, 10.0 / 3.0], rtol=1e-6)
+    # The lowest point is the second group's, whose row is not the first group's largest.
+    np.testing.assert_allclose(low, [-10.0, -10.0], rtol=1e-6)
