@@ -271,10 +271,8 @@ class BodyModel:
 
         Parameters
         ----------
-        index : int
-            Limb index.
-        n_around : int
-            Segments around the axis.
+        index, n_around : int
+            As :meth:`rings`.
 
         Returns
         -------
