@@ -90,7 +90,9 @@ class TrackerOptions:
     sigma_slope : float
         Of sigma(alpha) (:class:`ImageLikelihood`).
     ground_sigma : float
-        Metres.
+        Metres (default 1 cm: the feet's lowest rim vertex varies by 5-10 mm
+        over a walk's frames in the CMU walks, sd; it was 2 cm with the
+        lowest surface sample).
     silhouette_px : float
         Pixel scale of the silhouette term at 640 pixels width (scaled with the width).
     feet_row_px : float
@@ -118,7 +120,7 @@ class TrackerOptions:
     temper: float = 0.1
     baseline: str = None
     sigma_slope: float = 1.0
-    ground_sigma: float = 0.02
+    ground_sigma: float = 0.01
     silhouette_px: float = 6.0
     feet_row_px: float = 2.0
     resample_threshold: float = 0.5

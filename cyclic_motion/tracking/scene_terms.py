@@ -38,10 +38,10 @@ class GroundTerm:
     floor : float
         World Z of the floor, metres.
     sigma : float
-        Metres (default 2 cm: the gap between the sole and the floor in walking).
+        Metres (the spread of the feet's lowest point over a walk's frames).
     """
 
-    def __init__(self, R, t, floor, sigma=0.02):
+    def __init__(self, R, t, floor, sigma=0.01):
         self.up = np.asarray(R, dtype=np.float64)[:, 2].astype(np.float32)  # world Z in camera coordinates
         self.offset = float(np.asarray(t, dtype=np.float64) @ np.asarray(R, dtype=np.float64)[:, 2])
         self.floor = float(floor)
