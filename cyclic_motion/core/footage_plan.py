@@ -41,7 +41,8 @@ class FootagePlan:
         World positions of the body's surface samples.
     framing : Framing
     floor : float
-        Height of the floor (the lowest body point), metres.
+        Height of the floor (the body's lowest point over the frames, a vertex of
+        a limb's rims), metres.
     levelling_transform : ndarray, shape (4, 4)
         The rigid world transform that levelled the walk (a rotation about its
         mean root position, :mod:`~cyclic_motion.core.walk_level`); the scene
@@ -74,6 +75,12 @@ class FootagePlan:
     def camera(self):
         """PinholeCamera: the planned camera."""
         return self.framing.camera
+
+
+def _placed(pose, joint, local):
+    """World positions (F, V, 3) of points ``local`` (V, 3) fixed in ``joint``'s rest frame, for every pose."""
+    k = pose.slot(joint)
+    return np.einsum("ijf,vj->fvi", pose.linear[k], local) + pose.origin[k].T[:, None, :]
 
 
 def footage_frames(sequence, fps, frames=None, start=0):
@@ -174,6 +181,7 @@ def plan_footage(sequence, fps=30.0, frames=None, start=0, resolution=(640, 480)
     facing = np.cross(left.mean(axis=0), (0.0, 0.0, 1.0))
     framing = frame_trajectory(surface.reshape(sub.n_frames, -1, 3), (w, h), azimuth=azimuth, distance=distance,
                                facing=facing)
-    # Feet (a limb's lowest sample) touch the floor at their lowest.
-    floor = float(surface[..., 2].min())
+    # The feet touch the floor at their lowest: the lowest vertex of the limbs' rims (the
+    # rendered meshes' extreme points; the surface samples stop short of them).
+    floor = min(float(_placed(pose, limb.joint, body.rings(k))[..., 2].min()) for k, limb in enumerate(body.limbs))
     return FootagePlan(sub, int(start), times, body, ev.names, joints, surface, framing, floor, transform, tilt, note)

@@ -206,7 +206,13 @@ def test_plan_frames_the_whole_walk_large_enough(walk):
     np.testing.assert_allclose(plan.source_times, np.arange(86) / 30)
     # The truth joints are forward kinematics of the resampled frames.
     np.testing.assert_allclose(plan.joints[:, 0], plan.sequence.root_position @ C.T, atol=1e-12)
-    assert abs(plan.floor - plan.surface[..., 2].min()) < 1e-12
+    # The floor is at the lowest vertex of the rendered meshes, below every surface sample.
+    kin = Kinematics(plan.sequence.skeleton, plan.sequence.channels, plan.sequence.rotation_order, dtype=np.float64)
+    pose = kin.sequence(plan.sequence)
+    lowest = min(
+        (np.einsum("ijf,vj->fvi", pose.linear[pose.slot(lb.joint)], plan.body.mesh(k)[0])
+         + pose.origin[pose.slot(lb.joint)].T[:, None])[..., 2].min() for k, lb in enumerate(plan.body.limbs))
+    assert abs(plan.floor - lowest) < 1e-9 and plan.floor < plan.surface[..., 2].min() - 1e-3
 
 
 def test_plan_rejects_bad_frame_ranges(walk):
