@@ -228,6 +228,22 @@ class BodyModel:
         return (pose.place(slots, self.local_points, camera_R, camera_t),
                 pose.directions(slots, self.local_normals, camera_R))
 
+    def lowest_height(self, pose):
+        """World height of each pose's lowest point, a vertex of a limb's rims (:meth:`rings`).
+
+        Parameters
+        ----------
+        pose : PoseBatch
+            Must have evaluated :attr:`joints`.
+
+        Returns
+        -------
+        ndarray, shape (N,)
+        """
+        slots = np.array([pose.slot(int(j)) for j in self.joints])
+        rims = np.stack([self.rings(i) for i in range(len(self.limbs))])
+        return pose.place(slots, rims)[..., 2].min(axis=(1, 2))
+
     def axes(self, pose):
         """Start and end points of every limb axis.
 

@@ -77,12 +77,6 @@ class FootagePlan:
         return self.framing.camera
 
 
-def _placed(pose, joint, local):
-    """World positions (F, V, 3) of points ``local`` (V, 3) fixed in ``joint``'s rest frame, for every pose."""
-    k = pose.slot(joint)
-    return np.einsum("ijf,vj->fvi", pose.linear[k], local) + pose.origin[k].T[:, None, :]
-
-
 def footage_frames(sequence, fps, frames=None, start=0):
     """The resampled frames footage shows.
 
@@ -183,5 +177,5 @@ def plan_footage(sequence, fps=30.0, frames=None, start=0, resolution=(640, 480)
                                facing=facing)
     # The feet touch the floor at their lowest: the lowest vertex of the limbs' rims (the
     # rendered meshes' extreme points; the surface samples stop short of them).
-    floor = min(float(_placed(pose, limb.joint, body.rings(k))[..., 2].min()) for k, limb in enumerate(body.limbs))
+    floor = float(body.lowest_height(pose).min())
     return FootagePlan(sub, int(start), times, body, ev.names, joints, surface, framing, floor, transform, tilt, note)

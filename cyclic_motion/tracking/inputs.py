@@ -30,7 +30,7 @@ from ..core.rotations import euler_to_matrix
 from ..core.skeleton import Skeleton
 from ..core.joints import evaluation_joints
 from .filter import Problem
-from .pose_batch import place_points, tracked_channels
+from .pose_batch import tracked_channels
 from .frames import read_frames, scale_intrinsics
 from .state import NoiseLevels, initial_state
 
@@ -61,9 +61,7 @@ def lowest_point(skeleton, channels, angles, root, root_rotation, order):
     body = BodyModel(skeleton)
     kin = Kinematics(skeleton, channels, order, joints=set(body.joints.tolist()), dtype=np.float64)
     pose = kin(angles[None], root[None], root_rotation[None])
-    slots = np.array([pose.slot(lb.joint) for lb in body.limbs])
-    rims = place_points(pose, slots, np.stack([body.rings(i) for i in range(len(body.limbs))]))
-    return float(rims[:, :, 2].min())
+    return float(body.lowest_height(pose)[0])
 
 
 def load_problem(footage, model, init=None, n_frames=None, pyramid=0, blur=1.0, noise=None, seed=0):
