@@ -42,7 +42,7 @@ CONFIGS = (
     ("no-model baseline", ["--baseline", "no-model"]),
     ("  without ground", ["--no-ground"]),
     ("  without foot contact (speed x stride)", ["--no-contact"]),
-    ("  without gait scale", ["--no-gait-scale"]),
+    ("  with gait scale", ["--gait-scale"]),
     ("  without gait translation", ["--no-gait"]),
     ("  without silhouette", ["--no-silhouette"]),
     ("  with frame-0 template", ["--template"]),

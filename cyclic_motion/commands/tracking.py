@@ -46,7 +46,7 @@ def add_parser(subparsers):
                                 ("gait", True, "root moves with the gait instead of a free random walk"),
                                 ("contact", True, "with --gait: the stance foot stays planted (else speed x stride "
                                                   "along the heading)"),
-                                ("gait_scale", True, "with --contact: a gait scale in the state, the root's "
+                                ("gait_scale", False, "with --contact: a gait scale in the state, the root's "
                                                      "displacement over the planted foot's"),
                                 ("silhouette", True, "two-sided silhouette from a median background"),
                                 ("feet_row", True, "with --silhouette: the feet's lowest image row on the "

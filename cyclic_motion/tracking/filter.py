@@ -113,7 +113,7 @@ class TrackerOptions:
     ground: bool = True
     gait: bool = True
     contact: bool = True
-    gait_scale: bool = True
+    gait_scale: bool = False
     silhouette: bool = True
     feet_row: bool = True
     template: bool = False

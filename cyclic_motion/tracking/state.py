@@ -23,8 +23,8 @@ Dynamics, per video frame, all increments Gaussian and independent:
   (the tracker's default) ``tau' = tau + kappa' d + gait_root_step eps`` with d the
   horizontal displacement that keeps the stance foot's contact point where it
   was between the old and the new pose, and ``kappa' = kappa (1 + gait_scale_step eps)``
-  the gait scale, started at ``1 + init_gait_scale eps`` (``gait_scale=True``, the
-  default; else kappa = 1). The model's legs are a training subject's: on a new
+  the gait scale, started at ``1 + init_gait_scale eps`` (``gait_scale=True``;
+  by default kappa = 1: on the levelled tuning footage the gait scale cost 9 mm). The model's legs are a training subject's: on a new
   walker they swing by more or less than the walker's, and the planted foot
   then carries the root too far or too short (subject 05 under the subject-07
   model: the model-floor poses give 7-9 % more travel than the walker's). The
