@@ -50,6 +50,7 @@ CONFIGS = (
     ("paper's likelihood only (no options)", ["--no-ground", "--no-gait", "--no-silhouette", "--no-template",
                                               "--temper", "1"]),
     ("  without feet row", ["--no-feet-row"]),
+    ("  without head row", ["--no-head-row"]),
 )
 METRICS = ("mpjpe_mm", "mpjpe_root_relative_mm", "angle_error_deg", "reprojection_px", "depth_error_mm",
            "tracking_fps")

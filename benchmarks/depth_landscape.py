@@ -4,7 +4,7 @@ For every frame, the true pose (angles from ``truth.npz``) and the model
 floor's pose (the model fitted to the true angles) are placed at the true root
 shifted along the ray from the camera to the true pelvis by -0.3 ... +0.3 m
 (+ farther), and each term of the silhouette (body side, outline side) and
-the ground term and the feet row are summed over the frames:
+the ground term, the feet row and the head row are summed over the frames:
 
     .venv/bin/python benchmarks/depth_landscape.py --footage DIR --model MODEL.npz [--frames 60]
 
@@ -27,7 +27,6 @@ from cyclic_motion.core.truth import read_truth, truth_sequence  # noqa: E402
 from cyclic_motion.tracking.filter import ParticleFilter, TrackerOptions  # noqa: E402
 from cyclic_motion.tracking.inputs import load_problem  # noqa: E402
 from cyclic_motion.tracking.likelihood import project  # noqa: E402
-from cyclic_motion.tracking.pose_batch import place_points  # noqa: E402
 
 SHIFTS = np.round(np.linspace(-0.3, 0.3, 13), 3)
 
@@ -48,7 +47,7 @@ def landscape(footage, model_path, frames):
     order = str(truth["rotation_order"])
     out = {}
     for name, angles in (("true pose", true_angles), ("model floor", floor_angles)):
-        sums = {k: np.zeros(len(SHIFTS)) for k in ("body side", "outline side", "ground", "feet row")}
+        sums = {k: np.zeros(len(SHIFTS)) for k in ("body side", "outline side", "ground", "feet row", "head row")}
         for t in range(1, len(problem.frames)):
             pelvis = truth["joints"][t, 0]
             ray = (pelvis - camera) / np.linalg.norm(pelvis - camera)
@@ -63,9 +62,10 @@ def landscape(footage, model_path, frames):
             outline = sil.combine(t, np.zeros_like(body), u.shape[0], axes, pf.likelihood.radii)
             sums["body side"] += both - outline
             sums["outline side"] += outline
-            rims = place_points(pose, pf.slots[pf.feet], pf.feet_rims, pf.poser.R, pf.poser.t)
-            sums["ground"] += pf.ground(rims)
-            sums["feet row"] += sil.feet_row(t, project(problem.camera.K, rims)[1].max(axis=(0, 1)), pf.feet_row_px)
+            low, row, top = pf._extremes(pose)
+            sums["ground"] += pf.ground.log_density(low)
+            sums["feet row"] += sil.feet_row(t, row, pf.feet_row_px)
+            sums["head row"] += sil.head_row(t, top, pf.head_row_px)
         sums["silhouette"] = sums["body side"] + sums["outline side"]
         out[name] = sums
     return out

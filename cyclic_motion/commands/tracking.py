@@ -51,6 +51,8 @@ def add_parser(subparsers):
                                 ("silhouette", True, "two-sided silhouette from a median background"),
                                 ("feet_row", True, "with --silhouette: the feet's lowest image row on the "
                                                    "foreground's lower edge"),
+                                ("head_row", True, "with --silhouette: the head's highest image row on the "
+                                                   "foreground's upper edge"),
                                 ("template", False, "compare limbs with their frame-0 appearance too")):
         g = p.add_mutually_exclusive_group()
         flag = name.replace("_", "-")
@@ -98,7 +100,8 @@ def run_track(args):
         raise TrackingError(f"--pyramid must be >= 0, got {args.pyramid}")
     options = TrackerOptions(particles=args.particles, seed=args.seed, n_points=args.points, ground=args.ground,
                              gait=args.gait, contact=args.contact, gait_scale=args.gait_scale,
-                             silhouette=args.silhouette, feet_row=args.feet_row, template=args.template,
+                             silhouette=args.silhouette, feet_row=args.feet_row, head_row=args.head_row,
+                             template=args.template,
                              temper=args.temper, baseline=args.baseline,
                              **({} if args.threads is None else {"threads": args.threads}))
     options.check()
@@ -114,7 +117,7 @@ def run_track(args):
     result["baseline"] = np.array(args.baseline or "")
     result["options"] = np.array(json.dumps({k: getattr(args, k) for k in
                                              ("ground", "gait", "contact", "gait_scale", "silhouette", "feet_row",
-                                              "template",
+                                              "head_row", "template",
                                               "temper", "points", "pyramid", "blur")}))
     tmp = tempfile.mkdtemp(prefix=".tmp-track-", dir=os.path.dirname(out))
     os.chmod(tmp, 0o755)

@@ -29,7 +29,7 @@ from ..core.body import BodyModel
 from ..core.errors import TrackingError
 from ..core.joints import evaluation_joints
 from ..core.rotations import matrix_to_euler
-from .kernels import feet_extremes, surface_samples
+from .kernels import rim_extremes, surface_samples
 from .likelihood import ImageLikelihood, adjacency, calibrate_sigma, project
 from .pose_batch import BodyPoser, FootContact, ModelAngles, SurfacePlacer, place_facing, place_points, tracked_channels
 from .scene_terms import GroundTerm, SilhouetteTerm
@@ -77,6 +77,13 @@ class TrackerOptions:
         known floor (``ground``) that row measures the distance along the
         viewing ray, independently of how well the model's legs fit.
         Not tempered: one number per frame, not a product over correlated points.
+    head_row : bool
+        With ``silhouette``: the head's highest image row (over its rims) lies
+        on the foreground's upper edge, N(0, ``head_row_px``), not tempered.
+        With the feet row it measures the body's image height, hence its
+        distance, without the floor: at 14.5 m a floor 1 mm off moves the
+        feet on the floor, seen on the same image row, 13 mm along the ray.
+        For upright bodies (walking, running), whose highest point is the head.
     template : bool
         Also compare each limb with its appearance in frame 0 at the initial
         pose (:meth:`ImageLikelihood.log_likelihood`).
@@ -95,7 +102,7 @@ class TrackerOptions:
         lowest surface sample).
     silhouette_px : float
         Pixel scale of the silhouette term at 640 pixels width (scaled with the width).
-    feet_row_px : float
+    feet_row_px, head_row_px : float
         Pixels, at 640 pixels width (scaled with the width).
     resample_threshold : float
         Resample when ESS < this fraction of N.
@@ -116,6 +123,7 @@ class TrackerOptions:
     gait_scale: bool = False
     silhouette: bool = True
     feet_row: bool = True
+    head_row: bool = True
     template: bool = False
     temper: float = 0.1
     baseline: str = None
@@ -123,6 +131,7 @@ class TrackerOptions:
     ground_sigma: float = 0.01
     silhouette_px: float = 6.0
     feet_row_px: float = 2.0
+    head_row_px: float = 2.0
     resample_threshold: float = 0.5
     block: int = 1024
     threads: int = field(default_factory=lambda: min(2, os.cpu_count() or 1))
@@ -271,9 +280,18 @@ class ParticleFilter:
         self.placer = SurfacePlacer(self.slots, self.body.local_points, self.body.local_normals,
                                     self.poser.R, self.poser.t, cam.K)
         self.feet_row_px = options.feet_row_px * w / 640.0 if options.feet_row and self.silhouette is not None else None
-        # The feet's lowest height and image row come from their rims, the rendered feet's extreme
-        # points: the lowest surface sample sits 0.6-1.4 px above the foreground's edge.
-        self.feet_rims = np.stack([self.body.rings(i) for i in self.feet]).astype(np.float32)
+        self.head_row_px = options.head_row_px * w / 640.0 if options.head_row and self.silhouette is not None else None
+        # The feet's lowest height and image row and the head's highest row come from their rims,
+        # the rendered limbs' extreme points: the lowest surface sample sits 0.6-1.4 px above the
+        # foreground's edge. The head's rims count only for the highest row: an upright body's
+        # lowest point is a foot's, its highest the head's.
+        self.rim_limbs = self.feet
+        if self.head_row_px is not None:
+            if "head" not in self.body.names:
+                raise TrackingError(f"{problem.source}: the head row needs a head in the body model")
+            self.rim_limbs = np.append(self.feet, self.body.names.index("head"))
+        self.rims = np.stack([self.body.rings(i) for i in self.rim_limbs]).astype(np.float32)
+        self.feet_rims = self.rims[:len(self.feet)]
         # Points the silhouette's body side counts: every stride-th of each limb's.
         self.body_count = len(self.body.limbs) * len(range(0, self.body.n_points, self.silhouette.stride)) \
             if self.silhouette is not None else 0
@@ -299,19 +317,22 @@ class ParticleFilter:
         axes = place_points(pose, self.slots, self.axis_local, R, t)
         return points, facing, axes, pose
 
-    def _feet(self, pose):
-        """World height and image row of the feet's lowest point (:func:`~.kernels.feet_extremes`).
+    def _extremes(self, pose):
+        """The body's extremes over the rims of :attr:`rim_limbs` (:func:`~.kernels.rim_extremes`).
 
         Returns
         -------
-        low, row : ndarray, shape (n,)
+        low : ndarray, shape (n,)
+            World height of the lowest point (a foot's).
+        row, top : ndarray, shape (n,)
+            Image rows of the lowest (a foot's) and the highest point (the head's, with the head row).
         """
         pl, n = self.placer, pose.n_poses
-        low, row = np.empty(n), np.empty(n)
-        feet_extremes(pose.linear, pose.origin, self.slots[self.feet], self.feet_rims, pl.KR, pl.Kt[:, 0],
-                      self.up_K, low, row)
+        low, row, top = np.empty(n), np.empty(n), np.empty(n)
+        rim_extremes(pose.linear, pose.origin, self.slots[self.rim_limbs], self.rims, pl.KR, pl.Kt[:, 0],
+                     self.up_K, low, row, top)
         low -= self.ground.offset if self.ground is not None else 0.0
-        return low, row
+        return low, row, top
 
     def _surface(self, t, pose, now, prev=None, cols=None):
         """The surface points of ``pose`` in frame ``t``: :func:`~.kernels.surface_samples`.
@@ -513,12 +534,14 @@ class ParticleFilter:
         now = (out["now"][0][..., sl], out["now"][1][..., sl]) if use_image else None
         # Resampling leaves the previous samples in place: the kernel reads each particle's parent's column.
         cols = np.arange(sl.start, sl.stop) if parents is None else parents[sl]
-        if t > 0 and (self.ground is not None or self.feet_row_px is not None):
-            low, row = self._feet(pose)
+        if t > 0 and (self.ground is not None or self.feet_row_px is not None or self.head_row_px is not None):
+            low, row, top = self._extremes(pose)
             if self.ground is not None:
                 out["lg"][sl] += self.ground.log_density(low)
             if self.feet_row_px is not None:
                 out["lg"][sl] += self.silhouette.feet_row(t, row, self.feet_row_px)
+            if self.head_row_px is not None:
+                out["lg"][sl] += self.silhouette.head_row(t, top, self.head_row_px)
         if not use_image:
             return
         residual, body = self._surface(t, pose, now, prev if t > 0 else None, cols)

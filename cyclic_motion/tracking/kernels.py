@@ -20,9 +20,9 @@ stands for (:meth:`.pose_batch.SurfacePlacer.place`,
 :meth:`.scene_terms.GroundTerm.heights`) stay as the readable definition for
 analysis on a few poses; the tests compare the two.
 
-:func:`feet_extremes` places the feet's rims (the extreme points of the
-rendered feet, which the surface samples stop short of) for the ground term
-and the feet row.
+:func:`rim_extremes` places the feet's and the head's rims (the extreme
+points of the rendered limbs, which the surface samples stop short of) for
+the ground term, the feet row and the head row.
 
 :func:`outline_distances` (the silhouette's outline side) and
 :func:`occluded_limbs` (the likelihood's occlusion test) are the only
@@ -62,8 +62,8 @@ def _camera_maps(linear, origin, k, KR, Kt, M):
 
 
 @_jit
-def feet_extremes(linear, origin, slots, points, KR, Kt, up, low, row):
-    """The lowest height and the lowest image row over points fixed in bones (the feet's rims).
+def rim_extremes(linear, origin, slots, points, KR, Kt, up, low, row, top):
+    """The lowest height and the lowest and highest image rows over points fixed in bones (the rims).
 
     Parameters
     ----------
@@ -79,11 +79,14 @@ def feet_extremes(linear, origin, slots, points, KR, Kt, up, low, row):
         Written: the least ``up . K p`` over the points.
     row : ndarray, shape (n,), float64
         Written: the largest image row v over the points (the lowest in the image).
+    top : ndarray, shape (n,), float64
+        Written: the smallest image row v over the points (the highest in the image).
     """
     n = linear.shape[-1]
     M = np.empty((12, n), np.float32)
     low[:] = np.inf
     row[:] = -np.inf
+    top[:] = np.inf
     for f in range(points.shape[0]):
         _camera_maps(linear, origin, slots[f], KR, Kt, M)
         for q in range(points.shape[1]):
@@ -94,6 +97,7 @@ def feet_extremes(linear, origin, slots, points, KR, Kt, up, low, row):
                 Z = M[2, i] * px + M[5, i] * py + M[8, i] * pz + M[11, i]
                 low[i] = min(low[i], up[0] * X + up[1] * Y + up[2] * Z)
                 row[i] = max(row[i], Y / Z)
+                top[i] = min(top[i], Y / Z)
 
 
 @_jit

@@ -149,8 +149,9 @@ class SilhouetteTerm:
             Length of the outline in pixels.
         fg_area : float
             Foreground pixels.
-        bottom : float
-            The foreground's lowest image row (its lower edge, pixel centres at integers).
+        bottom, top : float
+            The foreground's lowest and highest image rows (its lower and upper edges,
+            pixel centres at integers).
         """
         m = (diff > self.threshold).astype(np.uint8)
         k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))
@@ -168,8 +169,8 @@ class SilhouetteTerm:
         outline = np.concatenate([c[:, 0, :] for c in contours]).astype(np.float32)   # (P, 2) x, y
         pick = np.linspace(0, len(outline), min(self.n_fg, len(outline)), endpoint=False).astype(int)
         samples = outline[pick].T
-        bottom = float(np.nonzero(fg.any(axis=1))[0].max()) + 0.5
-        return dist, samples, float(len(outline)), float(fg.sum()), bottom
+        rows = np.nonzero(fg.any(axis=1))[0]
+        return dist, samples, float(len(outline)), float(fg.sum()), float(rows.max()) + 0.5, float(rows.min()) - 0.5
 
     def distance(self, t):
         """Distance (pixels) to the foreground of frame ``t``, (H, W) float32 (0 on it), or None without any."""
@@ -181,13 +182,24 @@ class SilhouetteTerm:
         m = self._masks[t]
         return None if m is None else m[4]
 
+    def top(self, t):
+        """The foreground's highest image row in frame ``t`` (its upper edge), or None without foreground."""
+        m = self._masks[t]
+        return None if m is None else m[5]
+
     def feet_row(self, t, row, sigma):
         """Log-density of the feet's lowest image row ``row`` (N,) on the lower edge of frame ``t``'s foreground.
 
         N(0, ``sigma`` pixels); 0 for a frame without foreground.
         """
-        bottom = self.bottom(t)
-        return 0.0 if bottom is None else -0.5 * ((row - bottom) / sigma) ** 2
+        return _on_edge(row, self.bottom(t), sigma)
+
+    def head_row(self, t, row, sigma):
+        """Log-density of the head's highest image row ``row`` (N,) on the upper edge of frame ``t``'s foreground.
+
+        N(0, ``sigma`` pixels); 0 for a frame without foreground.
+        """
+        return _on_edge(row, self.top(t), sigma)
 
     def mask(self, t):
         """Foreground of frame ``t`` as bool (H, W), or None."""
@@ -261,7 +273,7 @@ class SilhouetteTerm:
         m = self._masks[t]
         if m is None:
             return np.zeros(axes.shape[-1])
-        _, samples, outline_px, fg_area, _ = m
+        _, samples, outline_px, fg_area = m[:4]
         cap = np.float32(3.0 * self.sigma_px)
         s2 = np.float32(2.0 * self.sigma_px**2)
         patch = np.float32(self.sigma_px**2)
@@ -270,3 +282,8 @@ class SilhouetteTerm:
         body_side = body_sum * (fg_area / patch / body_count)
         fg_side = uncovered * (outline_px / self.sigma_px)
         return -(body_side + fg_side) / s2
+
+
+def _on_edge(row, edge, sigma):
+    """N(0, ``sigma``) log-density of image rows ``row`` (N,) about the foreground edge ``edge`` (0 without one)."""
+    return 0.0 if edge is None else -0.5 * ((row - edge) / sigma) ** 2

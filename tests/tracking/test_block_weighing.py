@@ -58,10 +58,15 @@ def test_blocks_weigh_as_the_whole_array_terms(problem):
     assert np.median(np.abs(eq5_kernel - eq5)) < 0.01 and np.abs(eq5_kernel - eq5).max() < 0.1
     assert np.median(np.abs(sil_kernel - sil)) < 0.1 and np.abs(sil_kernel - sil).max() < 0.5
     assert np.ptp(ll) > 100
-    # The ground term and the feet's lowest image row on the foreground's lower edge, from the feet's rims.
+    # The ground term, the feet's lowest image row on the foreground's lower edge (from the feet's
+    # rims) and the head's highest row on its upper edge (from the head's).
     _, v, _ = project(problem.camera.K, feet)
     feet_row = -0.5 * ((v.max(axis=(0, 1)) - pf.silhouette.bottom(t)) / pf.feet_row_px) ** 2
-    np.testing.assert_allclose(lg, pf.ground(feet) + feet_row, rtol=1e-3, atol=1e-3)
+    head = place_points(pose, pf.slots[[pf.body.names.index("head")]], pf.body.rings(pf.body.names.index("head"))[None],
+                        pf.poser.R, pf.poser.t)
+    head_row = -0.5 * ((project(problem.camera.K, head)[1].min(axis=(0, 1)) - pf.silhouette.top(t)) / pf.head_row_px) ** 2
+    assert np.ptp(head_row) > 1.0
+    np.testing.assert_allclose(lg, pf.ground(feet) + feet_row + head_row, rtol=1e-3, atol=1e-3)
     assert np.array_equal(occluded, occ)
     np.testing.assert_allclose(joints, pf._joints(pose), atol=1e-6)
 

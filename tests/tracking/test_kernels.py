@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from cyclic_motion.tracking.kernels import feet_extremes, surface_samples
+from cyclic_motion.tracking.kernels import rim_extremes, surface_samples
 
 
 def _run(points, normals, image, prev=None, cols=None, dist=None, cap=2.0, stride=1):
@@ -70,18 +70,19 @@ def test_residual_against_the_parents_samples_and_the_body_side():
     np.testing.assert_allclose(body[1], 0.5**2 + 3.0**2, rtol=1e-6)
 
 
-def test_feet_extremes_are_the_lowest_height_and_image_row_over_all_groups():
+def test_rim_extremes_are_the_lowest_height_and_the_image_rows_over_all_groups():
     """Two groups of points, camera = world, K = identity, height = -y (image rows grow downwards)."""
     n = 2
     linear = np.broadcast_to(np.eye(3, dtype=np.float32)[None, :, :, None], (2, 3, 3, n)).copy()
     origin = np.zeros((2, 3, n), np.float32)
     origin[:, 2, 1] = 1.0                           # particle 1 is one metre farther
     points = np.array([[[0.0, 1.0, 1.0], [1.0, 3.0, 1.0], [0.0, 4.0, 4.0]],
-                       [[0.0, 10.0, 2.0], [0.0, 0.0, 1.0], [0.0, 0.0, 1.0]]], np.float32)
-    low, row = np.empty(n), np.empty(n)
-    feet_extremes(linear, origin, np.array([0, 1]), points, np.eye(3, dtype=np.float32), np.zeros(3, np.float32),
-                  np.array([0.0, -1.0, 0.0], np.float32), low, row)
-    # Rows v = y / z: particle 0 [1, 3, 1 | 5, 0, 0], particle 1 [0.5, 1.5, 0.8 | 3.33, 0, 0].
+                       [[0.0, 10.0, 2.0], [0.0, 0.0, 1.0], [0.0, -2.0, 1.0]]], np.float32)
+    low, row, top = np.empty(n), np.empty(n), np.empty(n)
+    rim_extremes(linear, origin, np.array([0, 1]), points, np.eye(3, dtype=np.float32), np.zeros(3, np.float32),
+                 np.array([0.0, -1.0, 0.0], np.float32), low, row, top)
+    # Rows v = y / z: particle 0 [1, 3, 1 | 5, 0, -2], particle 1 [0.5, 1.5, 0.8 | 3.33, 0, -1].
     np.testing.assert_allclose(row, [5.0, 10.0 / 3.0], rtol=1e-6)
+    np.testing.assert_allclose(top, [-2.0, -1.0], rtol=1e-6)
     # The lowest point is the second group's, whose row is not the first group's largest.
     np.testing.assert_allclose(low, [-10.0, -10.0], rtol=1e-6)

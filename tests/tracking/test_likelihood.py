@@ -4,6 +4,7 @@ import numpy as np
 
 from cyclic_motion.tracking.filter import ParticleFilter, TrackerOptions
 from cyclic_motion.tracking.likelihood import ImageLikelihood, bilinear, calibrate_sigma, project
+from cyclic_motion.tracking.pose_batch import place_points
 
 from .conftest import truth_state
 
@@ -106,6 +107,32 @@ def test_feet_row_measures_depth_on_the_floor(problem, truth):
         total += -0.5 * ((row - pf.silhouette.bottom(t)) / pf.feet_row_px) ** 2
     assert np.all(np.abs(gaps) < 2.5), gaps
     assert np.all(total[0] - total[1:] > 5.0), total
+
+
+def test_head_row_measures_depth_where_the_feet_row_cannot(problem, truth):
+    # Slid along the ray through its lowest foot point, the body keeps that point on
+    # its image row (the feet row cannot tell, whatever the floor) but shrinks or grows
+    # in the image: the head's highest row, on the foreground's upper edge to about a
+    # pixel for the true pose, moves by pixels, and the head row prefers the truth.
+    pf = _filter(problem)
+    camera = -truth["R"].T @ truth["t"]
+    head = pf.body.names.index("head")
+    gaps, feet, total = [], [], np.zeros(3)
+    for t in range(1, 30, 3):
+        _, _, _, pose = pf.place(*truth_state(pf, truth, t))
+        world = place_points(pose, pf.slots[pf.feet], pf.feet_rims)[..., 0].reshape(-1, 3)
+        _, v, _ = project(problem.camera.K, place_points(pose, pf.slots[pf.feet], pf.feet_rims, pf.poser.R, pf.poser.t))
+        lowest = world[np.argmax(v.ravel())]
+        ray = (lowest - camera) / np.linalg.norm(lowest - camera)
+        shifts = np.array([np.zeros(3), 0.3 * ray, -0.3 * ray])
+        _, _, _, pose = pf.place(*truth_state(pf, truth, t, shifts))
+        _, row, top = pf._extremes(pose)
+        feet.append(row - row[0])
+        gaps.append(top[0] - pf.silhouette.top(t))
+        total += pf.silhouette.head_row(t, top, pf.head_row_px)
+    assert np.abs(feet).max() < 0.01, np.round(feet, 3)
+    assert np.all(np.abs(gaps) < 2.0), gaps   # measured 0.1-1.5 px below the edge
+    assert np.all(total[0] - total[1:] > 100.0), total   # measured 500 and 492 nats
 
 
 def test_silhouette_keeps_the_head_apart_from_the_body(problem, truth):
