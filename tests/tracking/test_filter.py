@@ -1,11 +1,10 @@
 """The particle filter on the first 30 frames of the shipped footage (subject 02, not in the model).
 
 Bounds were measured on this clip with seeds 0-2 at N = 500 and the default
-options (max per-frame MPJPE 179-275 mm, pelvis depth error <= 0.30 m, phase
-error <= 0.019 cycles, phase advance error <= 0.0036 cycles/frame; with the gait
-scale on, 152-202 mm and 0.23 m) and set with a margin for seed 0, the seed the
-tests run (179 mm, 0.20 m); the benchmark (benchmarks/bench_track.py) measures
-the tracker on other footage, at N = 10^4.
+options (max per-frame MPJPE 140-152 mm, pelvis depth error <= 0.17 m, phase
+error <= 0.020 cycles, phase advance error <= 0.0041 cycles/frame; without the
+head row 179-275 mm and 0.30 m) and set with a margin; the benchmark
+(benchmarks/bench_track.py) measures the tracker on other footage, at N = 10^4.
 """
 
 import dataclasses
@@ -50,9 +49,9 @@ def test_systematic_resampling_is_proportional_and_seeded():
 def test_filter_stays_locked_and_depth_bounded(tracked, truth):
     F = len(tracked["joints"])
     err = metrics.per_frame_error(tracked["joints"], truth["joints"][:F])
-    assert err.max() < 300.0, err.round()
+    assert err.max() < 220.0, err.round()
     depth = np.abs(_depth(truth, tracked["joints"]) - _depth(truth, truth["joints"][:F]))
-    assert depth.max() < 0.3, depth.round(3)
+    assert depth.max() < 0.25, depth.round(3)
     assert tracked["spread"].shape == (F,) and np.all(tracked["spread"] > 0)
     assert np.all((tracked["ess"] > 0) & (tracked["ess"] <= 1))
 
