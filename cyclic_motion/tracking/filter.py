@@ -283,8 +283,8 @@ class ParticleFilter:
         self.head_row_px = options.head_row_px * w / 640.0 if options.head_row and self.silhouette is not None else None
         # The feet's lowest height and image row and the head's highest row come from their rims,
         # the rendered limbs' extreme points: the lowest surface sample sits 0.6-1.4 px above the
-        # foreground's edge. The head's rims count only for the highest row: an upright body's
-        # lowest point is a foot's, its highest the head's.
+        # foreground's edge. The kernel takes all three extremes over all these rims; for an
+        # upright body the lowest point and row are then a foot's and the highest row the head's.
         self.rim_limbs = self.feet
         if self.head_row_px is not None:
             if "head" not in self.body.names:
