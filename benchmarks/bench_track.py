@@ -33,9 +33,9 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 
 #: (label, extra track arguments).
-#: The defaults (ground, gait with foot contact and gait scale, silhouette, temper 0.1; template off) were
-#: chosen on three tuning renderings of the walk (seeds 13, 21, 5 at azimuths 70, 105, 160),
-#: not on the benchmark clip; each ablation row turns one default off (or the template on).
+#: The defaults (ground, gait with foot contact, silhouette, feet and head rows, temper 0.1; gait scale and
+#: template off) were chosen on six tuning renderings of the walk (docs/TRACKING.md), not on the benchmark
+#: clips; each ablation row turns one default off (or the gait scale or the template on).
 CONFIGS = (
     ("tracker (defaults)", []),
     ("prior-only baseline", ["--baseline", "prior-only"]),

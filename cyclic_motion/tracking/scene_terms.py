@@ -4,8 +4,8 @@ The paper's likelihood compares image texture between frames; sliding the body
 along the viewing ray barely changes it (DESIGN.md, feasibility prototype).
 Two terms constrain depth with things that are measured, not guessed:
 
-* :class:`GroundTerm` — the walker's feet are on a known floor: the lowest
-  foot surface sample lies on the floor plane (a Gaussian in its height). The
+* :class:`GroundTerm` — the walker's feet are on a known floor: the feet's
+  lowest rim vertex lies on the floor plane (a Gaussian in its height). The
   camera looks down on the floor, so moving along the ray changes the foot
   height.
 * :class:`SilhouetteTerm` — a two-sided silhouette from a static-camera
@@ -14,8 +14,12 @@ Two terms constrain depth with things that are measured, not guessed:
   reach is penalised (how far points of the foreground's outline lie outside
   the body's projected limbs). A one-sided term rewards a small, far body; the
   second side makes the image size of the body — which scales as 1 / depth —
-  a measurement.
+  a measurement. Its :meth:`~SilhouetteTerm.feet_row` and
+  :meth:`~SilhouetteTerm.head_row` put the body's lowest and highest image rows
+  on the foreground's lower and upper edges.
 """
+
+from typing import NamedTuple
 
 import cv2
 import numpy as np
@@ -26,6 +30,32 @@ from .likelihood import bilinear, project
 #: Foreground components kept beside the largest: at least this many pixels and this fraction of it.
 MIN_COMPONENT_PX = 20
 MIN_COMPONENT_FRACTION = 0.02
+
+
+class Foreground(NamedTuple):
+    """One frame's foreground, as :class:`SilhouetteTerm` measures against it.
+
+    Parameters
+    ----------
+    dist : ndarray, shape (H, W), float32
+        Distance to the foreground (0 on it).
+    samples : ndarray, shape (2, n_fg), float32
+        Outline pixels (x, y), evenly spaced along the outline.
+    outline_px : float
+        Length of the outline in pixels.
+    area : float
+        Foreground pixels.
+    bottom, top : float
+        The foreground's lowest and highest image rows (its lower and upper edges,
+        pixel centres at integers).
+    """
+
+    dist: np.ndarray
+    samples: np.ndarray
+    outline_px: float
+    area: float
+    bottom: float
+    top: float
 
 
 class GroundTerm:
@@ -137,22 +167,7 @@ class SilhouetteTerm:
         return d / 255.0 if np.asarray(frame).dtype == np.uint8 else d
 
     def _mask(self, diff):
-        """The foreground of one frame, or None without any.
-
-        Returns
-        -------
-        dist : ndarray, shape (H, W), float32
-            Distance to the foreground (0 on it).
-        samples : ndarray, shape (2, n_fg), float32
-            Outline pixels (x, y), evenly spaced along the outline.
-        outline_px : float
-            Length of the outline in pixels.
-        fg_area : float
-            Foreground pixels.
-        bottom, top : float
-            The foreground's lowest and highest image rows (its lower and upper edges,
-            pixel centres at integers).
-        """
+        """The :class:`Foreground` of one frame, or None without any."""
         m = (diff > self.threshold).astype(np.uint8)
         k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))
         m = cv2.morphologyEx(cv2.morphologyEx(m, cv2.MORPH_OPEN, k), cv2.MORPH_CLOSE, k)
@@ -170,22 +185,23 @@ class SilhouetteTerm:
         pick = np.linspace(0, len(outline), min(self.n_fg, len(outline)), endpoint=False).astype(int)
         samples = outline[pick].T
         rows = np.nonzero(fg.any(axis=1))[0]
-        return dist, samples, float(len(outline)), float(fg.sum()), float(rows.max()) + 0.5, float(rows.min()) - 0.5
+        return Foreground(dist, samples, float(len(outline)), float(fg.sum()), float(rows.max()) + 0.5,
+                          float(rows.min()) - 0.5)
 
     def distance(self, t):
         """Distance (pixels) to the foreground of frame ``t``, (H, W) float32 (0 on it), or None without any."""
         m = self._masks[t]
-        return None if m is None else m[0]
+        return None if m is None else m.dist
 
     def bottom(self, t):
         """The foreground's lowest image row in frame ``t`` (its lower edge), or None without foreground."""
         m = self._masks[t]
-        return None if m is None else m[4]
+        return None if m is None else m.bottom
 
     def top(self, t):
         """The foreground's highest image row in frame ``t`` (its upper edge), or None without foreground."""
         m = self._masks[t]
-        return None if m is None else m[5]
+        return None if m is None else m.top
 
     def feet_row(self, t, row, sigma):
         """Log-density of the feet's lowest image row ``row`` (N,) on the lower edge of frame ``t``'s foreground.
@@ -204,7 +220,7 @@ class SilhouetteTerm:
     def mask(self, t):
         """Foreground of frame ``t`` as bool (H, W), or None."""
         m = self._masks[t]
-        return None if m is None else m[0] == 0
+        return None if m is None else m.dist == 0
 
     def __call__(self, t, points, axes, radii, projected=None, projected_axes=None):
         """Log-density per particle, shape (N,).
@@ -250,7 +266,7 @@ class SilhouetteTerm:
         m = self._masks[t]
         if m is None:
             return np.zeros(u.shape[-1], dtype=np.float32)
-        off = np.minimum(bilinear(m[0], u, v), np.float32(3.0 * self.sigma_px))
+        off = np.minimum(bilinear(m.dist, u, v), np.float32(3.0 * self.sigma_px))
         off *= off
         return off.sum(axis=0)
 
@@ -273,7 +289,7 @@ class SilhouetteTerm:
         m = self._masks[t]
         if m is None:
             return np.zeros(axes.shape[-1])
-        _, samples, outline_px, fg_area = m[:4]
+        samples, outline_px, fg_area = m.samples, m.outline_px, m.area
         cap = np.float32(3.0 * self.sigma_px)
         s2 = np.float32(2.0 * self.sigma_px**2)
         patch = np.float32(self.sigma_px**2)
