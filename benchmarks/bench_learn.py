@@ -20,8 +20,9 @@ Prints, side by side:
 3. Time and peak memory of learning at the paper's scale: 20 sequences x 5000
    frames x 19 angles, 20 % missing (synthetic), median of several runs.
 
-Medians over files and seeds are quoted; held-out walks from
-/work/shared/mocap/cmu are used when present and skipped otherwise.
+Medians over files and seeds are quoted; held-out CMU walks (the cgspeed BVH
+files named in ``HELD_OUT``) are read from the folder named by the environment
+variable ``CYCLIC_MOTION_CMU`` when it is set, and skipped otherwise.
 """
 
 import argparse
@@ -52,7 +53,7 @@ from cyclic_motion.core.period import knee_event_period as _knee_event_period  #
 from cyclic_motion.core.sequence import MotionSequence  # noqa: E402
 
 SHIPPED = ["07_01", "07_02", "07_03", "07_06", "07_12", "02_01"]
-HELD_OUT_DIR = "/work/shared/mocap/cmu"
+HELD_OUT_DIR = os.environ.get("CYCLIC_MOTION_CMU", "")
 #: held-out CMU walks (subjects 02, 03, 05, 07); 03_01 is on uneven terrain
 HELD_OUT = ["02_02", "03_01", "05_01", "07_04", "07_05", "07_07", "07_08", "07_09", "07_10", "07_11"]
 

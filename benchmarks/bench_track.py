@@ -33,25 +33,23 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 
 #: (label, extra track arguments).
-#: The defaults (ground, gait with foot contact, silhouette, feet and head rows, temper 0.1; gait scale and
-#: template off) were chosen on six tuning renderings of the walk (docs/TRACKING.md), not on the benchmark
-#: clips; each ablation row turns one default off (or the gait scale or the template on).
+#: The defaults (ground, the root moved by the planted foot, silhouette, feet and head rows, temper 0.1)
+#: were chosen on six tuning renderings of the walk (docs/TRACKING.md), not on the benchmark clips; each
+#: ablation row turns one default off.
 CONFIGS = (
     ("tracker (defaults)", []),
     ("prior-only baseline", ["--baseline", "prior-only"]),
     ("no-model baseline", ["--baseline", "no-model"]),
     ("  without ground", ["--no-ground"]),
-    ("  without foot contact (speed x stride)", ["--no-contact"]),
-    ("  with gait scale", ["--gait-scale"]),
     ("  without gait translation", ["--no-gait"]),
     ("  without silhouette", ["--no-silhouette"]),
-    ("  with frame-0 template", ["--template"]),
     ("  without tempering (temper 1)", ["--temper", "1"]),
-    ("paper's likelihood only (no options)", ["--no-ground", "--no-gait", "--no-silhouette", "--no-template",
-                                              "--temper", "1"]),
+    ("paper's likelihood only (no options)", ["--no-ground", "--no-gait", "--no-silhouette", "--temper", "1"]),
     ("  without feet row", ["--no-feet-row"]),
     ("  without head row", ["--no-head-row"]),
 )
+#: Rows that are not tracking runs (older result files call the model bound "model floor").
+BOUND_LABELS = ("model bound", "model floor")
 METRICS = ("mpjpe_mm", "mpjpe_root_relative_mm", "angle_error_deg", "reprojection_px", "depth_error_mm",
            "tracking_fps")
 
@@ -85,16 +83,16 @@ def _evaluate(rdir, truth):
         os.unlink(path)
 
 
-def model_floor_row(footage, model_path):
-    """Errors of the model fitted to the truth (the floor), evaluated like a tracking result."""
-    from cyclic_motion.commands.tracking import evaluate
+def model_bound_row(footage, model_path):
+    """Errors of the model fitted to the truth (the model bound), evaluated like a tracking result."""
+    from cyclic_motion.core.evaluation import evaluate
     from cyclic_motion.core.model import CyclicMotionModel
+    from cyclic_motion.core.model_bound import model_bound
     from cyclic_motion.core.truth import read_truth
-    from cyclic_motion.tracking.floor import model_floor
 
     model = CyclicMotionModel.load(model_path)
     truth = read_truth(footage)
-    joints, _ = model_floor(model, truth)
+    joints, _ = model_bound(model, truth)
     fake = {"joints": joints, "joint_names": truth["joint_names"], "angles": truth["angles"],
             "channels": truth["channels"], "seconds_per_frame": 0.0}
     row = evaluate(fake, truth)
@@ -120,12 +118,12 @@ def _print(data):
         print(f"N = {row['particles']}: {row['seconds_per_frame']:.3f} s/frame ({row['fps']:.1f} frames/s), "
               f"peak RSS {row['peak_rss_mb']:.0f} MB, {row['limbs']} limbs x {row['points_per_limb']} points")
     # From the runs themselves: a merged speed file (run with --seeds 0) must not relabel the table.
-    seeds = max([len(v["runs"]) for k, v in data["accuracy"].items() if k != "model floor"] or [0])
+    seeds = max([len(v["runs"]) for k, v in data["accuracy"].items() if k not in BOUND_LABELS] or [0])
     print(f"\n{data['source']}: {data['frames']} frames {data['resolution'][0]}x{data['resolution'][1]}, "
           f"N = {data['particles']}, {seeds} seeds (mean ± std)\n")
     print("| run | " + " | ".join(METRICS) + " |")
     print("|---|" + "---|" * len(METRICS))
-    order = [label for label, _ in CONFIGS] + ["model floor"]
+    order = [label for label, _ in CONFIGS] + list(BOUND_LABELS)
     for label in sorted(data["accuracy"], key=lambda k: order.index(k) if k in order else len(order)):
         runs = data["accuracy"][label]["runs"]
         print(f"| {label.strip()} | " + " | ".join(_fmt([r[k] for r in runs]) for k in METRICS) + " |")
@@ -171,7 +169,8 @@ def main(argv=None):
             continue
         with np.load(os.path.join(out, "result.npz")) as z:
             spf = float(z["seconds_per_frame"])
-            limbs, points = len(z["limb_names"]), json.loads(str(z["options"]))["points"]
+            opts = json.loads(str(z["options"]))
+            limbs, points = len(z["limb_names"]), opts.get("n_points", opts.get("points"))
         data["speed"].append({"particles": n, "seconds_per_frame": spf, "fps": 1.0 / spf, "peak_rss_mb": rss,
                               "limbs": limbs, "points_per_limb": points, "wall_s": time.time() - tic})
         print(f"N = {n}: {spf:.3f} s/frame ({1 / spf:.1f} frames/s), peak RSS {rss:.0f} MB, "
@@ -188,7 +187,7 @@ def main(argv=None):
                   flush=True)
             data["accuracy"][label] = {"args": extra, "runs": rows}
             _save(args.json, data)
-    data["accuracy"]["model floor"] = {"args": [], "runs": [model_floor_row(args.footage, args.model)]}
+    data["accuracy"]["model bound"] = {"args": [], "runs": [model_bound_row(args.footage, args.model)]}
     _save(args.json, data)
     _print(data)
     return 0

@@ -6,7 +6,12 @@ are registered from one tuple and unregistered in reverse.
 
 import bpy
 
-from . import ops_footage, ops_import, ops_model, ops_track, ops_walk, panels, properties
+from .numba_cache import use_extension_cache
+
+# Before any module below imports the compiled kernels.
+use_extension_cache(__package__)
+
+from . import ops_footage, ops_import, ops_model, ops_track, ops_walk, panels, properties  # noqa: E402
 
 classes = properties.classes + ops_import.classes + ops_model.classes + ops_walk.classes + panels.classes
 # Sub-panels after the main panel they belong to.

@@ -24,8 +24,11 @@ class ModalJob:
     def cancelled(self, context):
         return "cancelled; nothing was changed"
 
-    def check(self, context):
-        """Validate before starting (raise CyclicMotionError); nothing by default."""
+    def validate(self, context):
+        """Validate before starting (raise CyclicMotionError); nothing by default.
+
+        Not ``check``: that name is :meth:`bpy.types.Operator.check`, Blender's redraw hook.
+        """
 
     def execute(self, context):
         # Background mode and scripts have no event loop for a modal: run the same steps.
@@ -41,7 +44,7 @@ class ModalJob:
 
     def invoke(self, context, event):
         try:
-            self.check(context)
+            self.validate(context)
             self._steps = self.job(context)
         except CyclicMotionError as exc:
             self.report({"ERROR"}, str(exc))

@@ -3,7 +3,9 @@
 import bpy
 from bpy.props import BoolProperty, IntProperty, PointerProperty, StringProperty
 
+from ..tracking.options import TrackerOptions
 from .modal_job import ModalJob
+from .option_props import option_properties
 from .tracking import bake_result, check_settings, track_steps
 
 
@@ -16,7 +18,7 @@ def _is_camera(self, obj):
 
 
 class CyclicMotionTrackSettings(bpy.types.PropertyGroup):
-    """What to track and how (Scene > cyclic_motion_track)."""
+    """What to track and how (Scene > cyclic_motion_track); the tracker's settings are TrackerOptions' fields."""
 
     strip: StringProperty(name="Strip", description="Movie or image-sequence strip of the footage")
     armature: PointerProperty(name="Armature", type=bpy.types.Object, poll=_is_armature,
@@ -24,11 +26,13 @@ class CyclicMotionTrackSettings(bpy.types.PropertyGroup):
     camera: PointerProperty(name="Camera", type=bpy.types.Object, poll=_is_camera,
                             description="Camera of the footage (default: the scene camera)")
     frames: IntProperty(name="Frames", default=0, min=0, description="Frames to track from the strip's start (0: all)")
-    particles: IntProperty(name="Particles", default=10000, min=1, max=1000000)
-    seed: IntProperty(name="Seed", default=0, min=0)
     overlay: BoolProperty(name="Overlay", default=True, description="Add the tracked body drawn over the footage as a strip")
     keep_partial: BoolProperty(name="Keep Partial", default=True,
                                description="On cancel, bake the frames done as a '(partial)' action")
+
+
+# The tracker's own settings, derived from its options (one source of defaults).
+CyclicMotionTrackSettings.__annotations__.update(option_properties(TrackerOptions))
 
 
 class CYCLIC_MOTION_OT_track(ModalJob, bpy.types.Operator):
@@ -39,7 +43,7 @@ class CYCLIC_MOTION_OT_track(ModalJob, bpy.types.Operator):
     bl_options = {"REGISTER", "UNDO"}
     label = "Tracking"
 
-    def check(self, context):
+    def validate(self, context):
         check_settings(context, context.scene.cyclic_motion_track)
 
     def job(self, context):
@@ -47,8 +51,8 @@ class CYCLIC_MOTION_OT_track(ModalJob, bpy.types.Operator):
         return track_steps(context, context.scene.cyclic_motion_track, self._state)
 
     def cancelled(self, context):
-        pf = self._state.get("filter")
-        result = pf.partial_result() if pf is not None else None
+        tracker = self._state.get("tracker")
+        result = tracker.result() if tracker is not None and tracker.frame > 0 else None
         if result is not None and context.scene.cyclic_motion_track.keep_partial:
             action = bake_result(context, self._state, result, partial=True)
             return f"cancelled: {len(result['spread'])} frames kept as '{action.name}'"
@@ -74,6 +78,12 @@ class _TrackPanel:
         col.prop(s, "frames")
         col.prop(s, "particles")
         col.prop(s, "seed")
+        terms = layout.column(heading="Terms", align=True)
+        for name in ("ground", "gait", "silhouette", "feet_row", "head_row"):
+            terms.prop(s, name)
+        more = layout.column(align=True)
+        for name in ("baseline", "temper", "n_points", "threads"):
+            more.prop(s, name)
         layout.prop(s, "overlay")
         layout.prop(s, "keep_partial")
         layout.label(text="Pose the armature over the strip's first frame:")

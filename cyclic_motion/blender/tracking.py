@@ -13,12 +13,13 @@ import tempfile
 import bpy
 import numpy as np
 
-from ..core.errors import CyclicMotionError, TrackingError
+from ..core.errors import TrackingError
 from ..core.retarget import BVH_TO_BLENDER
 from ..core.rotations import euler_to_matrix, matrix_to_euler
 from ..core.sequence import MotionSequence
-from ..tracking.filter import ParticleFilter, TrackerOptions
-from ..tracking.inputs import load_problem
+from ..tracking.engine import Tracker
+from ..tracking.options import TrackerOptions
+from ..tracking.problem import load_problem
 from .action_io import current_pose
 from .actions import bone_path, channelbag_of, write_curves
 from .camera_io import pinhole_from_blender
@@ -93,20 +94,11 @@ def _world_to_armature(armature, root, rotation, order):
     return local_root, local_rot
 
 
-class RecordingFilter(ParticleFilter):
-    """The particle filter, keeping what it has estimated so far (for a cancelled run)."""
+def tracker_options(settings):
+    """:class:`TrackerOptions` from the Track settings (their properties are its fields: :func:`.option_props.option_properties`)."""
+    from .option_props import options_from_settings
 
-    partial = None
-
-    def _store(self, out, *args):
-        super()._store(out, *args)
-        self.partial = out
-
-    def partial_result(self):
-        """The result of the frames done so far (None before the first)."""
-        if not self.partial or not self.partial["angles"]:
-            return None
-        return self._finish(self.partial, [])
+    return options_from_settings(settings, TrackerOptions)
 
 
 def check_settings(context, settings):
@@ -125,36 +117,35 @@ def check_settings(context, settings):
     n = settings.frames or strip_length(strip)
     if n < 2 or n > strip_length(strip):
         raise TrackingError(f"frame range: {n} frames asked, strip {strip.name!r} has {strip_length(strip)}")
-    if settings.particles <= 0:
-        raise TrackingError(f"particles must be positive, got {settings.particles}")
+    tracker_options(settings).check()
     return strip, arm, cam, model, footage, n
 
 
 def track_steps(context, settings, state):
     """Track, bake and add the overlay; a generator of (fraction, message).
 
-    ``state`` (a dict) receives ``filter`` as soon as the run starts, so that a
-    cancelled run's frames can be baked by :func:`bake_result`.
+    ``state`` (a dict) receives the ``tracker`` as soon as the run starts, so
+    that a cancelled run's frames can be baked by :func:`bake_result` from
+    its partial :meth:`~cyclic_motion.tracking.engine.Tracker.result`.
     """
     strip, arm, cam, model, footage, n = check_settings(context, settings)
+    options = tracker_options(settings)
     yield 0.0, "reading footage"
-    start = strip_start(strip)
-    with tempfile.TemporaryDirectory() as tmp:
-        init = os.path.join(tmp, "init.npz")
-        np.savez(init, **init_arrays(context, arm, cam, start))
-        problem = load_problem(footage, model, init=init, n_frames=n, seed=settings.seed)
-    pf = RecordingFilter(problem, TrackerOptions(particles=settings.particles, seed=settings.seed))
-    state.update(filter=pf, problem=problem, strip=strip, armature=arm)
-    for p in pf.run():
+    init = init_arrays(context, arm, cam, strip_start(strip))
+    problem = load_problem(footage, model, init=init, n_frames=n, noise=options.noise, seed=options.seed)
+    tracker = Tracker(problem, options)
+    state.update(tracker=tracker, problem=problem, strip=strip, armature=arm)
+    for p in tracker.run():
         fps = 1.0 / p.seconds if p.seconds > 0 else 0.0
         yield 0.05 + 0.85 * (p.frame + 1) / p.n_frames, f"frame {p.frame + 1}/{p.n_frames}, {fps:.1f} frames/s"
-    action = bake_result(context, state, pf.result, partial=False)
+    result = tracker.result()
+    action = bake_result(context, state, result, partial=False)
     state["action"] = action
     if settings.overlay:
         yield 0.95, "overlay"
-        state["overlay"] = add_overlay(context, state, pf.result)
-    yield 1.0, (f"Tracked {len(pf.result['angles'])} frames at {1.0 / max(pf.result['seconds_per_frame'], 1e-9):.1f} "
-                f"frames/s with {settings.particles} particles: action '{action.name}'")
+        state["overlay"] = add_overlay(context, state, result)
+    yield 1.0, (f"Tracked {result.n_frames} frames at {1.0 / max(result['seconds_per_frame'], 1e-9):.1f} "
+                f"frames/s with {options.particles} particles: action '{action.name}'")
 
 
 def bake_result(context, state, result, partial):

@@ -1,4 +1,4 @@
-"""Accuracy of a tracked motion against ground truth (DESIGN.md, "Metrics").
+"""Accuracy of a tracked motion against ground truth (docs/OVERVIEW.md, "Metrics").
 
 Joint arrays are (F, 15, 3) in metres (the evaluation joints of
 :mod:`.joints`, world coordinates); results in millimetres, degrees, pixels

@@ -31,6 +31,14 @@ def read_sequence(path, scale=None, trim=True):
     raise MocapFormatError(f"unsupported file type {ext or '(none)'!r}; expected one of {', '.join(EXTENSIONS)}", path)
 
 
+def read_mocap(path):
+    """A BVH or NPZ motion file as a :class:`~cyclic_motion.core.sequence.MotionSequence` (the public API's reader).
+
+    BVH units are detected and calibration frames dropped, as the command line does.
+    """
+    return read_sequence(path)
+
+
 def write_sequence(sequence, path):
     """Write a sequence as NPZ or BVH (by extension), atomically."""
     path = os.fspath(path)

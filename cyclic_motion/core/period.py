@@ -242,23 +242,6 @@ def _fractional(x, valid, period):
     return float(np.nansum(f))
 
 
-def refine_period(angles, period, name="sequence"):
-    """Refine an integer peak to sub-frame precision within ``period +- 1``.
-
-    Three-point grid (step 0.5) of the fractional fold around ``period``, then
-    bounded Brent search (``scipy.optimize.minimize_scalar``) within half a
-    frame of the best grid point; the best value seen is returned, so
-    refinement never lowers the criterion.
-
-    Returns
-    -------
-    period : float
-    stn : float
-    """
-    x, valid, _ = _prepare(angles, name)
-    return _refine(x, valid, period)
-
-
 def _refine(x, valid, period):
     score = lambda p: _fractional(x, valid, p)  # noqa: E731
     grid = [p for p in (period - 0.5, period, period + 0.5) if p >= 2.0]

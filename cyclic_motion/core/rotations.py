@@ -165,11 +165,6 @@ def blender_mode(order):
     return order[::-1]
 
 
-def order_from_blender_mode(mode):
-    """Composition order for a Blender Euler rotation mode (``"XYZ"`` -> ``"ZYX"``)."""
-    return mode[::-1]
-
-
 def quaternion_to_matrix(q):
     """Rotation matrices of (w, x, y, z) quaternions (normalised first).
 

@@ -205,22 +205,3 @@ def forward_kinematics(skeleton, rotations, root_position=None):
         P[:, j] = P[:, p] + G[:, p] @ offsets[j]
     return G, P
 
-
-def world_transforms(world_rotations, positions):
-    """Pack rotations and positions into homogeneous matrices.
-
-    Parameters
-    ----------
-    world_rotations : ndarray, shape (N, J, 3, 3)
-    positions : ndarray, shape (N, J, 3)
-
-    Returns
-    -------
-    ndarray, shape (N, J, 4, 4)
-    """
-    N, J = positions.shape[:2]
-    M = np.zeros((N, J, 4, 4), dtype=positions.dtype)
-    M[..., :3, :3] = world_rotations
-    M[..., :3, 3] = positions
-    M[..., 3, 3] = 1.0
-    return M

@@ -1,6 +1,6 @@
 """Ground truth of synthetic footage: ``truth.npz``.
 
-Keys (DESIGN.md, "Command line", ``render``), F = number of footage frames;
+Keys (docs/OVERVIEW.md, "Command line", ``render``), F = number of footage frames;
 row k belongs to image k of the footage (0-based):
 
 * ``angles`` (F, m) radians, ``channels`` (m,): the joint angles that drove the
@@ -33,7 +33,7 @@ from .npz_io import load_npz_arrays, sequence_arrays
 from .sequence import MotionSequence
 from .skeleton import Skeleton
 
-#: The keys DESIGN.md lists, every truth.npz has them.
+#: The keys docs/OVERVIEW.md lists; every truth.npz has them.
 TRUTH_KEYS = ("angles", "channels", "root_position", "root_rotation", "joints", "joint_names",
               "K", "R", "t", "resolution", "fps", "source")
 

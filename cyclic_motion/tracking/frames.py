@@ -85,24 +85,10 @@ def read_frames(path, n_frames=None, pyramid=0, blur=0.0, expected_size=None, co
     out, out_colour = [], []
 
     def add(img, where):
-        if img is None:
-            raise TrackingError(f"{where}: cannot be decoded as an image")
-        if img.dtype != np.uint8:
-            img = np.clip(img.astype(np.float32) * (255.0 / max(float(np.iinfo(img.dtype).max), 1.0)
-                                                      if img.dtype.kind in "ui" else 255.0), 0, 255).astype(np.uint8)
-        if img.ndim == 2:
-            img = cv2.cvtColor(img, cv2.COLOR_GRAY2BGR)
-        elif img.shape[2] == 4:
-            img = cv2.cvtColor(img, cv2.COLOR_BGRA2BGR)
-        h, w = img.shape[:2]
-        if expected_size is not None and (w, h) != tuple(expected_size):
-            raise TrackingError(f"{where}: frame is {w}x{h}, the camera's resolution is "
-                                f"{expected_size[0]}x{expected_size[1]}")
-        out.append(_prepare(cv2.cvtColor(img, cv2.COLOR_BGR2GRAY), pyramid, blur))
+        grey, bgr = _frame(img, where, pyramid, blur, expected_size)
+        out.append(grey)
         if colour:
-            for _ in range(pyramid):
-                img = cv2.pyrDown(img)
-            out_colour.append(img)
+            out_colour.append(bgr)
 
     if isinstance(source, str):
         cap = cv2.VideoCapture(source)
@@ -122,6 +108,52 @@ def read_frames(path, n_frames=None, pyramid=0, blur=0.0, expected_size=None, co
         for f in source[:n_frames]:
             add(cv2.imread(f, cv2.IMREAD_UNCHANGED), f)
     return (np.stack(out), np.stack(out_colour)) if colour else np.stack(out)
+
+
+def frames_from_arrays(images, n_frames=None, pyramid=0, blur=0.0, expected_size=None):
+    """:func:`read_frames` for frames already in memory (e.g. Blender's or a pipeline's).
+
+    Parameters
+    ----------
+    images : ndarray, shape (F, H, W, 3) BGR or (F, H, W), uint8 (or float in [0, 1])
+    n_frames, pyramid, blur, expected_size
+        As for :func:`read_frames`.
+
+    Returns
+    -------
+    grey : ndarray, shape (F, H', W'), float32
+    colour : ndarray, shape (F, H', W', 3), uint8
+    """
+    images = np.asarray(images)
+    if images.ndim not in (3, 4) or len(images) == 0:
+        raise TrackingError(f"frames must be an array of shape (F, H, W[, 3]), got {images.shape}")
+    if images.dtype.kind == "f":
+        if not np.isfinite(images).all():
+            raise TrackingError("frames hold non-finite values")
+        images = np.clip(images * 255.0 + 0.5, 0, 255).astype(np.uint8)
+    pairs = [_frame(img, f"frame {k}", pyramid, blur, expected_size) for k, img in enumerate(images[:n_frames])]
+    return np.stack([g for g, _ in pairs]), np.stack([c for _, c in pairs])
+
+
+def _frame(img, where, pyramid, blur, expected_size):
+    """One decoded image as (grey float32 in [0, 1], reduced and blurred; colour uint8 BGR, reduced)."""
+    if img is None:
+        raise TrackingError(f"{where}: cannot be decoded as an image")
+    if img.dtype != np.uint8:
+        img = np.clip(img.astype(np.float32) * (255.0 / max(float(np.iinfo(img.dtype).max), 1.0)
+                                                  if img.dtype.kind in "ui" else 255.0), 0, 255).astype(np.uint8)
+    if img.ndim == 2:
+        img = cv2.cvtColor(img, cv2.COLOR_GRAY2BGR)
+    elif img.shape[2] == 4:
+        img = cv2.cvtColor(img, cv2.COLOR_BGRA2BGR)
+    h, w = img.shape[:2]
+    if expected_size is not None and (w, h) != tuple(expected_size):
+        raise TrackingError(f"{where}: frame is {w}x{h}, the camera's resolution is "
+                            f"{expected_size[0]}x{expected_size[1]}")
+    grey = _prepare(cv2.cvtColor(img, cv2.COLOR_BGR2GRAY), pyramid, blur)
+    for _ in range(pyramid):
+        img = cv2.pyrDown(img)
+    return grey, img
 
 
 def scale_intrinsics(K, pyramid):

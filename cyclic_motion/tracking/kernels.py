@@ -16,8 +16,8 @@ pass), compares with the previous frame's samples, and sums the silhouette's
 body side on the way. The numpy functions it
 stands for (:meth:`.pose_batch.SurfacePlacer.place`,
 :meth:`.likelihood.ImageLikelihood.sample` and ``residual``,
-:meth:`.scene_terms.SilhouetteTerm.body_cost`,
-:meth:`.scene_terms.GroundTerm.heights`) stay as the readable definition for
+:meth:`.terms.silhouette.SilhouetteTerm.body_cost`,
+:meth:`.geometry.BodyGeometry.heights`) stay as the readable definition for
 analysis on a few poses; the tests compare the two.
 
 :func:`rim_extremes` places the feet's and the head's rims (the extreme

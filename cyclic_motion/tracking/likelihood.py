@@ -257,8 +257,7 @@ class ImageLikelihood:
                        np.asarray(OCCLUSION_TESTS, dtype=np.float32), out)
         return out
 
-    def log_likelihood(self, now, now_visible, prev, prev_visible, axes, template=None, projected_axes=None,
-                       residual=None):
+    def log_likelihood(self, now, now_visible, prev, prev_visible, axes, projected_axes=None, residual=None):
         """Log of eq. (5) per particle.
 
         Parameters
@@ -268,13 +267,6 @@ class ImageLikelihood:
         now_visible, prev_visible : ndarray of bool, shape (L, S, N)
         axes : ndarray, shape (L, 2, 3, N)
             Current limb axes, camera coordinates.
-        template : tuple of ndarray, optional
-            ``(values, visible)``, shape (L, S, 1) each: the limbs' appearance
-            in the first frame at the initial pose. When given, a visible limb's
-            density gains a second factor ``exp(-E^T_j / (2 sigma^2 n^T_j))``
-            comparing I_t with it: frame-to-frame differences alone score a
-            body resting on the static background as well as one on the walker
-            (both change little), the template does not.
         projected_axes : tuple of ndarray, shape (L, 2, N) each, optional
             ``project(self.K, axes)`` if the caller has it already.
         residual : tuple of ndarray, shape (L, N) each, optional
@@ -289,8 +281,6 @@ class ImageLikelihood:
             Limbs that counted as occluded (by depth order or too few points).
         """
         mse, n = self.residual(now, now_visible, prev, prev_visible) if residual is None else residual
-        if template is not None:
-            mse = mse + self.residual(now, now_visible, template[0], template[1])[0]
         cos_a = self.cos_alpha(axes)
         sigma = self.sigma0 * (1.0 + self.sigma_slope * (1.0 - cos_a))
         occluded = self.occluded(axes, projected_axes) | (n < self.min_points)
@@ -307,7 +297,7 @@ class ImageLikelihood:
         Parameters
         ----------
         now, prev : ndarray, shape (..., S, N)
-            ``prev`` may be (..., S, 1) (the template).
+            ``prev`` may be (..., S, 1) (one reference for every particle).
         now_visible, prev_visible : ndarray of bool, shapes as ``now``, ``prev``
 
         Returns

@@ -61,7 +61,7 @@ def write_overlay(path, colour_frames, result, K, fps):
     colour_frames : ndarray, shape (F, H, W, 3), uint8
         The footage at full resolution.
     result : dict
-        From :class:`~cyclic_motion.tracking.filter.ParticleFilter` (``limb_axes``,
+        From :class:`~cyclic_motion.tracking.engine.Tracker` (``limb_axes``,
         ``limb_radii``, ``spread``).
     K : ndarray, shape (3, 3)
         Intrinsics at the frames' resolution.

@@ -2,7 +2,7 @@
 
 Per frame the tracker needs, for N particles, the joint angles of the bones on
 the limbs' chains, those bones posed, and every limb's surface samples in
-camera coordinates. Following the feasibility prototype (DESIGN.md):
+camera coordinates. Following the feasibility prototype (docs/OVERVIEW.md):
 
 * the angles of all particles are ONE matrix product of the features
   ``[b(psi), c (x) b(psi)]`` (N, (q+1) n_f) against the model's coefficient
@@ -16,7 +16,6 @@ import numpy as np
 
 from ..core import fourier
 from ..core.errors import TrackingError
-from ..core.joints import evaluation_joints
 from ..core.kinematics import Kinematics
 from ..core.sequence import split_channel
 
@@ -103,70 +102,6 @@ class ModelAngles:
         return feats.reshape(n, -1) @ self.weights
 
 
-class BodyPoser:
-    """Limb surface samples, limb axes and evaluation joints of N poses.
-
-    Parameters
-    ----------
-    body : BodyModel
-        The tracked person's body (on the tracked skeleton).
-    channels : sequence of str
-        Angle channels the poses give (from :func:`tracked_channels`).
-    camera : PinholeCamera
-        Extrinsics used; intrinsics are applied by the likelihood.
-    rotation_order : str
-        Of the root rotation (the footage's ``rotation_order``).
-    """
-
-    def __init__(self, body, channels, camera, rotation_order="ZYX"):
-        skeleton = body.skeleton
-        self.body = body
-        self.channels = tuple(channels)
-        self.eval_joints = evaluation_joints(skeleton)
-        wanted = set(body.joints.tolist()) | set(self.eval_joints.joints.tolist())
-        self.kinematics = Kinematics(skeleton, self.channels, rotation_order, joints=wanted)
-        self.rotation_order = rotation_order
-        self.R = np.asarray(camera.R, dtype=np.float64)
-        self.t = np.asarray(camera.t, dtype=np.float64)
-        self._limb_slots = None
-
-    def pose(self, angles, root_position, root_matrix):
-        """Forward kinematics.
-
-        Parameters
-        ----------
-        angles : ndarray, shape (N, m_s)
-        root_position : ndarray, shape (N, 3)
-            File axes, metres.
-        root_matrix : ndarray, shape (N, 3, 3)
-            Root rotation (file axes).
-
-        Returns
-        -------
-        PoseBatch
-        """
-        # Straight from the matrices: no Euler round trip (and no gimbal lock).
-        return self.kinematics(angles, root_position, root_matrix=root_matrix)
-
-    def surface(self, pose):
-        """Surface points and normals of every limb in camera coordinates.
-
-        Returns
-        -------
-        points, normals : ndarray, shape (N, L, S, 3), float32
-        """
-        return self.body.place(pose, self.R, self.t)
-
-    def limb_axes(self, pose):
-        """Limb axis end points in camera coordinates, shape (N, L, 2, 3)."""
-        ends = self.body.axes(pose)
-        return ends @ self.R.T.astype(ends.dtype) + self.t.astype(ends.dtype)
-
-    def joints(self, pose):
-        """World positions of the 15 evaluation joints, shape (N, 15, 3)."""
-        return self.eval_joints.positions(pose)
-
-
 def forward_direction(skeleton):
     """Unit horizontal forward direction of the rest pose, file axes (Y up).
 
@@ -184,16 +119,6 @@ def forward_direction(skeleton):
     v[1] = 0.0
     n = np.linalg.norm(v)
     return v / n if n > 1e-9 else np.array([0.0, 0.0, 1.0])
-
-
-def leg_length(skeleton):
-    """Hip-to-ankle length along the bones (m), for scaling the stride; NaN if unknown."""
-    total = 0.0
-    for name in ("LeftLeg", "LeftFoot"):
-        if name not in skeleton.names:
-            return float("nan")
-        total += float(np.linalg.norm(skeleton.offsets[skeleton.index(name)]))
-    return total
 
 
 #: Groups of at most this many points are placed all at once by :func:`place_points`.

@@ -19,29 +19,13 @@ Dynamics, per video frame, all increments Gaussian and independent:
   ``speed_step / sqrt(2 speed_reversion)``, 8 %), not away from it;
 * ``theta' = exp([rotation_step eps]_x) theta`` (small rotation about file axes);
 * translation, the paper's prior: ``tau' = tau + root_step eps``; with
-  ``gait=True`` and a :class:`~cyclic_motion.tracking.pose_batch.FootContact`
-  (the tracker's default) ``tau' = tau + kappa' d + gait_root_step eps`` with d the
-  horizontal displacement that keeps the stance foot's contact point where it
-  was between the old and the new pose, and ``kappa' = kappa (1 + gait_scale_step eps)``
-  the gait scale, started at ``1 + init_gait_scale eps`` (``gait_scale=True``;
-  by default kappa = 1: on the levelled tuning footage the gait scale cost 9 mm). The model's legs are a training subject's: on a new
-  walker they swing by more or less than the walker's, and the planted foot
-  then carries the root too far or too short (subject 05 under the subject-07
-  model: the model-floor poses give 7-9 % more travel than the walker's). The
-  image measures the sideways part of that error and hardly the part along the
-  viewing ray; kappa is a state that keeps what the image taught it from frame
-  to frame, where the root's own noise forgets it. Or, with ``gait=True`` and no contact,
-  ``tau' = tau + rho L h(theta) + gait_root_step eps``: the root
-  moves along the walking direction h by the stride L per cycle. h is part
-  of the state, started at the initial root rotation's heading (the rest
-  pose's toe direction, rotated, made horizontal) and turning by
-  ``heading_step`` per frame: the pelvis itself yaws back and forth within a
-  cycle and its random walk would steer the whole body. L is part of the state (a random
-  walk of ``stride_step`` per frame, relative), started at the model's
-  training stride scaled by the tracked subject's leg length over the training
-  subject's: the image measures the sideways motion well, and a stride that
-  explains it keeps the motion along the viewing ray, which the image hardly
-  measures, consistent with it.
+  ``gait=True`` (the tracker's default) a
+  :class:`~cyclic_motion.tracking.pose_batch.FootContact` moves it:
+  ``tau' = tau + d + gait_root_step eps`` with d the horizontal displacement
+  that keeps the stance foot's contact point where it was between the old and
+  the new pose. Stride and walking direction then come from the pose (leg
+  swing, pelvis rotation), not from the model's training stride, which for a
+  new subject can be far off.
 
 The "no-model" baseline replaces (c, psi, rho) by the tracked joint angles
 themselves, each a random walk with the typical per-frame change of that
@@ -56,7 +40,6 @@ from scipy.spatial.transform import Rotation
 
 from ..core import fourier
 from ..core.errors import TrackingError
-from .pose_batch import forward_direction, leg_length
 
 
 @dataclass(frozen=True)
@@ -74,11 +57,7 @@ class NoiseLevels:
     root_step : float
         Metres per frame per axis (the paper's free random walk on tau).
     gait_root_step : float
-        Metres per frame per axis around the gait-driven translation.
-    stride_step : float
-        Fraction of the stride per frame (the stride is part of the state with ``gait``).
-    heading_step : float
-        Radians per frame of the walking direction (with ``gait``).
+        Metres per frame per axis around the planted foot's translation.
     speed_reversion : float
         Fraction of its distance to the initial speed the speed returns per frame.
     rotation_step : tuple of float
@@ -86,11 +65,9 @@ class NoiseLevels:
         The heading's is the smallest: with foot contact the root travels the
         way the body faces, and in a side view a heading error turns travel
         into depth, which the image hardly measures.
-    gait_scale_step : float
-        Relative step per frame of the gait scale kappa (foot contact).
-    init_coeff, init_phase, init_speed, init_root, init_rotation, init_stride, init_gait_scale : float
+    init_coeff, init_phase, init_speed, init_root, init_rotation : float
         Initial-state spread: prior sigmas, cycles, fraction of the speed,
-        metres per axis, radians per axis, fraction of the stride, of kappa.
+        metres per axis, radians per axis.
     """
 
     coeff_step: float = 0.1
@@ -98,18 +75,13 @@ class NoiseLevels:
     speed_step: float = 0.0005
     root_step: float = 0.04
     gait_root_step: float = 0.012
-    stride_step: float = 0.003
-    heading_step: float = 0.003
     speed_reversion: float = 0.02
     rotation_step: tuple = (0.01, 0.004, 0.01)
-    gait_scale_step: float = 0.02
     init_coeff: float = 0.25
     init_phase: float = 0.03
     init_speed: float = 0.05
     init_root: float = 0.03
     init_rotation: float = 0.03
-    init_stride: float = 0.1
-    init_gait_scale: float = 0.1
 
 
 @dataclass
@@ -124,12 +96,6 @@ class Particles:
     phase, speed : ndarray, shape (N,), optional
     angles : ndarray, shape (N, m_s), optional
         The no-model baseline's state instead of (c, psi, rho).
-    stride : ndarray, shape (N,), optional
-        Metres per cycle, with the gait translation.
-    heading : ndarray, shape (N, 3), optional
-        Unit horizontal walking direction (file axes), with the gait translation.
-    gait_scale : ndarray, shape (N,), optional
-        kappa, the root's displacement over the planted foot's, with foot contact.
     tracked : ndarray, shape (N, m_s), float32, optional
         Cache, not state: the tracked-channel angles of (c, psi), as
         :class:`~cyclic_motion.tracking.pose_batch.ModelAngles` returns them.
@@ -151,9 +117,6 @@ class Particles:
     phase: np.ndarray = None
     speed: np.ndarray = None
     angles: np.ndarray = None
-    stride: np.ndarray = None
-    heading: np.ndarray = None
-    gait_scale: np.ndarray = None
     tracked: np.ndarray = None
     feet: np.ndarray = None
 
@@ -282,34 +245,20 @@ class ModelDynamics:
     angles : callable
         ``angles(phase (N,), coeffs (N, q)) -> (N, m_s)``
         (:class:`~cyclic_motion.tracking.pose_batch.ModelAngles`).
-    skeleton : Skeleton
-        The tracked subject's.
     noise : NoiseLevels
-    gait : bool
-        Translation along the heading by speed x stride (see the module docstring).
     contact : FootContact, optional
-        With ``gait``: the root moves by what keeps the stance foot planted
-        (:class:`~cyclic_motion.tracking.pose_batch.FootContact`) instead of by
-        speed x stride along the heading; stride and heading are then not part
-        of the state.
-    gait_scale : bool
-        With ``contact``: the gait scale kappa is part of the state (else 1).
+        The root moves by what keeps the stance foot planted
+        (:class:`~cyclic_motion.tracking.pose_batch.FootContact`); without it
+        by the paper's free random walk.
     """
 
-    def __init__(self, model, angles, skeleton, noise, gait=True, contact=None, gait_scale=True):
+    def __init__(self, model, angles, noise, contact=None):
         self.model = model
         self.angles_of = angles
         self.noise = noise
-        self.gait = bool(gait)
-        self.contact = contact if self.gait else None
-        self.gait_scale = bool(gait_scale) and self.contact is not None
+        self.contact = contact
         self.sigma = np.asarray(model.sigma_, dtype=np.float64)
-        self.forward = forward_direction(skeleton)
-        ratio = leg_length(skeleton) / leg_length(model.skeleton_) if model.skeleton_ is not None else 1.0
-        stride = model.stride_length_ * (ratio if np.isfinite(ratio) else 1.0)
-        if self.gait and self.contact is None and not np.isfinite(stride):
-            raise TrackingError("the model has no stride length: track without the gait translation")
-        self.stride = float(stride)
+        self.speed0 = None
 
     def init(self, start, n, rng):
         """n particles around ``start`` (:class:`InitialState`) with the ``init_*`` spreads.
@@ -325,29 +274,31 @@ class ModelDynamics:
             rotation=small_rotations(rng, n, nz.init_rotation) @ start.rotation,
             coeffs=start.coeffs + nz.init_coeff * self.sigma * rng.standard_normal((n, q)),
             phase=(start.phase + nz.init_phase * rng.standard_normal(n)) % 1.0,
-            speed=start.speed * (1.0 + nz.init_speed * rng.standard_normal(n)),
-            stride=self.stride * (1.0 + nz.init_stride * rng.standard_normal(n)) if self._strides else None,
-            heading=self.heading(small_rotations(rng, n, (0.0, nz.init_rotation, 0.0)) @ start.rotation)
-            if self._strides else None,
-            gait_scale=1.0 + nz.init_gait_scale * rng.standard_normal(n) if self.gait_scale else None)
+            speed=start.speed * (1.0 + nz.init_speed * rng.standard_normal(n)))
         return self._cached(p)
+
+    def first_poses(self, start):
+        """The initial state's poses at frames 0 and 1 (the image terms' calibration).
+
+        Frame 1 advances the phase by the speed and, with foot contact, the
+        root by the planted foot.
+
+        Returns
+        -------
+        list of (angles (1, m_s), root (1, 3), rotation (1, 3, 3))
+        """
+        one = Particles(root=start.root[None], rotation=start.rotation[None], coeffs=start.coeffs[None],
+                        phase=np.array([start.phase]), speed=np.array([start.speed]))  # frame 0
+        nxt = replace(one, phase=np.array([start.phase + start.speed]))     # frame 1, root still frame 0's
+        step = self.planted(one, nxt) if self.contact is not None else 0.0
+        nxt = replace(nxt, root=nxt.root + step)
+        return [(self.angles(p), p.root, p.rotation) for p in (one, nxt)]
 
     def _cached(self, p):
         """``p`` with its caches (``tracked``, and ``feet`` with foot contact) filled."""
         tracked = self.angles_of(p.phase, p.coeffs)
         feet = None if self.contact is None else np.moveaxis(self.contact.points(tracked, p.rotation), -1, 0)
         return replace(p, tracked=tracked, feet=feet)
-
-    @property
-    def _strides(self):
-        """Stride and heading are state (gait translation without foot contact)."""
-        return self.gait and self.contact is None
-
-    def heading(self, rotation):
-        """Unit horizontal heading of each particle, file axes, shape (N, 3)."""
-        h = rotation @ self.forward
-        h[:, 1] = 0.0
-        return h / np.maximum(np.linalg.norm(h, axis=1, keepdims=True), 1e-9)
 
     def propagate(self, p, rng):
         """One frame of the prior: new :class:`Particles`, caches filled (see :meth:`init`)."""
@@ -357,24 +308,14 @@ class ModelDynamics:
         coeffs = a * p.coeffs + nz.coeff_step * self.sigma * rng.standard_normal(p.coeffs.shape)
         phase = (p.phase + p.speed + nz.phase_step * rng.standard_normal(n)) % 1.0
         speed = p.speed + nz.speed_reversion * (self.speed0 - p.speed) + nz.speed_step * rng.standard_normal(n)
-        stride = heading = scale = None
         rotation = small_rotations(rng, n, nz.rotation_step) @ p.rotation
         # The root is still p's: with foot contact the new root depends on the new feet, which do not depend on it.
         new = self._cached(Particles(root=p.root, rotation=rotation, coeffs=coeffs, phase=phase, speed=speed))
         if self.contact is not None:
-            step = self.planted(p, new)
-            if self.gait_scale:
-                scale = p.gait_scale * (1.0 + nz.gait_scale_step * rng.standard_normal(n))
-                step = scale[:, None] * step
-            root = p.root + step + nz.gait_root_step * rng.standard_normal((n, 3))
-        elif self.gait:
-            root = (p.root + (p.speed * p.stride)[:, None] * p.heading
-                    + nz.gait_root_step * rng.standard_normal((n, 3)))
-            stride = p.stride * (1.0 + nz.stride_step * rng.standard_normal(n))
-            heading = np.einsum("nij,nj->ni", small_rotations(rng, n, (0.0, nz.heading_step, 0.0)), p.heading)
+            root = p.root + self.planted(p, new) + nz.gait_root_step * rng.standard_normal((n, 3))
         else:
             root = p.root + nz.root_step * rng.standard_normal((n, 3))
-        return replace(new, root=root, stride=stride, heading=heading, gait_scale=scale)
+        return replace(new, root=root)
 
     def planted(self, p0, p1):
         """Root displacement from particles ``p0`` to ``p1`` that keeps the stance foot in place.
@@ -412,13 +353,11 @@ class ModelDynamics:
         Returns
         -------
         dict
-            ``coeffs`` (q,), ``phase``, ``speed``, ``root`` (3,), ``rotation`` (3, 3),
-            ``gait_scale`` (NaN without it).
+            ``coeffs`` (q,), ``phase``, ``speed``, ``root`` (3,), ``rotation`` (3, 3).
         """
         z = (w * np.exp(2j * np.pi * p.phase)).sum()
         return {"coeffs": w @ p.coeffs, "phase": float(np.angle(z) / (2 * np.pi) % 1.0),
-                "speed": float(w @ p.speed), "root": w @ p.root, "rotation": mean_rotation(p.rotation, w),
-                "gait_scale": float(w @ p.gait_scale) if p.gait_scale is not None else float("nan")}
+                "speed": float(w @ p.speed), "root": w @ p.root, "rotation": mean_rotation(p.rotation, w)}
 
 
 class AngleDynamics:
@@ -454,6 +393,11 @@ class AngleDynamics:
         return Particles(root=start.root + nz.init_root * rng.standard_normal((n, 3)),
                          rotation=small_rotations(rng, n, nz.init_rotation) @ start.rotation,
                          angles=self.angles_of(phase, coeffs).astype(np.float64))
+
+    def first_poses(self, start):
+        """The initial state's poses at frames 0 and 1 (the model's, root at rest): see :meth:`ModelDynamics.first_poses`."""
+        return [(self.angles_of(np.array([start.phase + k * start.speed]), start.coeffs[None]), start.root[None],
+                 start.rotation[None]) for k in (0, 1)]
 
     def propagate(self, p, rng):
         """One frame: every angle, the root and its rotation take a Gaussian step."""

@@ -95,12 +95,38 @@ def test_cancelled_run_keeps_a_partial_action(footage_scene):
         next(steps)
     steps.close()  # what ESC does
     assert arm.animation_data.action == source  # nothing baked yet
-    result = state["filter"].partial_result()
-    assert len(result["spread"]) == 5
+    result = state["tracker"].result()
+    assert len(result["spread"]) == 5 and bool(result["partial"])
     action = bake_result(bpy.context, state, result, partial=True)
     assert action.name.endswith("(partial)") and source.name in bpy.data.actions
     seq, frames = action_to_sequence(arm, 30.0)
     assert len(frames) == 5
+
+
+def test_track_settings_are_the_tracker_options(footage_scene):
+    # One source of defaults: every flag field of TrackerOptions is a property with its default,
+    # and the settings build the options the tracker runs with.
+    import dataclasses
+
+    from cyclic_motion.blender.tracking import tracker_options
+    from cyclic_motion.tracking.options import TrackerOptions, cli_fields, field_default
+
+    s = bpy.context.scene.cyclic_motion_track
+    fresh = bpy.context.scene.bl_rna.properties["cyclic_motion_track"].fixed_type
+    for f in cli_fields(TrackerOptions):
+        prop = fresh.properties[f.name]
+        if f.name != "baseline":
+            assert prop.default == pytest.approx(field_default(f), rel=1e-7), f.name   # floats are single there
+    assert tracker_options(s) == dataclasses.replace(TrackerOptions(), particles=s.particles, seed=s.seed)
+    keep = (s.silhouette, s.baseline)
+    s.silhouette, s.baseline = False, "PRIOR_ONLY"
+    try:
+        opts = tracker_options(s)
+        assert opts.silhouette is False and opts.baseline == "prior-only" and opts.particles == s.particles
+        assert dataclasses.replace(opts, silhouette=True, baseline=None, particles=TrackerOptions().particles,
+                                   seed=0, threads=TrackerOptions().threads) == TrackerOptions()
+    finally:
+        s.silhouette, s.baseline = keep
 
 
 def test_undo_removes_the_tracked_action(footage_scene):

@@ -42,3 +42,7 @@ def test_installed_zip_learns_and_synthesises(tmp_path, python):
     assert r["synth_frames"] > 200 and r["synth_finite"]
     assert r["imported_action"] == "07_01"
     assert r["track_frames"] == 4 and r["track_finite"]
+    # numba's cache is in the extension's user directory (kept across upgrades), not in its own folder.
+    cache = pathlib.Path(r["numba_cache_dir"])
+    assert cache.is_relative_to(user) and not cache.is_relative_to(r["extension_dir"]), cache
+    assert r["numba_cache_files"] > 0

@@ -30,7 +30,7 @@ out["package"] = pkg.__name__
 core_model = importlib.import_module("bl_ext.user_default.cyclic_motion.cyclic_motion.core.model")
 mocap_io = importlib.import_module("bl_ext.user_default.cyclic_motion.cyclic_motion.core.mocap_io")
 # The tracker (numpy, scipy, cv2, threadpoolctl) imports from the installed package.
-importlib.import_module("bl_ext.user_default.cyclic_motion.cyclic_motion.tracking.filter")
+importlib.import_module("bl_ext.user_default.cyclic_motion.cyclic_motion.tracking.engine")
 import scipy  # noqa: E402
 import cv2  # noqa: E402
 import threadpoolctl  # noqa: E402
@@ -51,15 +51,15 @@ out["synth_frames"] = int(walk.n_frames)
 out["synth_finite"] = bool(__import__("numpy").isfinite(walk.angles).all())
 # The tracker's compiled kernels run in this Python (numba from the zip): a few
 # frames of the shipped footage with the model just learned.
-inputs = importlib.import_module("bl_ext.user_default.cyclic_motion.cyclic_motion.tracking.inputs")
-filt = importlib.import_module("bl_ext.user_default.cyclic_motion.cyclic_motion.tracking.filter")
+# Through the package's public API, as a pipeline script in Blender would call it.
+api = importlib.import_module("bl_ext.user_default.cyclic_motion.cyclic_motion")
 footage = os.path.join(os.path.dirname(mocap_dir), "footage")
-problem = inputs.load_problem(footage, model, n_frames=4, seed=0)
-tracker = filt.ParticleFilter(problem, filt.TrackerOptions(particles=300, seed=0))
-for _ in tracker.run():
-    pass
-out["track_frames"] = int(len(tracker.result["joints"]))
-out["track_finite"] = bool(__import__("numpy").isfinite(tracker.result["joints"]).all())
+result = api.track(footage, model, particles=300, seed=0, frames=4)
+out["track_frames"] = int(result.n_frames)
+out["track_finite"] = bool(__import__("numpy").isfinite(result.joints).all())
+out["numba_cache_dir"] = os.environ.get("NUMBA_CACHE_DIR", "")
+out["numba_cache_files"] = len(glob.glob(os.path.join(out["numba_cache_dir"], "**", "*.nbi"), recursive=True))
+out["extension_dir"] = os.path.dirname(pkg.__file__)
 # The operators are registered by the installed add-on.
 bpy.ops.cyclic_motion.import_mocap(filepath=files[0])
 out["imported_action"] = bpy.context.view_layer.objects.active.animation_data.action.name

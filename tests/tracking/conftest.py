@@ -1,35 +1,7 @@
-"""Fixtures of the tracking tests: a model of subject 07 and the shipped footage of subject 02."""
-
-import pathlib
+"""Fixtures of the tracking tests (the model and the footage are in tests/conftest.py)."""
 
 import numpy as np
 import pytest
-
-from cyclic_motion.cli import main
-from cyclic_motion.core.model import CyclicMotionModel
-
-ROOT = pathlib.Path(__file__).resolve().parents[2]
-FOOTAGE = ROOT / "sample_scenes" / "footage"
-
-
-@pytest.fixture(scope="session")
-def footage_dir():
-    """Held-out subject 02, 60 frames, 320x240, side view (sample_scenes/make_sample_footage.py)."""
-    return FOOTAGE
-
-
-@pytest.fixture(scope="session")
-def model_path(tmp_path_factory):
-    """A model learnt from the shipped subject-07 walks through the command line."""
-    out = tmp_path_factory.mktemp("model") / "model07.npz"
-    files = sorted(str(p) for p in (ROOT / "sample_scenes" / "mocap").glob("07_*.bvh"))
-    assert main(["learn", *files, "--out", str(out)]) == 0
-    return out
-
-
-@pytest.fixture(scope="session")
-def model(model_path):
-    return CyclicMotionModel.load(model_path)
 
 
 @pytest.fixture(scope="session")
@@ -56,6 +28,6 @@ def truth_state(pf, truth, t, shift=None):
 
 @pytest.fixture(scope="session")
 def problem(footage_dir, model):
-    from cyclic_motion.tracking.inputs import load_problem
+    from cyclic_motion.tracking.problem import load_problem
 
     return load_problem(footage_dir, model, n_frames=30)

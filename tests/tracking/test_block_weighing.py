@@ -1,11 +1,10 @@
 """The filter's per-block weighing against the whole-array terms it is built from, and its geometry shortcuts."""
 
-import functools
-
 import numpy as np
 
 from cyclic_motion.core.kinematics import PoseBatch
-from cyclic_motion.tracking.filter import ParticleFilter, TrackerOptions
+from cyclic_motion.tracking.engine import Tracker
+from cyclic_motion.tracking.options import TrackerOptions
 from cyclic_motion.tracking.kernels import outline_distances
 from cyclic_motion.tracking.likelihood import bilinear, project
 from cyclic_motion.tracking.pose_batch import place_points
@@ -16,24 +15,22 @@ def test_blocks_weigh_as_the_whole_array_terms(problem):
     # block weighing (points placed with K folded in, ground heights from them,
     # samples written into the frame's buffers) equals eq. (5) + silhouette +
     # ground evaluated on all particles at once from camera coordinates.
-    pf = ParticleFilter(problem, TrackerOptions(particles=600, seed=3, block=256, threads=1))
-    run = pf.run()
+    tracker = Tracker(problem, TrackerOptions(particles=600, seed=3, block=256, threads=1))
     for _ in range(3):
-        next(run)
-    state = run.gi_frame.f_locals
-    particles, prev, parents = state["particles"], state["prev"], state["parents"]
+        tracker.step()
+    prev, parents = tracker.previous_samples
     assert parents is not None                      # resampled at frame 2
-    t, K = 3, problem.camera.K
-    particles = pf.dynamics.propagate(particles, np.random.default_rng(1))
-    now = (np.empty_like(prev[0]), np.empty_like(prev[1]))
-    ll, lg, occluded, joints = pf._weigh(t, particles, prev, parents, now, True,
-                                         functools.partial(pf._map_blocks, pool=None))
+    t, K = tracker.frame, problem.camera.K
+    geo, lik = tracker.geometry, tracker.term("appearance").likelihood
+    silhouette, fg = tracker.term("silhouette"), tracker.term("silhouette").foreground
+    particles = tracker.dynamics.propagate(tracker.particles, np.random.default_rng(1))
+    ll, lg, occluded, joints, now = tracker.weigh(particles)
 
-    P, facing, axes, pose = pf.place(pf.dynamics.angles(particles), particles.root, particles.rotation)
-    values, visible = pf.likelihood.sample(problem.frames[t], P, facing)
-    eq5, occ = pf.likelihood.log_likelihood(values, visible, prev[0][..., parents], prev[1][..., parents], axes)
-    sil = pf.silhouette(t, P, axes, pf.likelihood.radii)
-    feet = place_points(pose, pf.slots[pf.feet], pf.feet_rims, pf.poser.R, pf.poser.t)
+    P, facing, axes, pose = geo.place(tracker.dynamics.angles(particles), particles.root, particles.rotation)
+    values, visible = lik.sample(problem.frames[t], P, facing)
+    eq5, occ = lik.log_likelihood(values, visible, prev[0][..., parents], prev[1][..., parents], axes)
+    sil = silhouette.of_points(t, P, axes, geo.radii)
+    feet = geo.rim_points(pose, np.arange(len(geo.feet)))
     # The kernel interpolates exactly where remap rounds to 1/32 pixel, and K
     # folded into the placement rounds differently in float32 (points at the
     # image border may flip).
@@ -43,14 +40,15 @@ def test_blocks_weigh_as_the_whole_array_terms(problem):
     # The kernel's own residuals and body side, on all particles at once: its
     # residuals are those of its samples, and the blocks add up its terms.
     fresh = (np.empty_like(now[0]), np.empty_like(now[1]))
-    residual, body = pf._surface(t, pose, fresh, prev, parents)
+    residual, body = geo.surface(problem.frames[t], pose, fresh, prev, parents, fg.distance(t), silhouette.cap,
+                                 silhouette.stride)
     assert np.array_equal(fresh[0], now[0]) and np.array_equal(fresh[1], now[1])
-    mse, n = pf.likelihood.residual(now[0], now[1], prev[0][..., parents], prev[1][..., parents])
+    mse, n = lik.residual(now[0], now[1], prev[0][..., parents], prev[1][..., parents])
     assert np.array_equal(residual[1], n)
     np.testing.assert_allclose(residual[0], mse, rtol=1e-5, atol=1e-9)
-    eq5_kernel, _ = pf.likelihood.log_likelihood(now[0], now[1], None, None, axes, residual=residual)
-    count = len(pf.body.limbs) * len(range(0, pf.body.n_points, pf.silhouette.stride))
-    sil_kernel = pf.silhouette.combine(t, body, count, axes, pf.likelihood.radii)
+    eq5_kernel, _ = lik.log_likelihood(now[0], now[1], None, None, axes, residual=residual)
+    count = geo.n_limbs * len(range(0, geo.n_points, silhouette.stride))
+    sil_kernel = silhouette.combine(t, body, count, axes, geo.radii)
     np.testing.assert_allclose(ll, eq5_kernel + sil_kernel, rtol=1e-6, atol=1e-4)
     # Against the numpy terms: the same up to remap's rounding (the silhouette
     # reads the distance map through it too), a few hundredths of a nat per
@@ -61,14 +59,15 @@ def test_blocks_weigh_as_the_whole_array_terms(problem):
     # The ground term, the feet's lowest image row on the foreground's lower edge (from the feet's
     # rims) and the head's highest row on its upper edge (from the head's).
     _, v, _ = project(problem.camera.K, feet)
-    feet_row = -0.5 * ((v.max(axis=(0, 1)) - pf.silhouette.bottom(t)) / pf.feet_row_px) ** 2
-    head = place_points(pose, pf.slots[[pf.body.names.index("head")]], pf.body.rings(pf.body.names.index("head"))[None],
-                        pf.poser.R, pf.poser.t)
-    head_row = -0.5 * ((project(problem.camera.K, head)[1].min(axis=(0, 1)) - pf.silhouette.top(t)) / pf.head_row_px) ** 2
+    feet_row = -0.5 * ((v.max(axis=(0, 1)) - fg.bottom(t)) / tracker.term("feet_row").sigma_px) ** 2
+    head_limb = geo.body.names.index("head")
+    head = place_points(pose, geo.slots[[head_limb]], geo.body.rings(head_limb)[None], geo.R, geo.t)
+    head_row = -0.5 * ((project(K, head)[1].min(axis=(0, 1)) - fg.top(t)) / tracker.term("head_row").sigma_px) ** 2
     assert np.ptp(head_row) > 1.0
-    np.testing.assert_allclose(lg, pf.ground(feet) + feet_row + head_row, rtol=1e-3, atol=1e-3)
+    ground = tracker.term("ground").log_density(geo.heights(feet).min(axis=(0, 1)))
+    np.testing.assert_allclose(lg, ground + feet_row + head_row, rtol=1e-3, atol=1e-3)
     assert np.array_equal(occluded, occ)
-    np.testing.assert_allclose(joints, pf._joints(pose), atol=1e-6)
+    np.testing.assert_allclose(joints, geo.joints(pose), atol=1e-6)
 
 
 def test_samples_off_the_image_are_invisible_and_zero():

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from cyclic_motion.cli import main
-from cyclic_motion.commands.tracking import RESULT_KEYS
+from cyclic_motion.tracking.result import RESULT_KEYS
 
 
 @pytest.fixture(scope="module")

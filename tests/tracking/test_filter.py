@@ -14,17 +14,18 @@ import pytest
 
 from cyclic_motion.core import metrics
 from cyclic_motion.core.errors import TrackingError
-from cyclic_motion.tracking.filter import ParticleFilter, Progress, TrackerOptions, systematic_resample
-from cyclic_motion.tracking.floor import model_floor
+from cyclic_motion.core.model_bound import model_bound
+from cyclic_motion.tracking.engine import Progress, Tracker, systematic_resample
+from cyclic_motion.tracking.options import TrackerOptions
 
 N = 500
 
 
 def _run(problem, **kw):
-    pf = ParticleFilter(problem, TrackerOptions(particles=N, **kw))
-    progress = list(pf.run())
+    tracker = Tracker(problem, TrackerOptions(particles=N, **kw))
+    progress = list(tracker.run())
     assert all(isinstance(p, Progress) for p in progress) and len(progress) == len(problem.frames)
-    return pf.result
+    return tracker.result()
 
 
 @pytest.fixture(scope="module")
@@ -57,7 +58,7 @@ def test_filter_stays_locked_and_depth_bounded(tracked, truth):
 
 
 def test_posterior_phase_follows_the_true_phase_advance(tracked, model, truth):
-    _, true_phase = model_floor(model, truth)
+    _, true_phase = model_bound(model, truth)
     F = len(tracked["phase"])
     assert metrics.phase_error(tracked["phase"], true_phase[:F]) < 0.08
     # The advance per frame (cycles) matches the walker's.
@@ -110,7 +111,7 @@ def test_prior_only_does_not_look_at_the_image(problem):
 def test_bad_settings_are_domain_errors(problem):
     for kw in ({"particles": 0}, {"particles": -5}, {"baseline": "nope"}, {"temper": 0.0}, {"threads": 0}):
         with pytest.raises(TrackingError):
-            ParticleFilter(problem, TrackerOptions(**{"particles": 10, **kw}))
+            Tracker(problem, TrackerOptions(**{"particles": 10, **kw}))
 
 
 def test_planted_foot_moves_the_root_as_the_walker_moved(problem, truth):
@@ -118,10 +119,10 @@ def test_planted_foot_moves_the_root_as_the_walker_moved(problem, truth):
     # travel: measured on this clip 2.334 m against the true 2.328 m, 2.4 mm RMS per frame.
     from cyclic_motion.core.rotations import euler_to_matrix
 
-    pf = ParticleFilter(problem, TrackerOptions(particles=4))
-    contact = pf.dynamics.contact
+    tracker = Tracker(problem, TrackerOptions(particles=4))
+    contact = tracker.dynamics.contact
     channels = [str(c) for c in truth["channels"]]
-    angles = truth["angles"][:, [channels.index(c) for c in pf.channels]]
+    angles = truth["angles"][:, [channels.index(c) for c in tracker.channels]]
     rotation = euler_to_matrix(truth["root_rotation"], "ZYX")
     feet = contact.points(angles, rotation)                                   # (2 S, 3, F)
     step = np.array([contact.displacement(feet[..., t:t + 1], feet[..., t + 1:t + 2], rotation[t + 1:t + 2])[0]
@@ -133,33 +134,60 @@ def test_planted_foot_moves_the_root_as_the_walker_moved(problem, truth):
     assert np.sqrt(((step - true) ** 2).sum(axis=1).mean()) < 0.006
 
 
-def test_gait_scale_multiplies_the_planted_step(problem):
-    # With every other increment zero the prior is deterministic: the root moves by
-    # kappa times the planted-foot displacement, kappa each particle's own.
+def test_without_gait_the_root_takes_the_papers_random_walk(problem):
+    # gait off: the root's increments are N(0, root_step^2) per axis, whatever the legs do;
+    # with gait (foot contact) every particle's step is the planted displacement plus a smaller noise.
     from cyclic_motion.tracking.state import NoiseLevels
 
     still = NoiseLevels(coeff_step=0.0, phase_step=0.0, speed_step=0.0, gait_root_step=0.0,
-                        rotation_step=(0.0, 0.0, 0.0), gait_scale_step=0.0, init_gait_scale=0.2)
-    for scaled in (True, False):
-        pf = ParticleFilter(problem, TrackerOptions(particles=64, noise=still, gait_scale=scaled))
-        dyn = pf.dynamics
-        rng = np.random.default_rng(4)
-        p = dyn.init(problem.start, 64, rng)
-        q = dyn.propagate(p, rng)
-        step = dyn.planted(p, q)
-        kappa = p.gait_scale[:, None] if scaled else 1.0
-        np.testing.assert_allclose(q.root - p.root, kappa * step, atol=1e-9)
-        if scaled:
-            assert 0.1 < p.gait_scale.std() < 0.3 and np.array_equal(q.gait_scale, p.gait_scale)
-        else:
-            assert p.gait_scale is None and q.gait_scale is None
+                        rotation_step=(0.0, 0.0, 0.0))
+    n = 2000
+    free = Tracker(problem, TrackerOptions(particles=n, gait=False)).dynamics
+    assert free.contact is None
+    rng = np.random.default_rng(4)
+    p = free.init(problem.start, n, rng)
+    d = free.propagate(p, rng).root - p.root
+    assert np.abs(d.mean(axis=0)).max() < 4 * 0.04 / np.sqrt(n)
+    np.testing.assert_allclose(d.std(axis=0), 0.04, rtol=0.08)
+    planted = Tracker(problem, TrackerOptions(particles=64, noise=still)).dynamics
+    p = planted.init(problem.start, 64, rng)
+    q = planted.propagate(p, rng)
+    step = planted.planted(p, q)
+    np.testing.assert_allclose(q.root - p.root, step, atol=1e-12)
+    assert np.all(np.linalg.norm(step, axis=1) > 0.005) and np.all(step[:, 1] == 0)
 
 
-def test_gait_scale_is_reported(problem, tracked):
-    # Off by default: reported as NaN.
-    assert tracked["gait_scale"].shape == tracked["speed"].shape and np.all(np.isnan(tracked["gait_scale"]))
-    # A travel ratio: measured 0.70-1.05 over seeds 0-2 on this clip (N = 500), where
-    # the model-floor poses would need 1.24 (subject 02 walks 2.33 m, the floor's legs 1.88).
-    kappa = _run(problem, seed=0, gait_scale=True)["gait_scale"]
-    assert kappa.shape == tracked["speed"].shape and np.all(np.isfinite(kappa))
-    assert kappa[0] == pytest.approx(1.0, abs=0.02) and np.all((kappa > 0.6) & (kappa < 1.5))
+def test_steps_give_a_partial_result_that_matches_the_full_run(problem, tracked):
+    tracker = Tracker(problem, TrackerOptions(particles=N, seed=0))
+    with pytest.raises(TrackingError, match="no frame"):
+        tracker.result()
+    for _ in range(7):
+        tracker.step()
+    part = tracker.result()
+    assert tracker.frame == 7 and part.n_frames == 7 and bool(part["partial"])
+    for k in ("joints", "angles", "phase", "spread", "ess"):
+        np.testing.assert_array_equal(part[k], tracked[k][:7], err_msg=k)
+    for _ in tracker.run():
+        pass
+    assert tracker.done and not bool(tracker.result()["partial"])
+    with pytest.raises(TrackingError, match="all"):
+        tracker.step()
+
+
+def test_baselines_are_term_sets(problem):
+    assert Tracker(problem, TrackerOptions(particles=8)).term_names == (
+        "appearance", "silhouette", "ground", "feet_row", "head_row")
+    assert Tracker(problem, TrackerOptions(particles=8, baseline="prior-only")).term_names == ("ground",)
+    assert Tracker(problem, TrackerOptions(particles=8, silhouette=False)).term_names == ("appearance", "ground")
+    free = Tracker(problem, TrackerOptions(particles=8, baseline="no-model"))
+    assert free.term_names == ("appearance", "silhouette", "ground", "feet_row", "head_row")
+    assert type(free.dynamics).__name__ == "AngleDynamics"
+
+
+def test_result_records_the_options_used(tracked):
+    import json
+
+    opts = json.loads(str(tracked["options"]))
+    assert opts["particles"] == N and opts["seed"] == 0 and opts["temper"] == 0.1
+    assert opts["noise"]["root_step"] == 0.04 and opts["gait"] is True
+    assert list(tracked["terms"]) == ["appearance", "silhouette", "ground", "feet_row", "head_row"]

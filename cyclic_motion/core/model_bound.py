@@ -1,4 +1,4 @@
-"""The model floor: the best the eigen-walk model can do on a clip.
+"""The model bound: the best the eigen-walk model can do on a clip (an error no tracker using it beats by much).
 
 The PCA model fitted to the true angles (per-cycle coefficients and per-frame
 phase from :meth:`CyclicMotionModel.project`, without the projected
@@ -8,12 +8,12 @@ joints give the error no tracker using this model can beat by much.
 
 import numpy as np
 
-from ..core.kinematics import Kinematics
-from ..core.joints import evaluation_joints
-from ..core.truth import truth_sequence
+from .joints import evaluation_joints
+from .kinematics import Kinematics
+from .truth import truth_sequence
 
 
-def model_floor(model, truth):
+def model_bound(model, truth):
     """Model-fitted joints and phase of a footage's truth.
 
     Parameters

@@ -1,0 +1,392 @@
+"""The sequential Monte Carlo engine (paper eq. 3): propagate by the prior, weigh by the terms, resample.
+
+:class:`Tracker` holds one clip's run and its whole state (particles,
+log-weights, the previous frame's surface samples, the estimates so far).
+:meth:`Tracker.step` processes the next frame and returns its
+:class:`Progress`; :meth:`Tracker.result` is the result of the frames done
+so far at any time; :meth:`Tracker.run` steps to the end. The Blender
+operator steps it from a modal timer, the command line and the Python API
+run it.
+
+Per frame t >= 1 every particle takes one step of the dynamics
+(:mod:`.state`), is posed (:class:`~.geometry.BodyGeometry`), and its
+log-weight gains ``temper * (sum of the tempered terms) + (sum of the
+others)`` (:mod:`.terms`). The estimate is the weighted posterior mean
+(circular for the phase); with the weights' effective sample size below
+``resample_threshold * N`` the particles are resampled systematically and the
+weights reset. Frame 0 is the initial cloud, unweighted.
+
+The dynamics are :class:`~.state.ModelDynamics` (the eigen-walk prior; with
+``gait`` the root moves by the planted foot) or, for the no-model baseline,
+:class:`~.state.AngleDynamics`.
+"""
+
+import functools
+import json
+import time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+from threadpoolctl import ThreadpoolController
+
+from ..core.errors import TrackingError
+from ..core.joints import JOINT_NAMES
+from ..core.rotations import matrix_to_euler
+from .geometry import BodyGeometry, check_frames
+from .options import TrackerOptions
+from .pose_batch import FootContact, ModelAngles
+from .result import TrackingResult
+from .state import AngleDynamics, ModelDynamics
+from .terms import Measurements, build_terms
+
+
+@functools.lru_cache(maxsize=1)
+def blas_controller():
+    """The process's :class:`threadpoolctl.ThreadpoolController` (inspecting the loaded libraries once)."""
+    return ThreadpoolController()
+
+
+class Weighing(NamedTuple):
+    """The terms' verdict on N particles at one frame (:meth:`Tracker.weigh`).
+
+    Parameters
+    ----------
+    tempered : ndarray, shape (N,)
+        Sum of the tempered terms (image evidence), before ``temper``.
+    untempered : ndarray, shape (N,)
+        Sum of the others (geometry).
+    occluded : ndarray of bool, shape (L, N)
+    joints : ndarray, shape (15, 3, N)
+        World evaluation joints of every particle.
+    samples : tuple of ndarray, shape (L, S, N), or None
+        The frame's surface samples and their visibility.
+    """
+
+    tempered: np.ndarray
+    untempered: np.ndarray
+    occluded: np.ndarray
+    joints: np.ndarray
+    samples: tuple
+
+
+@dataclass(frozen=True)
+class Progress:
+    """After one frame: ``frame`` index, ``n_frames``, ``ess`` fraction, ``seconds`` of its step."""
+
+    frame: int
+    n_frames: int
+    ess: float
+    seconds: float
+
+
+def systematic_resample(weights, rng):
+    """Indices of a systematic resample (one uniform offset, N evenly spaced pointers).
+
+    Parameters
+    ----------
+    weights : ndarray, shape (N,)
+        Normalised.
+    rng : numpy.random.Generator
+
+    Returns
+    -------
+    ndarray of int, shape (N,)
+    """
+    n = weights.size
+    pointers = (rng.random() + np.arange(n)) / n
+    cdf = np.cumsum(weights)
+    cdf[-1] = 1.0
+    return np.searchsorted(cdf, pointers, side="left")
+
+
+def build_dynamics(problem, options, geometry, model_angles):
+    """The prior of ``options``: :class:`ModelDynamics` (foot contact with ``gait``) or, for no-model, :class:`AngleDynamics`."""
+    model = problem.model
+    if options.baseline == "no-model":
+        idx = [model.channels_.index(c) for c in geometry.channels]
+        return AngleDynamics(model, model_angles, idx, problem.fps, options.noise)
+    contact = FootContact(geometry.body, geometry.channels, problem.rotation_order) if options.gait else None
+    return ModelDynamics(model, model_angles, options.noise, contact=contact)
+
+
+class Tracker:
+    """Track one clip, a frame per :meth:`step`.
+
+    Parameters
+    ----------
+    problem : Problem
+    options : TrackerOptions
+
+    Attributes
+    ----------
+    geometry : BodyGeometry
+    dynamics : ModelDynamics or AngleDynamics
+    terms : tuple of Term
+        The observation terms in use, in summation order.
+    frame : int
+        The next frame :meth:`step` processes (0 before the first).
+    particles : Particles or None
+        The current cloud (after the last step's resampling, if any).
+    log_weights : ndarray, shape (N,), or None
+    """
+
+    def __init__(self, problem, options=TrackerOptions()):
+        options.check()
+        check_frames(problem.frames, problem.camera, problem.source)
+        self.problem, self.options = problem, options
+        self.geometry = BodyGeometry(problem.skeleton, problem.model.channels_, problem.camera,
+                                     problem.rotation_order, options.n_points)
+        self.channels = self.geometry.channels
+        self.model_angles = ModelAngles(problem.model, self.channels)
+        self.dynamics = build_dynamics(problem, options, self.geometry, self.model_angles)
+        self.terms = build_terms(problem, options, self.geometry)
+        self._surface_terms = any(term.needs_surface for term in self.terms)
+        self._silhouette = self.term("silhouette")
+        self.frame = 0
+        self.particles = self.log_weights = None
+        self._rng = np.random.default_rng(options.seed)
+        # Each frame's samples of I_t at every particle's pose (and their visibility),
+        # read back at t + 1 as I_{t-1}: two buffers, used in turn.
+        self._buffers = None
+        self._prev = self._parents = None
+        self._seconds = []
+        self._records = {k: [] for k in ("angles", "root", "rotation", "joints", "phase", "speed", "spread", "ess",
+                                         "occluded", "limb_axes")}
+        self._pool = None
+
+    # ------------------------------------------------------------------ public
+    @property
+    def n_frames(self):
+        return len(self.problem.frames)
+
+    @property
+    def done(self):
+        """Every frame has been processed."""
+        return self.frame >= self.n_frames
+
+    @property
+    def term_names(self):
+        return tuple(term.name for term in self.terms)
+
+    def term(self, name):
+        """The term in use called ``name``, or None."""
+        return next((term for term in self.terms if term.name == name), None)
+
+    def step(self):
+        """Process the next frame; its :class:`Progress`.
+
+        Raises
+        ------
+        TrackingError
+            After the last frame.
+        """
+        if self.done:
+            raise TrackingError(f"{self.problem.source}: all {self.n_frames} frames are tracked")
+        opt = self.options
+        N, t = opt.particles, self.frame
+        if t == 0:
+            self._begin()
+        tic = time.perf_counter()
+        if t > 0:
+            self.particles = self.dynamics.propagate(self.particles, self._rng)
+        now = self._buffers[t % 2] if self._buffers is not None else None
+        ll, lg, occluded, J, _ = self.weigh(self.particles, now)
+        if t > 0:
+            self.log_weights = self.log_weights + opt.temper * ll + lg
+        w = np.exp(self.log_weights - self.log_weights.max())
+        w /= w.sum()
+        ess = 1.0 / (w @ w) / N
+        est = self.dynamics.estimate(self.particles, w)
+        mean_j = J @ w
+        spread = float(np.sqrt(w @ ((J - mean_j[..., None]) ** 2).sum(axis=1).mean(axis=0)))
+        occ = occluded.astype(np.float64) @ w
+        self._parents = None
+        if ess < opt.resample_threshold:
+            # The samples stay where they are: the next frame reads each particle's at its parent's column.
+            self._parents = systematic_resample(w, self._rng)
+            self.particles = self.particles.take(self._parents)
+            self.log_weights = np.zeros(N)
+        self._prev = now
+        if t > 0:
+            self._seconds.append(time.perf_counter() - tic)
+        self._record(est, spread, ess, occ)
+        self.frame += 1
+        if self.done:
+            self.close()
+        return Progress(t, self.n_frames, float(ess), self._seconds[-1] if self._seconds else 0.0)
+
+    def run(self):
+        """Step to the clip's end: a generator of :class:`Progress` (stopping early leaves a partial result)."""
+        try:
+            while not self.done:
+                yield self.step()
+        finally:
+            self.close()
+
+    def result(self):
+        """The :class:`~.result.TrackingResult` of the frames done so far (``partial`` until the last).
+
+        Raises
+        ------
+        TrackingError
+            Before the first frame.
+        """
+        out = self._records
+        if not out["angles"]:
+            raise TrackingError(f"{self.problem.source}: no frame has been tracked yet")
+        no_model = self.options.baseline == "no-model"
+        geo = self.geometry
+        appearance = self.term("appearance")
+        arrays = {
+            "angles": np.array(out["angles"]),
+            "channels": np.array(self.channels if no_model else self.problem.model.channels_, dtype=str),
+            "tracked_channels": np.array(self.channels, dtype=str),
+            "root_position": np.array(out["root"]),
+            "root_rotation": matrix_to_euler(np.array(out["rotation"]), self.problem.rotation_order),
+            "joints": np.array(out["joints"]),
+            "joint_names": np.array(JOINT_NAMES, dtype=str),
+            "phase": np.array(out["phase"]),
+            "speed": np.array(out["speed"]),
+            "spread": np.array(out["spread"]),
+            "ess": np.array(out["ess"]),
+            "occluded": np.array(out["occluded"]),
+            "limb_names": np.array(geo.names, dtype=str),
+            "limb_axes": np.array(out["limb_axes"], dtype=np.float64),
+            "limb_radii": geo.radii.copy(),
+            "seconds_per_frame": float(np.mean(self._seconds)) if self._seconds else 0.0,
+            "particles": np.int64(self.options.particles),
+            "seed": np.int64(self.options.seed),
+            "sigma0": float(appearance.sigma0) if appearance is not None else float("nan"),
+            "baseline": np.array(self.options.baseline or ""),
+            "terms": np.array(self.term_names, dtype=str),
+            "options": np.array(json.dumps(self.options.as_dict(), sort_keys=True)),
+            "partial": np.bool_(not self.done),
+        }
+        return TrackingResult(arrays)
+
+    def close(self):
+        """Shut the weighing threads down (a later :meth:`step` starts them again)."""
+        if self._pool is not None:
+            self._pool.shutdown()
+            self._pool = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    # ---------------------------------------------------------------- internals
+    def _begin(self):
+        """Frame 0: the terms' calibration, then the initial cloud."""
+        for term in self.terms:
+            term.start(self)
+        N = self.options.particles
+        self.particles = self.dynamics.init(self.problem.start, N, self._rng)
+        self.log_weights = np.zeros(N)
+        if self._surface_terms:
+            L, S = self.geometry.n_limbs, self.geometry.n_points
+            self._buffers = [(np.empty((L, S, N), np.float32), np.empty((L, S, N), bool)) for _ in range(2)]
+
+    def _map_blocks(self, fn, n):
+        """``fn(sl)`` for slices of ``options.block`` covering ``range(n)``, their results in order.
+
+        Blocks keep the per-point arrays (L x S x block) in cache: the work
+        per particle is the same, and it runs several times faster than on
+        all N at once. With more than one thread the blocks run on a pool
+        (the kernels release the GIL); a block writes only its own slices of
+        shared outputs, so the result does not depend on the order.
+        """
+        blocks = [slice(a, min(a + self.options.block, n)) for a in range(0, n, self.options.block)]
+        if self.options.threads <= 1:
+            return [fn(sl) for sl in blocks]
+        if self._pool is None:
+            self._pool = ThreadPoolExecutor(self.options.threads)
+        # BLAS's own threads would compete with the pool's for the same cores
+        # (measured at N = 10^4 on 2 cores: 0.17-0.18 s per frame with both, 0.11-0.12 with
+        # BLAS on one thread per block, 0.14 on one thread alone).
+        with blas_controller().limit(limits=1, user_api="blas"):
+            futures = [self._pool.submit(fn, sl) for sl in blocks]
+            return [f.result() for f in futures]  # re-raises a block's exception here
+
+    def weigh(self, particles, samples=None):
+        """The terms' log-densities of ``particles`` at the next frame (:attr:`frame`), block by block.
+
+        Against the previous frame's samples (and its resampling's parents)
+        as :meth:`step` would weigh them; the tracker's state is not changed.
+
+        Parameters
+        ----------
+        particles : Particles
+            N of them (e.g. the current cloud, propagated).
+        samples : tuple of ndarray, shape (L, S, N), optional
+            Filled with the samples of the frame and their visibility; new
+            arrays by default (with a term that reads the surface).
+
+        Returns
+        -------
+        Weighing
+        """
+        if self.frame == 0 and self.particles is None:
+            raise TrackingError("weigh needs the first frame stepped (the terms are calibrated there)")
+        if samples is None and self._surface_terms:
+            L, S, N = self.geometry.n_limbs, self.geometry.n_points, self.options.particles
+            samples = (np.empty((L, S, N), np.float32), np.empty((L, S, N), bool))
+        N, L = self.options.particles, self.geometry.n_limbs
+        out = {"ll": np.zeros(N), "lg": np.zeros(N), "occluded": np.zeros((L, N), dtype=bool),
+               "joints": np.empty((15, 3, N), dtype=np.float32), "now": samples}
+        self._map_blocks(functools.partial(self._weigh_block, t=self.frame, particles=particles, out=out), N)
+        return Weighing(out["ll"], out["lg"], out["occluded"], out["joints"], samples)
+
+    @property
+    def previous_samples(self):
+        """The last frame's surface samples and visibility, (L, S, N) each, and the parents' columns (N,) or None."""
+        return self._prev, self._parents
+
+    def _weigh_block(self, sl, t, particles, out):
+        """:meth:`_weigh` for the particles ``sl``, written into the arrays of ``out`` at ``sl``."""
+        geo = self.geometry
+        part = particles.take(sl)
+        pose = geo.pose(self.dynamics.angles(part), part.root, part.rotation)
+        out["joints"][..., sl] = geo.joints(pose)
+        m = Measurements(t, pose, geo)
+        if self._surface_terms:
+            m.now = (out["now"][0][..., sl], out["now"][1][..., sl])
+            # Resampling leaves the previous samples in place: the kernel reads each particle's parent's column.
+            cols = np.arange(sl.start, sl.stop) if self._parents is None else self._parents[sl]
+            sil = self._silhouette
+            m.residual, m.body = geo.surface(self.problem.frames[t], pose, m.now, self._prev if t > 0 else None, cols,
+                                             distance=sil.distance(t) if sil is not None else None,
+                                             cap=sil.cap if sil is not None else 0.0,
+                                             stride=sil.stride if sil is not None else 1)
+        if t == 0:
+            return
+        for term in self.terms:
+            out["ll" if term.tempered else "lg"][sl] += term(m)
+        if m.occluded is not None:
+            out["occluded"][:, sl] = m.occluded
+
+    def _record(self, est, spread, ess, occ):
+        """Keep frame's estimate (its pose, joints and limb axes)."""
+        out, model, geo = self._records, self.problem.model, self.geometry
+        if "coeffs" in est:
+            angles = model.evaluate(np.array([est["phase"]]), est["coeffs"])[0]
+            tracked = self.model_angles(np.array([est["phase"]]), est["coeffs"][None])
+            out["phase"].append(est["phase"])
+            out["speed"].append(est["speed"])
+        else:
+            angles = est["angles"]
+            tracked = est["angles"][None]
+            out["phase"].append(np.nan)
+            out["speed"].append(np.nan)
+        pose = geo.pose(tracked, est["root"][None], est["rotation"][None])
+        out["joints"].append(geo.joints(pose)[..., 0].astype(np.float64))
+        out["limb_axes"].append(geo.axes(pose)[..., 0])
+        out["angles"].append(angles)
+        out["root"].append(est["root"])
+        out["rotation"].append(est["rotation"])
+        out["spread"].append(spread)
+        out["ess"].append(ess)
+        out["occluded"].append(occ)

@@ -1,0 +1,124 @@
+"""The walker's foreground in each frame, from a static camera's median background.
+
+The silhouette term and the feet and head rows (:mod:`.terms`) measure the
+body against it. The background is the per-pixel median of all frames (the
+camera is static and the walker crosses the view, so each pixel shows the
+background in most frames; an offline tracker reads the clip first anyway).
+The foreground is ``|I - B| > threshold`` (threshold: 4 robust standard
+deviations of ``|I - B|`` over the clip, at least 0.04), opened and closed,
+restricted to its large connected components (the head often separates from
+the torso at the neck; specks of noise do not survive).
+"""
+
+from typing import NamedTuple
+
+import cv2
+import numpy as np
+
+#: Foreground components kept beside the largest: at least this many pixels and this fraction of it.
+MIN_COMPONENT_PX = 20
+MIN_COMPONENT_FRACTION = 0.02
+
+
+class Foreground(NamedTuple):
+    """One frame's foreground, as the terms measure against it.
+
+    Parameters
+    ----------
+    dist : ndarray, shape (H, W), float32
+        Distance to the foreground (0 on it).
+    samples : ndarray, shape (2, n_fg), float32
+        Outline pixels (x, y), evenly spaced along the outline.
+    outline_px : float
+        Length of the outline in pixels.
+    area : float
+        Foreground pixels.
+    bottom, top : float
+        The foreground's lowest and highest image rows (its lower and upper edges,
+        pixel centres at integers).
+    """
+
+    dist: np.ndarray
+    samples: np.ndarray
+    outline_px: float
+    area: float
+    bottom: float
+    top: float
+
+
+class ForegroundModel:
+    """Per-frame :class:`Foreground` of a clip.
+
+    Parameters
+    ----------
+    frames : ndarray, shape (F, H, W, 3) uint8 or (F, H, W) float32
+        Colour frames (separate the walker from the background far better
+        than grey) or greyscale in [0, 1].
+    n_fg : int
+        Outline samples per frame.
+    """
+
+    def __init__(self, frames, n_fg=32):
+        frames = np.asarray(frames)
+        self.background = np.median(frames, axis=0).astype(np.float32)
+        self.n_fg = int(n_fg)
+        diffs = [self._difference(f) for f in frames]
+        mad = float(np.median(np.stack(diffs[:: max(1, len(diffs) // 20)])))
+        self.threshold = max(4.0 * 1.4826 * mad, 0.04)
+        self._frames = [self._foreground(d) for d in diffs]
+
+    def __len__(self):
+        return len(self._frames)
+
+    def __getitem__(self, t):
+        """The :class:`Foreground` of frame ``t``, or None without any."""
+        return self._frames[t]
+
+    def _difference(self, frame):
+        """|I - B| in [0, 1], the largest over colour channels."""
+        d = np.abs(frame.astype(np.float32) - self.background)
+        if d.ndim == 3:
+            d = d.max(axis=2)
+        return d / 255.0 if np.asarray(frame).dtype == np.uint8 else d
+
+    def _foreground(self, diff):
+        """The :class:`Foreground` of one frame's difference image, or None without any."""
+        m = (diff > self.threshold).astype(np.uint8)
+        k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))
+        m = cv2.morphologyEx(cv2.morphologyEx(m, cv2.MORPH_OPEN, k), cv2.MORPH_CLOSE, k)
+        n, labels, stats, _ = cv2.connectedComponentsWithStats(m)
+        if n <= 1:
+            return None
+        area = stats[1:, cv2.CC_STAT_AREA]
+        keep = 1 + np.nonzero(area >= max(MIN_COMPONENT_PX, MIN_COMPONENT_FRACTION * area.max()))[0]
+        fg = np.isin(labels, keep)
+        dist = cv2.distanceTransform((~fg).astype(np.uint8), cv2.DIST_L2, 3)
+        # The foreground's outline, sampled evenly along its length: where the body
+        # leaves foreground uncovered, some of the outline lies outside the body.
+        contours, _ = cv2.findContours(fg.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+        outline = np.concatenate([c[:, 0, :] for c in contours]).astype(np.float32)   # (P, 2) x, y
+        pick = np.linspace(0, len(outline), min(self.n_fg, len(outline)), endpoint=False).astype(int)
+        samples = outline[pick].T
+        rows = np.nonzero(fg.any(axis=1))[0]
+        return Foreground(dist, samples, float(len(outline)), float(fg.sum()), float(rows.max()) + 0.5,
+                          float(rows.min()) - 0.5)
+
+    def distance(self, t):
+        """Distance (pixels) to the foreground of frame ``t``, (H, W) float32 (0 on it), or None without any."""
+        m = self._frames[t]
+        return None if m is None else m.dist
+
+    def bottom(self, t):
+        """The foreground's lowest image row in frame ``t`` (its lower edge), or None without foreground."""
+        m = self._frames[t]
+        return None if m is None else m.bottom
+
+    def top(self, t):
+        """The foreground's highest image row in frame ``t`` (its upper edge), or None without foreground."""
+        m = self._frames[t]
+        return None if m is None else m.top
+
+    def mask(self, t):
+        """Foreground of frame ``t`` as bool (H, W), or None."""
+        m = self._frames[t]
+        return None if m is None else m.dist == 0

@@ -1,0 +1,212 @@
+"""One clip to track (:class:`Problem`), built from arrays or from files.
+
+* From files (:func:`load_problem`): rendered footage (a directory with
+  ``truth.npz``: camera, skeleton and the frame-0 pose come from it; nothing
+  after frame 0 is read from the truth), or a video / image folder with an
+  init file.
+* From arrays (:func:`problem_from_arrays`): the frames and the init as a
+  mapping, e.g. from Blender (the armature's pose, the scene camera).
+
+An init (file or mapping) has the keys of one frame of ``truth.npz``: ``K``,
+``R``, ``t``, ``resolution``, ``skeleton_*``, ``angles`` (m,) or (1, m),
+``channels``, ``root_position``, ``root_rotation`` (the file's axes, BVH: Y
+up), ``rotation_order``, ``fps``; optional ``floor`` (world Z). The initial
+state is that pose projected onto the model plus the stated noise of
+:class:`~cyclic_motion.tracking.state.NoiseLevels` (the paper's manual
+initialisation); the speed is the model's mean cadence.
+
+Floor height (world Z) for the ground term: the init's ``floor`` if it has
+one, else the body's lowest point in the frame-0 pose (a walker has a foot on
+the floor in almost every frame).
+"""
+
+import os
+from dataclasses import dataclass
+from typing import Mapping
+
+import numpy as np
+
+from ..core.body import BodyModel
+from ..core.camera import PinholeCamera
+from ..core.errors import CyclicMotionError, TrackingError
+from ..core.kinematics import Kinematics
+from ..core.npz_io import load_npz_arrays
+from ..core.rotations import euler_to_matrix
+from ..core.skeleton import Skeleton
+from ..core.joints import evaluation_joints
+from .options import FootageOptions
+from .frames import frames_from_arrays, read_frames, scale_intrinsics
+from .pose_batch import tracked_channels
+from .state import NoiseLevels, initial_state
+
+#: Keys an init (or truth.npz) must have.
+INIT_KEYS = ("K", "R", "t", "resolution", "angles", "channels", "root_position", "root_rotation", "fps",
+             "skeleton_names")
+
+
+@dataclass(frozen=True)
+class Problem:
+    """One clip to track.
+
+    Parameters
+    ----------
+    frames : ndarray, shape (F, H, W), float32
+        Greyscale in [0, 1], at the camera's resolution (scaled by ``K``).
+    camera : PinholeCamera
+        K at the frames' resolution.
+    skeleton : Skeleton
+        The tracked person's.
+    model : CyclicMotionModel
+    start : InitialState
+    fps : float
+    rotation_order : str
+    floor : float or None
+        World Z of the floor (needed by the ground term).
+    source : str
+        For messages.
+    colour_frames : ndarray, shape (F, H, W, 3), uint8, optional
+        For the foreground's background model.
+    """
+
+    frames: np.ndarray
+    camera: object
+    skeleton: object
+    model: object
+    start: object
+    fps: float
+    rotation_order: str = "ZYX"
+    floor: float = None
+    source: str = ""
+    colour_frames: np.ndarray = None
+
+
+def load_checked(path, keys, what):
+    """Arrays of an NPZ file that must hold ``keys``; TrackingError naming the file otherwise."""
+    try:
+        arrays = load_npz_arrays(path, what=what)
+    except CyclicMotionError as exc:
+        raise TrackingError(str(exc)) from exc
+    missing = [k for k in keys if k not in arrays]
+    if missing:
+        raise TrackingError(f"{path}: not a {what}, keys missing: {missing}")
+    return arrays
+
+
+def _first(a):
+    a = np.asarray(a, dtype=np.float64)
+    return a[0] if a.ndim == 2 else a
+
+
+def lowest_point(skeleton, channels, angles, root, root_rotation, order):
+    """World Z of the body's lowest point in one pose (metres): a vertex of a limb's rims (``BodyModel.rings``)."""
+    body = BodyModel(skeleton)
+    kin = Kinematics(skeleton, channels, order, joints=set(body.joints.tolist()), dtype=np.float64)
+    pose = kin(angles[None], root[None], root_rotation[None])
+    return float(body.lowest_height(pose)[0])
+
+
+def _init_arrays(init, source):
+    """The init as a dict of arrays (from a mapping or an NPZ file), with the keys checked."""
+    if isinstance(init, Mapping):
+        missing = [k for k in INIT_KEYS if k not in init]
+        if missing:
+            raise TrackingError(f"{source}: the init lacks keys {missing}")
+        return dict(init), "init"
+    return load_checked(init, INIT_KEYS, "init file"), os.fspath(init)
+
+
+def load_problem(footage, model, init=None, n_frames=None, footage_options=FootageOptions(), noise=None, seed=0):
+    """Read footage and its initialisation.
+
+    Parameters
+    ----------
+    footage : str or os.PathLike, or ndarray
+        Footage directory (``footage.mp4`` or ``frames/``, and ``truth.npz``
+        unless ``init`` is given), a video file or image directory, or the
+        frames themselves, shape (F, H, W, 3) BGR uint8 (or (F, H, W)).
+    model : CyclicMotionModel
+    init : str, os.PathLike or mapping, optional
+        Init file or its arrays; required when ``footage`` has no ``truth.npz``.
+    n_frames : int, optional
+    footage_options : FootageOptions
+    noise : NoiseLevels
+        Initial-state noise (``init_*``).
+    seed : int
+        Seeds the initialisation noise (``[seed, 2]``), apart from the filter's stream.
+
+    Returns
+    -------
+    Problem
+
+    Raises
+    ------
+    TrackingError
+        No init, unreadable files, channels that do not match the skeleton,
+        frames of another size than the camera's.
+    """
+    footage_options.check()
+    in_memory = isinstance(footage, np.ndarray)
+    source = "frames" if in_memory else os.fspath(footage)
+    if init is None:
+        truth = os.path.join(source, "truth.npz") if not in_memory and os.path.isdir(source) else None
+        if truth is None or not os.path.isfile(truth):
+            raise TrackingError(f"{source}: no truth.npz beside the footage; give an init file (--init)")
+        init = truth
+    arrays, init_name = _init_arrays(init, source)
+    camera = PinholeCamera.from_arrays(arrays)
+    if n_frames is not None and n_frames <= 0:
+        raise TrackingError(f"number of frames must be positive, got {n_frames}")
+    pyr, blur = footage_options.pyramid, footage_options.blur
+    if in_memory:
+        frames, colour = frames_from_arrays(footage, n_frames, pyr, blur, expected_size=camera.resolution)
+    else:
+        frames, colour = read_frames(source, n_frames, pyr, blur, expected_size=camera.resolution, colour=True)
+    return problem_from_arrays(frames, colour, arrays, model, noise=noise, seed=seed, pyramid=pyr,
+                               source=source, init_name=init_name)
+
+
+def problem_from_arrays(frames, colour_frames, init, model, noise=None, seed=0, pyramid=0, source="frames",
+                        init_name="init"):
+    """A :class:`Problem` from prepared frames and an init mapping (:data:`INIT_KEYS`).
+
+    Parameters
+    ----------
+    frames : ndarray, shape (F, H, W), float32
+        Greyscale in [0, 1], reduced by ``pyramid`` levels (:func:`~.frames.frames_from_arrays`).
+    colour_frames : ndarray, shape (F, H, W, 3), uint8, or None
+    init : mapping of str to array-like
+    model : CyclicMotionModel
+    noise : NoiseLevels, optional
+    seed : int
+    pyramid : int
+        Levels the frames were reduced by (the camera's K is scaled to match).
+    source, init_name : str
+        For messages.
+    """
+    skeleton = Skeleton.from_arrays(init)
+    camera = PinholeCamera.from_arrays(init)
+    channels = tuple(str(c) for c in np.asarray(init["channels"]).tolist())
+    lacking = [c for c in model.channels_ if c not in channels]
+    if lacking:
+        raise TrackingError(f"{init_name}: the model's channels do not match the footage's skeleton: "
+                            f"{len(lacking)} model channels missing, e.g. {lacking[:3]}")
+    order = str(np.asarray(init.get("rotation_order", "ZYX")))
+    fps = float(init["fps"])
+    angles = _first(init["angles"])
+    root, root_rot = _first(init["root_position"]), _first(init["root_rotation"])
+    if len(frames) < 2:
+        raise TrackingError(f"{source}: tracking needs at least 2 frames, got {len(frames)}")
+    if pyramid:
+        h, w = frames.shape[1:]
+        camera = PinholeCamera(scale_intrinsics(camera.K, pyramid), camera.R, camera.t, (w, h))
+    floor = float(np.asarray(init["floor"])) if "floor" in init else lowest_point(
+        skeleton, channels, angles, root, root_rot, order)
+    noise = NoiseLevels() if noise is None else noise
+    pose = angles[[channels.index(c) for c in model.channels_]]
+    rng = np.random.default_rng([seed, 2])
+    body = BodyModel(skeleton)
+    wanted = set(body.joints.tolist()) | set(evaluation_joints(skeleton).joints.tolist())
+    channels_tracked = tracked_channels(skeleton, model.channels_, wanted)
+    start = initial_state(model, pose, root, euler_to_matrix(root_rot, order), fps, noise, rng, channels_tracked)
+    return Problem(frames=frames, camera=camera, skeleton=skeleton, model=model, start=start, fps=fps,
+                   rotation_order=order, floor=floor, source=source, colour_frames=colour_frames)
