@@ -1,18 +1,21 @@
-"""Benchmark of the tracker (issue 6): speed, memory and accuracy on rendered footage.
+"""Benchmark of the tracker: speed, memory and accuracy on rendered footage.
 
 Everything runs through the command line (``track`` then ``evaluate``), one
 subprocess per run, as a user would:
 
     .venv/bin/python benchmarks/bench_track.py --footage DIR --model MODEL.npz \\
-        [--seeds 5] [--particles 10000] [--speed 1000,10000,100000] [--json OUT]
+        [--seeds 5] [--particles 10000] [--speed 1000,10000,100000] [--repeats 3]
+        [--compare REV] [--json OUT]
 
-* speed: ``seconds_per_frame`` of the whole filter step (prior, posing,
-  likelihood and extra terms, estimate, resampling) over the first
-  ``--speed-frames`` frames at each N, and the peak resident memory of that
-  track process (its own ``ru_maxrss``);
+* speed: ``seconds_per_frame`` of the whole filter step (prior, posing, the
+  terms, estimate, resampling) over the first ``--speed-frames`` frames at each
+  N, and the peak resident memory of that track process (its own
+  ``ru_maxrss``), the median of ``--repeats`` runs; with ``--compare REV`` the
+  same runs of git revision REV (a temporary worktree), alternating with this
+  code's, and the ratio;
 * accuracy, mean ± std over the seeds at N = ``--particles``: the tracker with
-  every option on, each option turned off in turn, the prior-only and
-  no-model baselines, and the model floor (the PCA model fitted to the true
+  its defaults, each default term turned off in turn, the prior-only and
+  no-model baselines, and the model bound (the PCA model fitted to the true
   angles with the true root; deterministic).
 
 Results are appended to ``--json`` as they come (a stopped benchmark keeps
@@ -54,7 +57,7 @@ METRICS = ("mpjpe_mm", "mpjpe_root_relative_mm", "angle_error_deg", "reprojectio
            "tracking_fps")
 
 
-def _track(footage, model, out, particles, seed, extra, frames=None):
+def _track(footage, model, out, particles, seed, extra, frames=None, root=ROOT):
     cmd = [sys.executable, "-m", "cyclic_motion", "track", footage, "--model", model, "--out", out,
            "--particles", str(particles), "--seed", str(seed), "--no-overlay", "--overwrite", "--quiet", *extra]
     if frames:
@@ -62,7 +65,8 @@ def _track(footage, model, out, particles, seed, extra, frames=None):
     code = ("import resource, runpy, sys; sys.argv = ['cyclic_motion'] + sys.argv[1:]\n"
             "try:\n    runpy.run_module('cyclic_motion', run_name='__main__')\n"
             "finally:\n    print('MAXRSS_KB', resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, file=sys.stderr)")
-    proc = subprocess.run([sys.executable, "-c", code, *cmd[3:]], cwd=ROOT, capture_output=True, text=True)
+    # cwd is the checkout whose code runs (``python -m`` imports the package from there).
+    proc = subprocess.run([sys.executable, "-c", code, *cmd[3:]], cwd=root, capture_output=True, text=True)
     if proc.returncode != 0:
         raise RuntimeError(f"track failed ({' '.join(cmd)}):\n{proc.stderr}")
     rss = [int(line.split()[1]) for line in proc.stderr.splitlines() if line.startswith("MAXRSS_KB")]
@@ -100,6 +104,75 @@ def model_bound_row(footage, model_path):
     return row
 
 
+def _checkout(rev, work):
+    """A detached worktree of ``rev`` in ``work`` (removed by :func:`_drop_checkout`)."""
+    path = os.path.join(work, f"rev_{rev}")
+    subprocess.run(["git", "-C", ROOT, "worktree", "add", "--detach", path, rev], check=True, capture_output=True)
+    return path
+
+
+def _drop_checkout(path):
+    subprocess.run(["git", "-C", ROOT, "worktree", "remove", "--force", path], capture_output=True)
+
+
+def _commit(root):
+    proc = subprocess.run(["git", "-C", root, "rev-parse", "--short", "HEAD"], capture_output=True, text=True)
+    return proc.stdout.strip() or "unknown"
+
+
+def speed_runs(args, work):
+    """Seconds per frame and peak RSS at each N, median of ``--repeats`` runs, this code and ``--compare REV``.
+
+    The two checkouts run alternately (this, REV, this, REV, ...) so that the machine's load
+    falls on both alike; each row also gives the ratio of this code's median to REV's.
+    """
+    sizes = [int(v) for v in args.speed.split(",") if v]
+    if not sizes:
+        return []
+    roots = [("this", ROOT)]
+    if args.compare:
+        roots.append((args.compare, _checkout(args.compare, work)))
+    rows = []
+    try:
+        for n in sizes:
+            times = {label: [] for label, _ in roots}
+            rss = {label: [] for label, _ in roots}
+            for k in range(args.repeats):
+                for label, root in roots:
+                    out = os.path.join(work, f"speed_{n}_{k}_{label}")
+                    rss[label].append(_track(args.footage, args.model, out, n, 0, [], frames=args.speed_frames,
+                                             root=root))
+                    with np.load(os.path.join(out, "result.npz")) as z:
+                        times[label].append(float(z["seconds_per_frame"]))
+                        limbs = len(z["limb_names"])
+                        opts = json.loads(str(z["options"]))
+                        points = opts.get("n_points", opts.get("points"))
+            row = {"particles": n, "frames": args.speed_frames, "repeats": args.repeats, "commit": _commit(ROOT),
+                   "seconds_per_frame": float(np.median(times["this"])), "runs": times["this"],
+                   "peak_rss_mb": float(np.median(rss["this"])), "limbs": limbs, "points_per_limb": points}
+            row["fps"] = 1.0 / row["seconds_per_frame"]
+            if args.compare:
+                ref = float(np.median(times[args.compare]))
+                row.update(compare=args.compare, compare_seconds_per_frame=ref, compare_runs=times[args.compare],
+                           compare_peak_rss_mb=float(np.median(rss[args.compare])),
+                           ratio=row["seconds_per_frame"] / ref)
+            rows.append(row)
+            _print_speed(row)
+    finally:
+        for label, root in roots[1:]:
+            _drop_checkout(root)
+    return rows
+
+
+def _print_speed(row):
+    line = (f"N = {row['particles']}: {row['seconds_per_frame']:.3f} s/frame ({row['fps']:.1f} frames/s), "
+            f"peak RSS {row['peak_rss_mb']:.0f} MB, {row['limbs']} limbs x {row['points_per_limb']} points")
+    if "ratio" in row:
+        line += (f"; {row['compare']}: {row['compare_seconds_per_frame']:.3f} s/frame, "
+                 f"peak RSS {row['compare_peak_rss_mb']:.0f} MB; ratio {row['ratio']:.2f}")
+    print(line, flush=True)
+
+
 def _save(path, data):
     if path:
         with open(path, "w") as fh:
@@ -115,8 +188,7 @@ def _fmt(values):
 
 def _print(data):
     for row in data["speed"]:
-        print(f"N = {row['particles']}: {row['seconds_per_frame']:.3f} s/frame ({row['fps']:.1f} frames/s), "
-              f"peak RSS {row['peak_rss_mb']:.0f} MB, {row['limbs']} limbs x {row['points_per_limb']} points")
+        _print_speed(row)
     # From the runs themselves: a merged speed file (run with --seeds 0) must not relabel the table.
     seeds = max([len(v["runs"]) for k, v in data["accuracy"].items() if k not in BOUND_LABELS] or [0])
     print(f"\n{data['source']}: {data['frames']} frames {data['resolution'][0]}x{data['resolution'][1]}, "
@@ -137,6 +209,8 @@ def main(argv=None):
     ap.add_argument("--particles", type=int, default=10000)
     ap.add_argument("--speed", default="1000,10000,100000", help="particle counts of the speed runs ('' for none)")
     ap.add_argument("--speed-frames", type=int, default=10)
+    ap.add_argument("--repeats", type=int, default=3, help="speed runs per N (the median is reported)")
+    ap.add_argument("--compare", metavar="REV", help="also time this git revision, alternating with this code")
     ap.add_argument("--configs", default="", help="comma-separated indices into CONFIGS (default all)")
     ap.add_argument("--json", help="write (and update) the results here")
     ap.add_argument("--table", nargs="+", metavar="JSON",
@@ -155,26 +229,13 @@ def main(argv=None):
     from cyclic_motion.core.truth import read_truth
 
     truth = read_truth(args.footage)
-    data = {"footage": os.path.abspath(args.footage), "source": str(truth["source"]),
+    data = {"footage": os.path.abspath(args.footage), "source": str(truth["source"]), "commit": _commit(ROOT),
+            "command": " ".join(["benchmarks/bench_track.py", *(argv if argv is not None else sys.argv[1:])]),
             "frames": int(len(truth["joints"])), "resolution": [int(v) for v in truth["resolution"]],
             "particles": args.particles, "seeds": args.seeds, "speed": [], "accuracy": {}}
     work = tempfile.mkdtemp(prefix="bench_track_")
-    for n in [int(v) for v in args.speed.split(",") if v]:
-        out = os.path.join(work, f"speed_{n}")
-        tic = time.time()
-        try:
-            rss = _track(args.footage, args.model, out, n, 0, [], frames=args.speed_frames)
-        except RuntimeError as exc:
-            print(f"N = {n}: failed ({str(exc).splitlines()[-1]})", flush=True)
-            continue
-        with np.load(os.path.join(out, "result.npz")) as z:
-            spf = float(z["seconds_per_frame"])
-            opts = json.loads(str(z["options"]))
-            limbs, points = len(z["limb_names"]), opts.get("n_points", opts.get("points"))
-        data["speed"].append({"particles": n, "seconds_per_frame": spf, "fps": 1.0 / spf, "peak_rss_mb": rss,
-                              "limbs": limbs, "points_per_limb": points, "wall_s": time.time() - tic})
-        print(f"N = {n}: {spf:.3f} s/frame ({1 / spf:.1f} frames/s), peak RSS {rss:.0f} MB, "
-              f"{limbs} limbs x {points} points", flush=True)
+    data["speed"] = speed_runs(args, work)
+    if data["speed"]:
         _save(args.json, data)
     chosen = [CONFIGS[int(i)] for i in args.configs.split(",")] if args.configs else CONFIGS
     for label, extra in chosen:
