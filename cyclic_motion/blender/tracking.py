@@ -183,7 +183,7 @@ def add_overlay(context, state, result):
     problem, strip = state["problem"], state["strip"]
     base = os.path.dirname(bpy.data.filepath) if bpy.data.filepath else bpy.app.tempdir or tempfile.gettempdir()
     path = os.path.join(base, f"{bpy.path.clean_name(strip.name)}_overlay.mp4")
-    write_overlay(path, problem.colour_frames, result, problem.camera.K, problem.fps)
+    write_overlay(path, problem.frames, result, problem.camera.K, problem.fps)
     ed = context.scene.sequence_editor
     return ed.strips.new_movie(name=f"{strip.name} overlay", filepath=path, channel=strip.channel + 1,
                                frame_start=strip_start(strip))

@@ -84,7 +84,7 @@ def run_track(args):
     try:
         result.save(os.path.join(tmp, "result.npz"))
         if args.overlay:
-            write_overlay(os.path.join(tmp, "overlay.mp4"), problem.colour_frames, result, problem.camera.K,
+            write_overlay(os.path.join(tmp, "overlay.mp4"), problem.frames, result, problem.camera.K,
                           problem.fps)
         if os.path.isdir(out):
             shutil.rmtree(out)

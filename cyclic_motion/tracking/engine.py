@@ -335,8 +335,12 @@ class Tracker:
             L, S, N = self.geometry.n_limbs, self.geometry.n_points, self.options.particles
             samples = (np.empty((L, S, N), np.float32), np.empty((L, S, N), bool))
         N, L = self.options.particles, self.geometry.n_limbs
+        # What the blocks share is read here, in one thread (frames decode in order, foregrounds once).
+        image = self.problem.frames[self.frame]
+        for term in self.terms:
+            term.begin_frame(self.frame)
         out = {"ll": np.zeros(N), "lg": np.zeros(N), "occluded": np.zeros((L, N), dtype=bool),
-               "joints": np.empty((15, 3, N), dtype=np.float32), "now": samples}
+               "joints": np.empty((15, 3, N), dtype=np.float32), "now": samples, "image": image}
         self._map_blocks(functools.partial(self._weigh_block, t=self.frame, particles=particles, out=out), N)
         return Weighing(out["ll"], out["lg"], out["occluded"], out["joints"], samples)
 
@@ -357,7 +361,7 @@ class Tracker:
             # Resampling leaves the previous samples in place: the kernel reads each particle's parent's column.
             cols = np.arange(sl.start, sl.stop) if self._parents is None else self._parents[sl]
             sil = self._silhouette
-            m.residual, m.body = geo.surface(self.problem.frames[t], pose, m.now, self._prev if t > 0 else None, cols,
+            m.residual, m.body = geo.surface(out["image"], pose, m.now, self._prev if t > 0 else None, cols,
                                              distance=sil.distance(t) if sil is not None else None,
                                              cap=sil.cap if sil is not None else 0.0,
                                              stride=sil.stride if sil is not None else 1)

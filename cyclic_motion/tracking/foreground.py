@@ -1,9 +1,10 @@
 """The walker's foreground in each frame, from a static camera's median background.
 
 The silhouette term and the feet and head rows (:mod:`.terms`) measure the
-body against it. The background is the per-pixel median of all frames (the
+body against it. The background is the per-pixel median of a sample of the
+clip's frames, at most :data:`~.frames.BACKGROUND_FRAMES` evenly spaced (the
 camera is static and the walker crosses the view, so each pixel shows the
-background in most frames; an offline tracker reads the clip first anyway).
+background in most of them; the sample keeps memory bounded on long clips).
 The foreground is ``|I - B| > threshold`` (threshold: 4 robust standard
 deviations of ``|I - B|`` over the clip, at least 0.04), opened and closed,
 restricted to its large connected components (the head often separates from
@@ -11,6 +12,8 @@ the torso at the neck; specks of noise do not survive).
 """
 
 from typing import NamedTuple
+
+import functools
 
 import cv2
 import numpy as np
@@ -49,30 +52,34 @@ class Foreground(NamedTuple):
 class ForegroundModel:
     """Per-frame :class:`Foreground` of a clip.
 
+    Each frame's foreground is made when it is first asked for, from the
+    colour frame (which separates the walker from the background far better
+    than grey), and the last few are kept.
+
     Parameters
     ----------
-    frames : ndarray, shape (F, H, W, 3) uint8 or (F, H, W) float32
-        Colour frames (separate the walker from the background far better
-        than grey) or greyscale in [0, 1].
+    frames : FrameSource
+        Its :meth:`~.frames.FrameSource.background_sample` and colour frames.
     n_fg : int
         Outline samples per frame.
     """
 
     def __init__(self, frames, n_fg=32):
-        frames = np.asarray(frames)
-        self.background = np.median(frames, axis=0).astype(np.float32)
+        self.frames = frames
+        sample = frames.background_sample()
+        self.background = np.median(sample, axis=0).astype(np.float32)
         self.n_fg = int(n_fg)
-        diffs = [self._difference(f) for f in frames]
+        diffs = [self._difference(f) for f in sample]
         mad = float(np.median(np.stack(diffs[:: max(1, len(diffs) // 20)])))
         self.threshold = max(4.0 * 1.4826 * mad, 0.04)
-        self._frames = [self._foreground(d) for d in diffs]
+        self._at = functools.lru_cache(maxsize=4)(lambda t: self._foreground(self._difference(self.frames.colour(t))))
 
     def __len__(self):
-        return len(self._frames)
+        return len(self.frames)
 
     def __getitem__(self, t):
         """The :class:`Foreground` of frame ``t``, or None without any."""
-        return self._frames[t]
+        return self._at(int(t))
 
     def _difference(self, frame):
         """|I - B| in [0, 1], the largest over colour channels."""
@@ -105,20 +112,20 @@ class ForegroundModel:
 
     def distance(self, t):
         """Distance (pixels) to the foreground of frame ``t``, (H, W) float32 (0 on it), or None without any."""
-        m = self._frames[t]
+        m = self[t]
         return None if m is None else m.dist
 
     def bottom(self, t):
         """The foreground's lowest image row in frame ``t`` (its lower edge), or None without foreground."""
-        m = self._frames[t]
+        m = self[t]
         return None if m is None else m.bottom
 
     def top(self, t):
         """The foreground's highest image row in frame ``t`` (its upper edge), or None without foreground."""
-        m = self._frames[t]
+        m = self[t]
         return None if m is None else m.top
 
     def mask(self, t):
         """Foreground of frame ``t`` as bool (H, W), or None."""
-        m = self._frames[t]
+        m = self[t]
         return None if m is None else m.dist == 0

@@ -52,14 +52,14 @@ def draw_frame(image, axes, radii, K, text=""):
     return out
 
 
-def write_overlay(path, colour_frames, result, K, fps):
+def write_overlay(path, frames, result, K, fps):
     """Write overlay.mp4 (MPEG-4 part 2 through OpenCV).
 
     Parameters
     ----------
     path : str
-    colour_frames : ndarray, shape (F, H, W, 3), uint8
-        The footage at full resolution.
+    frames : FrameSource
+        The footage (its colour frames, read in order).
     result : dict
         From :class:`~cyclic_motion.tracking.engine.Tracker` (``limb_axes``,
         ``limb_radii``, ``spread``).
@@ -72,13 +72,13 @@ def write_overlay(path, colour_frames, result, K, fps):
     TrackingError
         If OpenCV cannot open a writer.
     """
-    F, h, w = colour_frames.shape[:3]
+    F, h, w = frames.shape
     writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), float(fps), (w, h))
     if not writer.isOpened():
         raise TrackingError(f"{path}: OpenCV cannot write an MP4 video here")
     try:
         for t in range(min(F, len(result["limb_axes"]))):
             text = f"frame {t}  spread {result['spread'][t] * 1000:.0f} mm"
-            writer.write(draw_frame(colour_frames[t], result["limb_axes"][t], result["limb_radii"], K, text))
+            writer.write(draw_frame(frames.colour(t), result["limb_axes"][t], result["limb_radii"], K, text))
     finally:
         writer.release()

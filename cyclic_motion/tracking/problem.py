@@ -4,8 +4,9 @@
   ``truth.npz``: camera, skeleton and the frame-0 pose come from it; nothing
   after frame 0 is read from the truth), or a video / image folder with an
   init file.
-* From arrays (:func:`problem_from_arrays`): the frames and the init as a
-  mapping, e.g. from Blender (the armature's pose, the scene camera).
+* From arrays (:func:`build_problem`, or :func:`load_problem` with the frames
+  as an array and the init as a mapping), e.g. from Blender (the armature's
+  pose, the scene camera).
 
 An init (file or mapping) has the keys of one frame of ``truth.npz``: ``K``,
 ``R``, ``t``, ``resolution``, ``skeleton_*``, ``angles`` (m,) or (1, m),
@@ -35,7 +36,7 @@ from ..core.rotations import euler_to_matrix
 from ..core.skeleton import Skeleton
 from ..core.joints import evaluation_joints
 from .options import FootageOptions
-from .frames import frames_from_arrays, read_frames, scale_intrinsics
+from .frames import FrameSource, scale_intrinsics
 from .pose_batch import tracked_channels
 from .state import NoiseLevels, initial_state
 
@@ -50,8 +51,9 @@ class Problem:
 
     Parameters
     ----------
-    frames : ndarray, shape (F, H, W), float32
-        Greyscale in [0, 1], at the camera's resolution (scaled by ``K``).
+    frames : FrameSource
+        The clip (greyscale ``frames[t]`` in [0, 1], colour ``frames.colour(t)``),
+        at the camera's resolution (scaled by ``K``).
     camera : PinholeCamera
         K at the frames' resolution.
     skeleton : Skeleton
@@ -64,8 +66,6 @@ class Problem:
         World Z of the floor (needed by the ground term).
     source : str
         For messages.
-    colour_frames : ndarray, shape (F, H, W, 3), uint8, optional
-        For the foreground's background model.
     """
 
     frames: np.ndarray
@@ -77,7 +77,6 @@ class Problem:
     rotation_order: str = "ZYX"
     floor: float = None
     source: str = ""
-    colour_frames: np.ndarray = None
 
 
 def load_checked(path, keys, what):
@@ -156,24 +155,19 @@ def load_problem(footage, model, init=None, n_frames=None, footage_options=Foota
     camera = PinholeCamera.from_arrays(arrays)
     if n_frames is not None and n_frames <= 0:
         raise TrackingError(f"number of frames must be positive, got {n_frames}")
-    pyr, blur = footage_options.pyramid, footage_options.blur
-    if in_memory:
-        frames, colour = frames_from_arrays(footage, n_frames, pyr, blur, expected_size=camera.resolution)
-    else:
-        frames, colour = read_frames(source, n_frames, pyr, blur, expected_size=camera.resolution, colour=True)
-    return problem_from_arrays(frames, colour, arrays, model, noise=noise, seed=seed, pyramid=pyr,
-                               source=source, init_name=init_name)
+    frames = FrameSource(footage if in_memory else source, n_frames, footage_options.pyramid, footage_options.blur,
+                         expected_size=camera.resolution)
+    return build_problem(frames, arrays, model, noise=noise, seed=seed, pyramid=footage_options.pyramid,
+                         source=source, init_name=init_name)
 
 
-def problem_from_arrays(frames, colour_frames, init, model, noise=None, seed=0, pyramid=0, source="frames",
-                        init_name="init"):
-    """A :class:`Problem` from prepared frames and an init mapping (:data:`INIT_KEYS`).
+def build_problem(frames, init, model, noise=None, seed=0, pyramid=0, source="frames", init_name="init"):
+    """A :class:`Problem` from a clip's frames and an init mapping (:data:`INIT_KEYS`).
 
     Parameters
     ----------
-    frames : ndarray, shape (F, H, W), float32
-        Greyscale in [0, 1], reduced by ``pyramid`` levels (:func:`~.frames.frames_from_arrays`).
-    colour_frames : ndarray, shape (F, H, W, 3), uint8, or None
+    frames : FrameSource
+        Reduced by ``pyramid`` levels.
     init : mapping of str to array-like
     model : CyclicMotionModel
     noise : NoiseLevels, optional
@@ -194,6 +188,8 @@ def problem_from_arrays(frames, colour_frames, init, model, noise=None, seed=0, 
     fps = float(init["fps"])
     angles = _first(init["angles"])
     root, root_rot = _first(init["root_position"]), _first(init["root_rotation"])
+    if not isinstance(frames, FrameSource):
+        frames = FrameSource(np.asarray(frames))
     if len(frames) < 2:
         raise TrackingError(f"{source}: tracking needs at least 2 frames, got {len(frames)}")
     if pyramid:
@@ -209,4 +205,4 @@ def problem_from_arrays(frames, colour_frames, init, model, noise=None, seed=0, 
     channels_tracked = tracked_channels(skeleton, model.channels_, wanted)
     start = initial_state(model, pose, root, euler_to_matrix(root_rot, order), fps, noise, rng, channels_tracked)
     return Problem(frames=frames, camera=camera, skeleton=skeleton, model=model, start=start, fps=fps,
-                   rotation_order=order, floor=floor, source=source, colour_frames=colour_frames)
+                   rotation_order=order, floor=floor, source=source)

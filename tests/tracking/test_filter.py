@@ -96,9 +96,9 @@ def test_baselines_run_and_no_model_is_worse(problem, truth, tracked):
 def test_prior_only_does_not_look_at_the_image(problem):
     # Same run on blank frames: nothing of the image may reach the prior-only
     # baseline (an earlier version still applied the silhouette term to it).
-    blank = dataclasses.replace(problem, frames=np.zeros_like(problem.frames),
-                                colour_frames=None if problem.colour_frames is None
-                                else np.zeros_like(problem.colour_frames))
+    from cyclic_motion.tracking.frames import FrameSource
+
+    blank = dataclasses.replace(problem, frames=FrameSource(np.zeros((*problem.frames.shape, 3), np.uint8)))
     seen = _run(problem, seed=0, baseline="prior-only")
     blind = _run(blank, seed=0, baseline="prior-only")
     for k in ("joints", "phase", "ess"):

@@ -48,3 +48,39 @@ def test_bad_inputs_name_the_file(tmp_path, footage_dir):
         read_frames(footage_dir, n_frames=2, expected_size=(640, 480))
     with pytest.raises(TrackingError, match="positive"):
         read_frames(footage_dir, n_frames=0)
+
+
+def test_frame_source_streams_with_a_bounded_background_sample():
+    from cyclic_motion.tracking.frames import BACKGROUND_FRAMES, WINDOW, FrameSource
+
+    # Frame k is filled with k mod 256 in its first row: each frame is identifiable.
+    F = 2 * BACKGROUND_FRAMES + 37
+    images = np.zeros((F, 8, 10, 3), np.uint8)
+    images[:, 0] = (np.arange(F) % 256)[:, None, None]
+    src = FrameSource(images)
+    assert len(src) == F and src.size == (10, 8) and src.shape == (F, 8, 10)
+    sample = src.background_sample()
+    picked = sample[:, 0, 0, 0].astype(int)
+    expected = np.round(np.linspace(0, F - 1, BACKGROUND_FRAMES)).astype(int) % 256
+    assert len(sample) == BACKGROUND_FRAMES and np.array_equal(picked, expected)
+    for t in (0, 1, 2, 200, 201, 5):
+        assert src.colour(t)[0, 0, 0] == t % 256 and src[t][0, 0] == pytest.approx((t % 256) / 255.0)
+        assert len(src._cache) <= WINDOW
+
+
+def test_movie_frames_read_again_in_order_equal_the_first_pass(footage_dir):
+    from cyclic_motion.tracking.frames import FrameSource
+
+    src = FrameSource(footage_dir, n_frames=12)
+    first = [src[t].copy() for t in range(12)]
+    again = [src[t] for t in range(12)]          # the overlay's pass: the movie is decoded again
+    assert all(np.array_equal(a, b) for a, b in zip(first, again))
+    np.testing.assert_array_equal(np.stack(first), read_frames(footage_dir, n_frames=12))
+
+
+def test_an_undecodable_image_in_a_sequence_is_named(tmp_path, footage_dir):
+    _, colour = read_frames(footage_dir, n_frames=2, colour=True)
+    cv2.imwrite(str(tmp_path / "frame_0001.png"), colour[0])
+    (tmp_path / "frame_0002.png").write_bytes(b"not a png")
+    with pytest.raises(TrackingError, match="frame_0002.png: cannot be decoded"):
+        read_frames(tmp_path)

@@ -48,8 +48,7 @@ class _Shared:
 
     @functools.lru_cache(maxsize=None)
     def foreground(self):
-        frames = self.problem.frames if self.problem.colour_frames is None else self.problem.colour_frames
-        return ForegroundModel(frames)
+        return ForegroundModel(self.problem.frames)
 
 
 def build_terms(problem, options, geometry):

@@ -88,6 +88,9 @@ class Term:
     def start(self, tracker):
         """Called once before frame 0 (calibration); nothing by default."""
 
+    def begin_frame(self, t):
+        """Called in the engine's thread before frame ``t``'s blocks are weighed (read what the blocks share)."""
+
     def __call__(self, m):  # pragma: no cover - defined by subclasses
         """Log-density per particle, shape (n,), of :class:`Measurements` ``m`` (frames t >= 1)."""
         raise NotImplementedError

@@ -33,6 +33,9 @@ class _RowTerm(Term):
         width = problem.camera.resolution[0]
         return cls(shared.foreground(), getattr(options, cls.option + "_px") * width / 640.0)
 
+    def begin_frame(self, t):
+        self.foreground[t]
+
 
 class FeetRowTerm(_RowTerm):
     """The feet's lowest image row on the foreground's lower edge (0 for a frame without foreground)."""

@@ -63,6 +63,9 @@ class SilhouetteTerm(Term):
         count = geometry.n_limbs * len(range(0, geometry.n_points, stride))
         return cls(shared.foreground(), problem.camera.K, options.silhouette_px * width / 640.0, stride, count)
 
+    def begin_frame(self, t):
+        self.foreground[t]
+
     @property
     def cap(self):
         """Distances are truncated here, pixels."""
