@@ -105,13 +105,63 @@ def lowest_point(skeleton, channels, angles, root, root_rotation, order):
 
 
 def _init_arrays(init, source):
-    """The init as a dict of arrays (from a mapping or an NPZ file), with the keys checked."""
+    """The init as a dict of arrays (from a mapping or an NPZ file), its keys and values checked."""
     if isinstance(init, Mapping):
         missing = [k for k in INIT_KEYS if k not in init]
         if missing:
             raise TrackingError(f"{source}: the init lacks keys {missing}")
-        return dict(init), "init"
-    return load_checked(init, INIT_KEYS, "init file"), os.fspath(init)
+        arrays, name = dict(init), "init"
+    else:
+        arrays, name = load_checked(init, INIT_KEYS, "init file"), os.fspath(init)
+    check_init(arrays, name)
+    return arrays, name
+
+
+def _shaped(arrays, key, shape, name):
+    """``arrays[key]`` as float64 of ``shape`` (None: any length), finite; TrackingError naming the key otherwise."""
+    try:
+        a = np.asarray(arrays[key], dtype=np.float64)
+    except (TypeError, ValueError):
+        raise TrackingError(f"{name}: {key!r} is not numeric") from None
+    if a.ndim != len(shape) or any(n is not None and n != m for n, m in zip(shape, a.shape)):
+        want = "x".join("m" if n is None else str(n) for n in shape)
+        raise TrackingError(f"{name}: {key!r} has shape {a.shape}, expected ({want})")
+    if not np.isfinite(a).all():
+        raise TrackingError(f"{name}: {key!r} holds non-finite values")
+    return a
+
+
+def check_init(arrays, name="init"):
+    """Check an init's camera and pose for consistency (shapes, finite values, a rotation that is one).
+
+    Raises
+    ------
+    TrackingError
+        Naming the key and what is wrong with it.
+    """
+    K = _shaped(arrays, "K", (3, 3), name)
+    if not (K[0, 0] > 0 and K[1, 1] > 0 and np.allclose(K[2], [0, 0, 1])):
+        raise TrackingError(f"{name}: 'K' is not a camera matrix (positive focal lengths, last row 0 0 1)")
+    R = _shaped(arrays, "R", (3, 3), name)
+    if not (np.allclose(R @ R.T, np.eye(3), atol=1e-5) and np.linalg.det(R) > 0):
+        raise TrackingError(f"{name}: 'R' is not a rotation matrix (R R^T = I, det R = +1)")
+    _shaped(arrays, "t", (3,), name)
+    res = _shaped(arrays, "resolution", (2,), name)
+    if not (np.all(res >= 1) and np.all(res == np.round(res))):
+        raise TrackingError(f"{name}: 'resolution' must be two positive integers (width, height), got {res}")
+    channels = np.asarray(arrays["channels"]).reshape(-1)
+    angles = np.asarray(arrays["angles"])
+    if angles.ndim == 2:
+        angles = angles[:1]
+    _shaped({"angles": angles.reshape(-1)}, "angles", (len(channels),), name)
+    for key in ("root_position", "root_rotation"):
+        a = np.asarray(arrays[key])
+        _shaped({key: a[0] if a.ndim == 2 else a}, key, (3,), name)
+    fps = _shaped({"fps": np.asarray(arrays["fps"]).reshape(-1)}, "fps", (1,), name)[0]
+    if fps <= 0:
+        raise TrackingError(f"{name}: 'fps' must be positive, got {fps}")
+    if "floor" in arrays:
+        _shaped({"floor": np.asarray(arrays["floor"]).reshape(-1)}, "floor", (1,), name)
 
 
 def load_problem(footage, model, init=None, n_frames=None, footage_options=FootageOptions(), noise=None, seed=0):

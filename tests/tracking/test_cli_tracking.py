@@ -99,3 +99,23 @@ def test_existing_output_is_kept_without_overwrite(footage_dir, model_path, tmp_
     (out / "keep.txt").write_text("mine")
     _fails(["track", str(footage_dir), "--model", str(model_path), "--out", str(out)], capsys, "--overwrite")
     assert (out / "keep.txt").read_text() == "mine"
+
+
+@pytest.mark.parametrize("change, text", [
+    (lambda a: a.update(angles=a["angles"][0, :-5]), "'angles' has shape"),
+    (lambda a: a.update(R=a["R"] * 2.0), "'R' is not a rotation matrix"),
+    (lambda a: a.update(K=a["K"] * np.array([[1, 1, 1], [1, 1, 1], [0, 0, 0]])), "'K' is not a camera matrix"),
+    (lambda a: a.update(root_position=np.array([0.0, np.nan, 1.0])), "'root_position' holds non-finite values"),
+    (lambda a: a.update(fps=np.float64(0)), "'fps' must be positive"),
+    (lambda a: a.pop("t"), "keys missing: ['t']"),
+])
+def test_an_inconsistent_init_file_is_named_and_nothing_is_written(change, text, footage_dir, model_path, tmp_path,
+                                                                   capsys):
+    arrays = dict(np.load(footage_dir / "truth.npz"))
+    change(arrays)
+    init = tmp_path / "init.npz"
+    np.savez(init, **arrays)
+    out = tmp_path / "r"
+    _fails(["track", str(footage_dir / "footage.mp4"), "--model", str(model_path), "--out", str(out),
+            "--init", str(init), "--particles", "10"], capsys, text)
+    assert not out.exists()
