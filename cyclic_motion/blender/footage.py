@@ -22,6 +22,8 @@ import numpy as np
 from ..core.errors import CyclicMotionError
 from ..core.footage_plan import plan_footage
 from ..core.mocap_io import read_sequence
+from ..core.outfits import check_body
+from ..core.subject import check_subject, subject_proportions
 from ..core.retarget import BVH_TO_BLENDER
 from ..core.truth import truth_arrays, write_truth
 from .camera_io import pinhole_from_blender
@@ -60,6 +62,22 @@ class FootageOptions:
         Replace a non-empty output directory.
     samples : int
         Cycles samples per pixel.
+    body : {"cylinders", "casual", "dress"}
+        The tracker's own body model, or a clothed skinned body
+        (:mod:`~cyclic_motion.core.outfits`).
+    scale : float
+        Subject scale S in [0.9, 1.1]: the person is S times the file's skeleton.
+    proportion_jitter : float
+        Segment lengths drawn in [1 - j, 1 + j] (seeded), j in [0, 0.15].
+    shadows : bool
+        Cast shadows on the floor (Workbench: its shadow pass; Cycles: the sun's).
+    light_azimuth : float, optional
+        Direction the light comes from, degrees counter-clockwise (seen from
+        above) from the direction towards the camera: 0 frontal, 90 from the
+        camera's right, 180 from behind the walker. None: the default lighting
+        (Workbench's frontal studio light, Cycles' fixed sun).
+    light_elevation : float
+        Degrees above the horizon, (0, 90].
     """
 
     fps: float = 30.0
@@ -75,9 +93,21 @@ class FootageOptions:
     noise: float = 0.0
     overwrite: bool = False
     samples: int = 16
+    body: str = "cylinders"
+    scale: float = 1.0
+    proportion_jitter: float = 0.0
+    shadows: bool = False
+    light_azimuth: float = None
+    light_elevation: float = 50.0
 
     def validate(self):
         """Raise CyclicMotionError for values no scene can be built with."""
+        check_body(self.body)
+        check_subject(self.scale, self.proportion_jitter)
+        if not (np.isfinite(self.light_elevation) and 0.0 < self.light_elevation <= 90.0):
+            raise CyclicMotionError(f"light elevation must be in (0, 90] degrees, got {self.light_elevation:g}")
+        if self.light_azimuth is not None and not np.isfinite(self.light_azimuth):
+            raise CyclicMotionError(f"light azimuth must be finite, got {self.light_azimuth}")
         if self.engine not in ENGINES:
             raise CyclicMotionError(f"engine must be one of {sorted(ENGINES)}, got {self.engine!r}")
         if self.format not in FORMATS:
@@ -265,7 +295,7 @@ def footage_job(mocap_path, out_dir, options=None, scene=None):
     dict
         As the generator's return value: ``out``, ``frames``, ``seconds_render``,
         ``seconds_total``, ``azimuth``, ``distance``, ``min_height_fraction``,
-        ``tilt_deg`` (:attr:`~cyclic_motion.core.footage_plan.FootagePlan.tilt_deg`).
+        ``tilt_deg`` (:attr:`~cyclic_motion.core.footage_plan.FootagePlan.tilt_deg`), ``floor``.
 
     Raises
     ------
@@ -278,8 +308,11 @@ def footage_job(mocap_path, out_dir, options=None, scene=None):
     options.validate()
     out = check_output_dir(out_dir, options.overwrite)
     seq = read_sequence(mocap_path)
+    # Own stream for the build, so that the textures and clutter of a seed do not depend on it.
+    proportions = subject_proportions(seq.skeleton, options.proportion_jitter,
+                                      np.random.default_rng([options.seed, 2])) if seq.skeleton else None
     plan = plan_footage(seq, options.fps, options.frames, options.start, tuple(options.resolution),
-                        options.azimuth, options.distance)
+                        options.azimuth, options.distance, scale=options.scale, proportions=proportions)
     F = plan.n_frames
     total = 4 + F
     yield 0, total, plan.levelling
@@ -289,7 +322,7 @@ def footage_job(mocap_path, out_dir, options=None, scene=None):
     with staging_dir(out) as tmp:
         target = scene if scene is not None else bpy.data.scenes.new("Footage")
         try:
-            build_scene(target, mocap_path, plan, options)
+            plan = build_scene(target, mocap_path, plan, options).plan
             camera = pinhole_from_blender(target)
             frames_dir = os.path.join(tmp, FRAMES)
             os.makedirs(frames_dir)
@@ -311,7 +344,8 @@ def footage_job(mocap_path, out_dir, options=None, scene=None):
             add_strip(target, files, movie)
             target.render.filepath = "//" + FRAMES + "/" + FRAME_PREFIX
             arrays = truth_arrays(plan.sequence, plan.joints, plan.joint_names, camera, BVH_TO_BLENDER,
-                                  target.frame_start, plan.source_times, plan.levelling_transform)
+                                  target.frame_start, plan.source_times, plan.levelling_transform,
+                                  floor=plan.floor, subject=subject_info(plan, options.body))
             write_truth(os.path.join(tmp, "truth.npz"), arrays)
             blend = os.path.join(tmp, "scene.blend")
             if scene is not None:
@@ -326,7 +360,13 @@ def footage_job(mocap_path, out_dir, options=None, scene=None):
     return {"out": out, "frames": F, "seconds_render": t_render,
             "seconds_total": time.perf_counter() - t0, "azimuth": plan.framing.azimuth,
             "distance": plan.framing.distance, "min_height_fraction": plan.framing.min_height_fraction,
-            "tilt_deg": plan.tilt_deg}
+            "tilt_deg": plan.tilt_deg, "floor": plan.floor}
+
+
+def subject_info(plan, body):
+    """What truth.npz says of the person rendered (:func:`~cyclic_motion.core.truth.truth_arrays`)."""
+    return {"nominal_skeleton": plan.nominal_skeleton, "scale": plan.scale, "proportions": plan.proportions,
+            "root_scale": plan.root_scale, "body": body}
 
 
 def render_footage(mocap_path, out_dir, options=None, scene=None, log=print):

@@ -1,20 +1,24 @@
 """Building the synthetic-footage scene: armature, textured body, room, camera, light, render settings.
 
-The body's meshes come from the core's body model (the tracker's body is the
-rendered body); every random choice comes from one seeded generator.
-docs/FOOTAGE.md has the decisions.
+The ``cylinders`` body's meshes come from the core's body model (the tracker's
+body is the rendered body); the clothed bodies from :mod:`.footage_body`. Every
+random choice comes from one seeded generator. docs/FOOTAGE.md has the decisions.
 """
 
 import contextlib
+import functools
 from dataclasses import dataclass
 
 import bpy
 import numpy as np
-from mathutils import Matrix
+from mathutils import Matrix, Vector
 
+from ..core.footage_plan import reframe
 from ..core.retarget import BVH_TO_BLENDER
+from ..core.subject import subject_sequence
 from ..core.textures import clutter_texture, limb_texture
 from .camera_io import pinhole_to_blender
+from .footage_body import deformed_points, dress_outfit
 from .mocap_import import import_mocap
 
 ENGINES = {"workbench": "BLENDER_WORKBENCH", "cycles": "CYCLES"}
@@ -229,10 +233,15 @@ class FootageScene:
     scene : bpy.types.Scene
     armature : bpy.types.Object
     limbs : list of bpy.types.Object
-        One per limb of the plan's body, in order.
+        The body: one per limb of the plan's body, in order (cylinders), or
+        the clothed body's skinned parts (body, hair, skirt).
     background : list of bpy.types.Object
         Floor, wall, clutter, occluders.
     camera : bpy.types.Object
+    plan : FootagePlan
+        The plan the scene shows: for a clothed body, framed and floored on
+        its vertices (:func:`~cyclic_motion.core.footage_plan.reframe`).
+    sun : bpy.types.Object
     """
 
     scene: object
@@ -240,6 +249,8 @@ class FootageScene:
     limbs: list
     background: list
     camera: object
+    plan: object = None
+    sun: object = None
 
 
 @contextlib.contextmanager
@@ -275,13 +286,22 @@ def build_scene(scene, mocap_path, plan, options):
     """
     rng = np.random.default_rng(options.seed)
     _render_settings(scene, options, plan.n_frames)
+    # The subject's size and build: the same angles on its skeleton (the plan's).
+    subject = functools.partial(subject_sequence, scale=plan.scale, factors=plan.proportions)
     with _active_scene(scene):
         arm, _, _ = import_mocap(bpy.context, mocap_path, fps_mode="RESAMPLE", frame_start=1 - plan.start,
-                                 update_scene=False)
-    arm.hide_render = True
+                                 update_scene=False, transform=subject)
+        arm.hide_render = True
+        if options.body == "cylinders":
+            limbs = _dress_body(scene, plan, arm, rng)
+        else:
+            limbs = dress_outfit(scene, plan.sequence.skeleton, arm, options.body, rng, _textured)
     # The levelled walk of the truth: the file's motion, turned as a whole.
     arm.matrix_world = Matrix(plan.levelling_transform.tolist()) @ arm.matrix_world
-    limbs = _dress_body(scene, plan, arm, rng)
+    if options.body != "cylinders":
+        # Frame and floor the clothed body itself: hair, clothes and shoes reach beyond the cylinders.
+        frames = range(scene.frame_start, scene.frame_start + plan.n_frames)
+        plan = reframe(plan, deformed_points(scene, limbs, frames), options.azimuth, options.distance)
     background = _room(scene, plan, rng) + _occluders(scene, plan, rng, options.occluders)
     cam_data = bpy.data.cameras.new("footage_camera")
     cam_data.clip_start, cam_data.clip_end = 0.05, 200.0
@@ -293,5 +313,65 @@ def build_scene(scene, mocap_path, plan, options):
     sun.data.energy = 3.0
     sun.rotation_euler = (0.7, 0.2, 0.6)
     scene.collection.objects.link(sun)
+    _lighting(scene, plan, options, sun)
     scene.frame_set(scene.frame_start)
-    return FootageScene(scene, arm, limbs, background, cam)
+    return FootageScene(scene, arm, limbs, background, cam, plan, sun)
+
+
+def _textured(name, pixels):
+    return _material(name, _image(name, pixels))
+
+
+def light_direction(plan, azimuth, elevation):
+    """Unit vector towards the light: ``azimuth`` degrees counter-clockwise (from above) from the camera's side.
+
+    Parameters
+    ----------
+    plan : FootagePlan
+    azimuth, elevation : float
+        Degrees; azimuth 0 is the direction from the walk towards the camera.
+
+    Returns
+    -------
+    ndarray, shape (3,)
+    """
+    _, fwd, _, _ = _view_basis(plan)
+    a = np.radians(azimuth)
+    c, s = np.cos(a), np.sin(a)
+    to_cam = -fwd
+    horizontal = np.array([c * to_cam[0] - s * to_cam[1], s * to_cam[0] + c * to_cam[1], 0.0])
+    e = np.radians(elevation)
+    return np.cos(e) * horizontal + np.array([0.0, 0.0, np.sin(e)])
+
+
+def _lighting(scene, plan, options, sun):
+    """The light's direction and cast shadows, when asked for; the default lighting otherwise."""
+    if options.light_azimuth is None and not options.shadows:
+        return
+    d = light_direction(plan, options.light_azimuth or 0.0, options.light_elevation)
+    # A sun shines along its -Z axis.
+    sun.rotation_euler = Vector(tuple(-d)).to_track_quat("-Z", "Y").to_euler()
+    sh = scene.display.shading
+    # Workbench: the studio light fixed in the world and turned towards the light's side
+    # (its lights turn the other way round as rotate_z grows, measured: docs/FOOTAGE.md).
+    sh.use_world_space_lighting = True
+    yaw = STUDIO_LIGHT_YAW - np.arctan2(d[1], d[0])
+    sh.studiolight_rotate_z = float((yaw + np.pi) % (2 * np.pi) - np.pi)
+    # The shadow pass takes its direction with Y and Z swapped and X, Z negated
+    # (workbench_shadow.cc): store d as (x, z, -y) for shadows cast along -d.
+    scene.display.light_direction = (float(d[0]), float(d[2]), float(-d[1]))
+    sh.show_shadows = bool(options.shadows)
+    sh.shadow_intensity = 0.6
+    scene.display.shadow_focus = 0.1
+    # Cycles: the sun casts shadows or not.
+    sun.visible_shadow = True
+    if hasattr(sun.data, "use_shadow"):
+        sun.data.use_shadow = bool(options.shadows)
+    cyc = getattr(sun.data, "cycles", None)
+    if cyc is not None and hasattr(cyc, "cast_shadow"):
+        cyc.cast_shadow = bool(options.shadows)
+
+
+#: Azimuth (from +X, counter-clockwise) the default studio light mainly comes from in world-space
+#: lighting at rotate_z 0: -113 deg, measured on a sphere seen from above (docs/FOOTAGE.md).
+STUDIO_LIGHT_YAW = np.radians(-113.0)

@@ -32,7 +32,7 @@ def scene_fps(scene):
 
 def import_mocap(context, filepath, target="NEW", source_map=None, target_map=None, frame_start=1,
                  fps_mode="KEEP", trim=True, scale=None, align_rest=True, scale_root=True, update_scene=True,
-                 rotation_mode="NATIVE"):
+                 rotation_mode="NATIVE", transform=None):
     """Read a BVH/NPZ file and key it onto an armature.
 
     Parameters
@@ -76,6 +76,8 @@ def import_mocap(context, filepath, target="NEW", source_map=None, target_map=No
     seq = read_sequence(filepath, scale=scale, trim=trim)
     if fps_mode == "RESAMPLE":
         seq = resample(seq, scene_fps(scene))
+    if transform is not None:
+        seq = transform(seq)
     obj = None
     if target == "ACTIVE":
         obj = context.view_layer.objects.active

@@ -41,6 +41,20 @@ class CYCLIC_MOTION_OT_render_footage(bpy.types.Operator):
     media: EnumProperty(name="Format", items=[("mp4", "Movie (mp4)", ""), ("png", "PNG Frames", "")], default="mp4")
     occluders: IntProperty(name="Occluders", default=0, min=0, max=20)
     noise: FloatProperty(name="Noise", default=0.0, min=0.0, max=64.0, description="Gaussian, 8-bit grey levels")
+    body: EnumProperty(name="Body", default="cylinders", items=[
+        ("cylinders", "Cylinders", "The tracker's own body model"),
+        ("casual", "Casual", "Skinned: loose shirt, wide trousers, shoes, hair"),
+        ("dress", "Dress", "Skinned: short-sleeved dress with a skirt, shoes, long hair")])
+    scale: FloatProperty(name="Scale", default=1.0, min=0.9, max=1.1,
+                         description="The person's size relative to the file's skeleton (truth.npz keeps the file's)")
+    proportion_jitter: FloatProperty(name="Proportion Jitter", default=0.0, min=0.0, max=0.15,
+                                     description="Segment lengths drawn in [1 - j, 1 + j] from the seed")
+    shadows: BoolProperty(name="Shadows", default=False, description="Cast shadows on the floor")
+    directional_light: BoolProperty(name="Directional Light", default=False,
+                                    description="Light from the azimuth and elevation below (else frontal studio light)")
+    light_azimuth: FloatProperty(name="Light Azimuth", default=60.0,
+                                 description="Degrees counter-clockwise from the camera's side (0: frontal)")
+    light_elevation: FloatProperty(name="Light Elevation", default=50.0, min=1.0, max=90.0)
     overwrite: BoolProperty(name="Overwrite", default=False, description="Replace a non-empty output directory")
 
     _job = None
@@ -55,7 +69,10 @@ class CYCLIC_MOTION_OT_render_footage(bpy.types.Operator):
             fps=self.fps, resolution=(self.width, self.height), frames=self.frames or None, start=self.start,
             seed=self.seed, azimuth=None if self.auto_camera else self.azimuth,
             distance=None if self.auto_camera else self.distance, engine=self.engine, format=self.media,
-            occluders=self.occluders, noise=self.noise, overwrite=self.overwrite)
+            occluders=self.occluders, noise=self.noise, overwrite=self.overwrite, body=self.body, scale=self.scale,
+            proportion_jitter=self.proportion_jitter, shadows=self.shadows,
+            light_azimuth=self.light_azimuth if self.directional_light else None,
+            light_elevation=self.light_elevation)
 
     def _paths(self):
         return bpy.path.abspath(self.mocap), bpy.path.abspath(self.output)

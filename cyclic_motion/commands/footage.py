@@ -37,6 +37,20 @@ def add_parser(subparsers):
     p.add_argument("--format", choices=("mp4", "png"), default="mp4", help="movie or PNG frames (default mp4)")
     p.add_argument("--occluders", type=int, default=0, metavar="N", help="poles between camera and walker")
     p.add_argument("--noise", type=float, default=0.0, metavar="SIGMA", help="Gaussian noise, 8-bit grey levels")
+    p.add_argument("--body", default="cylinders", metavar="NAME",
+                   help="the walker's body: cylinders (the tracker's own body model), casual (loose shirt, wide "
+                        "trousers, shoes, hair) or dress (short sleeves, skirt, long hair); default cylinders")
+    p.add_argument("--scale", type=float, default=1.0, metavar="S",
+                   help="the person is S times the file's skeleton, 0.9-1.1 (default 1); truth.npz keeps the "
+                        "file's skeleton")
+    p.add_argument("--proportion-jitter", type=float, default=0.0, metavar="J",
+                   help="segment lengths drawn in [1-J, 1+J] from the seed, J in 0-0.15 (default 0)")
+    p.add_argument("--shadows", action="store_true", help="cast shadows on the floor")
+    p.add_argument("--light-azimuth", type=float, metavar="DEG",
+                   help="light direction, counter-clockwise from above from the camera's side (0: frontal, "
+                        "90: from the camera's right); default: the frontal studio light")
+    p.add_argument("--light-elevation", type=float, default=50.0, metavar="DEG",
+                   help="light elevation above the horizon (default 50)")
     p.add_argument("--overwrite", action="store_true", help="replace a non-empty output directory")
     p.set_defaults(func=run_render)
 
@@ -48,7 +62,9 @@ def options_from_args(args):
     return FootageOptions(fps=args.fps, resolution=tuple(args.resolution), frames=args.frames, start=args.start,
                           seed=args.seed, azimuth=args.azimuth, distance=args.distance, engine=args.engine,
                           format=args.format, occluders=args.occluders, noise=args.noise,
-                          overwrite=args.overwrite, samples=args.samples)
+                          overwrite=args.overwrite, samples=args.samples, body=args.body, scale=args.scale,
+                          proportion_jitter=args.proportion_jitter, shadows=args.shadows,
+                          light_azimuth=args.light_azimuth, light_elevation=args.light_elevation)
 
 
 def run_render(args):
@@ -70,5 +86,5 @@ def run_render(args):
     print(f"wrote {info['out']}: {info['frames']} frames, rendered in {info['seconds_render']:.1f} s "
           f"(total {info['seconds_total']:.1f} s); camera azimuth {info['azimuth']:g} deg, "
           f"distance {info['distance']:.2f} m, walker >= {100 * info['min_height_fraction']:.0f} % of the height, "
-          f"floor levelled by {info['tilt_deg']:.2f} deg")
+          f"floor levelled by {info['tilt_deg']:.2f} deg, at z = {info['floor']:.3f} m")
     return 0

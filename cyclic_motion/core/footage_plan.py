@@ -5,8 +5,15 @@ mocap resampled to the footage fps, levelled by
 :mod:`~cyclic_motion.core.walk_level`), the body model, the ground-truth
 joints and body surface, and the camera framing. Everything here is numpy, so bad
 options fail before a scene exists, and the truth does not depend on Blender.
+
+The person rendered may be another size than the file's skeleton
+(:mod:`~cyclic_motion.core.subject`): the plan's motion and joints are that
+person's, and it keeps the nominal skeleton for the truth. A clothed body's
+extent is only known once Blender has built it; :func:`reframe` then plans the
+camera and the floor again from its vertices.
 """
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -18,6 +25,7 @@ from .joints import evaluation_joints
 from .kinematics import Kinematics
 from .resample import resample
 from .retarget import BVH_TO_BLENDER, nan_as_rest
+from .subject import root_scale, subject_sequence
 from .walk_level import level_sequence, levelling, rigid_about
 
 
@@ -28,7 +36,8 @@ class FootagePlan:
     Parameters
     ----------
     sequence : MotionSequence
-        The F footage frames (resampled to the footage fps), with skeleton.
+        The F footage frames (resampled to the footage fps), with the skeleton
+        of the person rendered (the subject's).
     start : int
         Index of the first footage frame in the resampled mocap.
     source_times : ndarray, shape (F,)
@@ -51,6 +60,17 @@ class FootagePlan:
         The capture floor's tilt it removed, degrees.
     levelling : str
         What levelling did, for the user.
+    nominal_skeleton : Skeleton, optional
+        The file's skeleton, which the truth gives a tracker (``sequence.skeleton``
+        when None: the subject is the file's own size).
+    scale : float
+        Subject scale S.
+    proportions : ndarray, shape (J,), optional
+        Per-joint length factors on top of S (ones when None).
+    root_scale : float
+        The factor on the root's translation (S times the legs' length ratio).
+    facing : ndarray, shape (3,), optional
+        The walker's facing direction, as the framing used it.
     """
 
     sequence: object
@@ -65,6 +85,11 @@ class FootagePlan:
     levelling_transform: np.ndarray = None
     tilt_deg: float = 0.0
     levelling: str = ""
+    nominal_skeleton: object = None
+    scale: float = 1.0
+    proportions: np.ndarray = None
+    root_scale: float = 1.0
+    facing: np.ndarray = None
 
     @property
     def n_frames(self):
@@ -117,7 +142,7 @@ def footage_frames(sequence, fps, frames=None, start=0):
 
 
 def plan_footage(sequence, fps=30.0, frames=None, start=0, resolution=(640, 480), azimuth=None, distance=None,
-                 n_points=40):
+                 n_points=40, scale=1.0, proportions=None):
     """Plan footage of a motion: frames, truth and camera.
 
     Parameters
@@ -132,6 +157,10 @@ def plan_footage(sequence, fps=30.0, frames=None, start=0, resolution=(640, 480)
         Camera placement, see :func:`~cyclic_motion.core.camera.frame_trajectory`.
     n_points : int
         Surface samples per limb.
+    scale : float
+        Subject scale S (:func:`~cyclic_motion.core.subject.subject_sequence`).
+    proportions : ndarray, shape (J,), optional
+        Per-joint length factors (:func:`~cyclic_motion.core.subject.subject_proportions`).
 
     Returns
     -------
@@ -152,6 +181,10 @@ def plan_footage(sequence, fps=30.0, frames=None, start=0, resolution=(640, 480)
     sub, times = footage_frames(sequence, fps, frames, start)
     if sub.root_position is None:
         raise SequenceError(f"{name}: has no root translation")
+    nominal = sub.skeleton
+    proportions = np.ones(nominal.n_joints) if proportions is None else np.asarray(proportions, dtype=np.float64)
+    sub = subject_sequence(sub, scale, proportions)
+    r = root_scale(nominal, scale, proportions)
     # Missing values would render as a rest pose; the truth says so too.
     posed = nan_as_rest(sub)
     body = BodyModel(sub.skeleton, n_points=n_points)
@@ -170,12 +203,42 @@ def plan_footage(sequence, fps=30.0, frames=None, start=0, resolution=(640, 480)
         pose = kin.sequence(posed)
         surface, _ = body.place(pose)
     joints = ev.positions(pose)
-    # The walker faces (left hip - right hip) x up.
-    left = joints[:, ev.names.index("left_hip")] - joints[:, ev.names.index("right_hip")]
-    facing = np.cross(left.mean(axis=0), (0.0, 0.0, 1.0))
+    facing = _facing(joints, ev.names)
     framing = frame_trajectory(surface.reshape(sub.n_frames, -1, 3), (w, h), azimuth=azimuth, distance=distance,
                                facing=facing)
     # The feet touch the floor at their lowest: the lowest vertex of the limbs' rims (the
     # rendered meshes' extreme points; the surface samples stop short of them).
     floor = float(body.lowest_height(pose).min())
-    return FootagePlan(sub, int(start), times, body, ev.names, joints, surface, framing, floor, transform, tilt, note)
+    return FootagePlan(sub, int(start), times, body, ev.names, joints, surface, framing, floor, transform, tilt, note,
+                       nominal, float(scale), proportions, r, facing)
+
+
+def _facing(joints, names):
+    """The walker faces (left hip - right hip) x up, on average."""
+    left = joints[:, names.index("left_hip")] - joints[:, names.index("right_hip")]
+    return np.cross(left.mean(axis=0), (0.0, 0.0, 1.0))
+
+
+def reframe(plan, points, azimuth=None, distance=None):
+    """The plan with its camera and floor from the rendered body's own points.
+
+    For a body that is not the body model (clothes, hair, shoes), the framing
+    rule and the floor (the lowest point over the frames) must see the
+    rendered surface, not the cylinders.
+
+    Parameters
+    ----------
+    plan : FootagePlan
+    points : ndarray, shape (F, P, 3)
+        World positions of the rendered body's vertices at every footage frame.
+    azimuth, distance : float, optional
+        As :func:`plan_footage`.
+
+    Returns
+    -------
+    FootagePlan
+    """
+    points = np.asarray(points, dtype=np.float64)
+    framing = frame_trajectory(points, plan.camera.resolution, azimuth=azimuth, distance=distance,
+                               facing=plan.facing)
+    return dataclasses.replace(plan, framing=framing, floor=float(points[..., 2].min()))

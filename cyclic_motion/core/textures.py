@@ -80,3 +80,67 @@ def clutter_texture(rng, size=128, kind="wall"):
             img[r:r + h, c:c + w] = _hsv(rng.uniform(), rng.uniform(0.4, 0.9), rng.uniform(0.3, 0.95))
     img *= (1 + 0.06 * _noise(rng, size, 1.0))[..., None]
     return np.clip(img, 0, 1).astype(np.float32)
+
+
+#: Texture kinds of clothed bodies (:mod:`~cyclic_motion.core.outfits`).
+OUTFIT_KINDS = ("shirt", "trousers", "dress", "skin", "hair", "shoes")
+
+
+def _streaks(rng, size, along_rows, sigma_long, sigma_short):
+    """Noise stretched along one image axis (hair strands, fabric weave)."""
+    sig = (sigma_short, sigma_long) if along_rows else (sigma_long, sigma_short)
+    n = gaussian_filter(rng.standard_normal((size, size)), sig, mode="wrap")
+    return (n - n.mean()) / (n.std() + 1e-12)
+
+
+def outfit_texture(rng, kind, size=128):
+    """A texture of clothing, skin, hair or shoes; repeats seamlessly (the meshes tile it).
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+        Colours and patterns differ between seeds.
+    kind : {"shirt", "trousers", "dress", "skin", "hair", "shoes"}
+        ``shirt``: a check of two stripe sets; ``trousers``: twill (diagonal
+        weave) in denim blue, khaki or grey; ``dress``: a print of blobs on a
+        plain ground; ``skin``: a tone with faint blotches; ``hair``: strands;
+        ``shoes``: dark leather with a light sole band.
+    size : int
+
+    Returns
+    -------
+    ndarray, shape (size, size, 3)
+        float32 RGB in [0, 1]; rows from the top (image order).
+    """
+    if kind not in OUTFIT_KINDS:
+        raise ValueError(f"texture kind must be one of {OUTFIT_KINDS}, got {kind!r}")
+    y, x = np.mgrid[0:size, 0:size] / size
+    if kind == "shirt":
+        a = _hsv(rng.uniform(), rng.uniform(0.5, 0.8), rng.uniform(0.55, 0.85))
+        b = _hsv(rng.uniform(), rng.uniform(0.2, 0.6), rng.uniform(0.15, 0.45))
+        n = rng.integers(2, 5)
+        bands = ((np.sin(2 * np.pi * n * x) > 0.3).astype(float) + (np.sin(2 * np.pi * n * y) > 0.3)) / 2
+        img = a * (1 - bands)[..., None] + b * bands[..., None]
+        img *= (1 + 0.06 * _noise(rng, size, 1.0))[..., None]
+    elif kind == "trousers":
+        base = [_hsv(0.6, 0.6, 0.45), _hsv(0.1, 0.35, 0.6), _hsv(0.0, 0.0, 0.35)][rng.integers(3)]
+        twill = np.sin(2 * np.pi * 24 * (x + y))
+        img = base * (1 + 0.12 * twill + 0.12 * _noise(rng, size, size / 20) + 0.05 * _noise(rng, size, 1.0))[
+            ..., None]
+    elif kind == "dress":
+        ground = _hsv(rng.uniform(), rng.uniform(0.4, 0.8), rng.uniform(0.4, 0.8))
+        spot = _hsv(rng.uniform(), rng.uniform(0.1, 0.5), rng.uniform(0.75, 1.0))
+        blobs = _noise(rng, size, size / 28) > 0.9
+        img = np.where(blobs[..., None], spot, ground) * (1 + 0.05 * _noise(rng, size, 1.0))[..., None]
+    elif kind == "skin":
+        tone = _hsv(rng.uniform(0.04, 0.09), rng.uniform(0.3, 0.6), rng.uniform(0.35, 0.9))
+        img = tone * (1 + 0.05 * _noise(rng, size, size / 10) + 0.02 * _noise(rng, size, 1.0))[..., None]
+    elif kind == "hair":
+        tone = _hsv(rng.uniform(0.05, 0.11), rng.uniform(0.3, 0.8), rng.uniform(0.08, 0.6))
+        img = tone * (1 + 0.35 * _streaks(rng, size, True, 8.0, 0.7))[..., None]
+    else:  # shoes
+        leather = _hsv(rng.uniform(), rng.uniform(0.0, 0.5), rng.uniform(0.1, 0.35))
+        sole = _hsv(0.1, 0.05, 0.85)
+        img = leather * (1 + 0.15 * _noise(rng, size, 2.0))[..., None]
+        img = np.where((np.abs(np.sin(np.pi * x)) < 0.25)[..., None], sole, img)
+    return np.clip(img, 0, 1).astype(np.float32)

@@ -20,9 +20,18 @@ mocap's first kept frame; ``levelling`` (4, 4), the rigid world transform
 that levelled the mocap's floor (:mod:`~cyclic_motion.core.walk_level`: the
 motion keys are those of the levelled walk, and the scene's armature object
 carries the transform); and the rendered
-subject's skeleton as ``skeleton_*`` arrays (:meth:`Skeleton.to_arrays`).
+subject's nominal skeleton as ``skeleton_*`` arrays (:meth:`Skeleton.to_arrays`).
+
+``floor``: the world Z of the floor the walker stands on (metres). The person
+rendered (docs/FOOTAGE.md, "Bodies and subjects"): ``body``, the body's name;
+``subject_scale`` S; ``subject_proportions`` (J,), the per-joint length factors
+on top of S; ``subject_root_scale``, the factor on the root's translation;
+``subject_skeleton_*``, the skeleton of the person rendered. ``joints`` and the
+root translation are that person's; ``skeleton_*`` stays the nominal skeleton
+(the one a tracker is given, as a user's armature would be).
 """
 
+import dataclasses
 import os
 
 import numpy as np
@@ -38,7 +47,8 @@ TRUTH_KEYS = ("angles", "channels", "root_position", "root_rotation", "joints", 
               "K", "R", "t", "resolution", "fps", "source")
 
 
-def truth_arrays(sequence, joints, joint_names, camera, world_from_file, frame_start, source_times, levelling=None):
+def truth_arrays(sequence, joints, joint_names, camera, world_from_file, frame_start, source_times, levelling=None,
+                 floor=None, subject=None):
     """The arrays of a truth.npz.
 
     Parameters
@@ -54,13 +64,24 @@ def truth_arrays(sequence, joints, joint_names, camera, world_from_file, frame_s
     source_times : ndarray, shape (F,)
     levelling : ndarray, shape (4, 4), optional
         Identity when omitted.
+    floor : float, optional
+        World Z of the floor.
+    subject : dict, optional
+        ``nominal_skeleton`` (Skeleton, or None when the subject is the
+        sequence's own), ``scale``, ``proportions`` (J,) or None,
+        ``root_scale``, ``body`` (str). The sequence is the subject's; the
+        truth's ``skeleton_*`` are then the nominal skeleton's.
 
     Returns
     -------
     dict of str to ndarray
     """
-    # The motion keys are those of an NPZ sequence file: read_npz reads truth.npz as the footage's motion.
-    out = sequence_arrays(sequence)
+    subject = subject or {}
+    rendered = sequence.skeleton
+    nominal = subject.get("nominal_skeleton") or rendered
+    # The motion keys are those of an NPZ sequence file: read_npz reads truth.npz as the footage's
+    # motion, on the nominal skeleton (the person's own is beside it).
+    out = sequence_arrays(dataclasses.replace(sequence, skeleton=nominal))
     out.update({
         "joints": np.asarray(joints, dtype=np.float64),
         "joint_names": np.array(joint_names, dtype=str),
@@ -70,7 +91,15 @@ def truth_arrays(sequence, joints, joint_names, camera, world_from_file, frame_s
         "frame_start": np.int64(frame_start),
         "source_times": np.asarray(source_times, dtype=np.float64),
         "levelling": np.eye(4) if levelling is None else np.asarray(levelling, dtype=np.float64),
+        "body": np.array(subject.get("body", "cylinders")),
+        "subject_scale": np.float64(subject.get("scale", 1.0)),
+        "subject_proportions": (np.ones(rendered.n_joints) if subject.get("proportions") is None
+                                else np.asarray(subject["proportions"], dtype=np.float64)),
+        "subject_root_scale": np.float64(subject.get("root_scale", 1.0)),
+        **rendered.to_arrays(prefix="subject_skeleton_"),
     })
+    if floor is not None:
+        out["floor"] = np.float64(floor)
     return out
 
 

@@ -236,3 +236,200 @@ def test_blender_command_line_handler_renders(empty_scene, tmp_path):
     assert sorted(os.listdir(out / "frames")) == ["frame_0001.png", "frame_0002.png"]
     assert read_truth(out)["joints"].shape == (2, 15, 3)
     assert cli_command(["render", WALK, "--out", str(out), "--frames", "1"]) == 2  # not empty: refused
+
+
+# ----------------------------------------------------------------------------- clothed bodies, subjects, light
+
+
+def _rendered(empty_scene, tmp_path, name, **kw):
+    """Render two frames of 02_01 side-on; returns (truth, frames, background frames, scene objects by role)."""
+    from cyclic_motion.blender.footage import footage_job
+
+    out = tmp_path / name
+    opts = FootageOptions(resolution=(160, 120), frames=2, start=40, format="png", seed=1, azimuth=90, distance=5.0,
+                          **kw)
+    render_footage(WALK, str(out), opts, scene=empty_scene.scene, **QUIET)
+    truth = read_truth(out)
+    scene = empty_scene.scene
+    body = [o for o in scene.objects if o.type == "MESH" and o.parent is not None]
+    arm = next(o for o in scene.objects if o.type == "ARMATURE")
+    imgs = [cv2.imread(str(out / "frames" / f"frame_{k + 1:04d}.png")).astype(int) for k in range(2)]
+    for obj in body:
+        obj.hide_render = True
+    scene.render.filepath = str(tmp_path / f"{name}_bg" / "frame_")
+    bpy.ops.render.render(animation=True, scene=scene.name)
+    bgs = [cv2.imread(str(tmp_path / f"{name}_bg" / f"frame_{k + 1:04d}.png")).astype(int) for k in range(2)]
+    tips = []
+    for k in range(2):  # the Head bone's tail: the End Site, where the cylinder body's head ends
+        scene.frame_set(scene.frame_start + k)
+        pb = arm.pose.bones["Head"]
+        tips.append(np.array(arm.matrix_world @ pb.tail))
+    return truth, imgs, bgs, np.array(tips)
+
+
+def _silhouette_measures(truth, imgs, bgs, tips):
+    """Foreground above the head's End Site (m), foreground area (m²) between knee and ankle rows and between
+    pelvis and knee rows, per frame."""
+    cam = PinholeCamera.from_arrays(truth)
+    names = list(truth["joint_names"])
+    above, legs, thighs = [], [], []
+    for k in range(2):
+        fg = np.abs(imgs[k] - bgs[k]).max(axis=2) > 12
+        (u, v), depth = cam.project(tips[k][None])[0][0], cam.project(tips[k][None])[1][0]
+        m_per_px = depth / cam.K[1, 1]
+        rows = np.nonzero(fg[:, max(0, int(u) - 8):int(u) + 9].any(axis=1))[0]
+        above.append((v - rows.min()) * m_per_px)
+        uv, _ = cam.project(truth["joints"][k])
+        knee = min(uv[names.index(n), 1] for n in ("left_knee", "right_knee"))
+        ankle = max(uv[names.index(n), 1] for n in ("left_ankle", "right_ankle"))
+        legs.append(fg[int(round(knee)):int(round(ankle)) + 1].sum() * m_per_px ** 2)
+        pelvis = uv[names.index("pelvis"), 1]
+        thighs.append(fg[int(round(pelvis)):int(round(knee))].sum() * m_per_px ** 2)
+    return np.array(above), np.array(legs), np.array(thighs)
+
+
+def test_clothed_bodies_show_hair_and_loose_clothes_the_cylinders_lack(empty_scene, tmp_path):
+    measures = {}
+    for body in ("cylinders", "casual", "dress"):
+        truth, imgs, bgs, tips = _rendered(empty_scene, tmp_path, body, body=body)
+        assert str(truth["body"]) == body
+        measures[body] = _silhouette_measures(truth, imgs, bgs, tips)
+        bpy.ops.wm.read_factory_settings(use_empty=True)
+        empty_scene = bpy.context
+    above, legs, thighs = measures["cylinders"]
+    print({b: [np.round(m * 100, 1), np.round(g * 1e4), np.round(t * 1e4)] for b, (m, g, t) in measures.items()})
+    # The cylinders end at the head's End Site (their cap's rim stands 1-2 px above it).
+    assert np.all(above < 0.03)
+    for body in ("casual", "dress"):
+        assert np.all(measures[body][0] > above + 0.03), f"{body}: no hair above the head"
+    # Wide trouser legs: more foreground between knees and ankles than the cylinders' shins (measured
+    # 1.23-1.32x in the side view, where the legs overlap); the skirt: more between pelvis and knees.
+    assert np.all(measures["casual"][1] > 1.2 * legs)
+    assert np.all(measures["dress"][2] > 1.2 * thighs)
+
+
+def test_clothed_body_deforms_with_the_armature_and_stands_on_the_floor(empty_scene, tmp_path):
+    from cyclic_motion.blender.footage_body import deformed_points
+    from cyclic_motion.blender.footage_scene import build_scene
+    from cyclic_motion.core.footage_plan import plan_footage
+    from cyclic_motion.core.mocap_io import read_sequence
+    from cyclic_motion.core.subject import subject_proportions
+
+    opts = FootageOptions(resolution=(160, 120), body="casual", scale=1.08, proportion_jitter=0.1, seed=4)
+    raw = read_sequence(WALK)
+    props = subject_proportions(raw.skeleton, 0.1, np.random.default_rng([4, 2]))
+    plan = plan_footage(raw, fps=30, frames=30, start=20, resolution=(160, 120), scale=1.08, proportions=props)
+    scene = empty_scene.scene
+    built = build_scene(scene, WALK, plan, opts)
+    body = next(o for o in built.limbs if o.name.endswith("_body"))
+    arm = built.armature
+    # The vertex nearest the left hand's knuckles, in rest pose (armature space = the mesh's own).
+    knuckles = np.array(arm.data.bones["LeftHandIndex1"].head_local)
+    rest = np.array([tuple(v.co) for v in body.data.vertices])
+    i = int(np.linalg.norm(rest - knuckles, axis=1).argmin())
+    assert np.linalg.norm(rest[i] - knuckles) < 0.03
+    weights = {body.vertex_groups[g.group].name: g.weight for g in body.data.vertices[i].groups if g.weight > 0}
+    hand_bones = {"LeftHand", "LeftFingerBase", "LeftHandIndex1", "LThumb"}
+    assert sum(w for b, w in weights.items() if b in hand_bones) > 0.8 * sum(weights.values()), weights
+    moved = []
+    for k in (0, 15, 29):
+        scene.frame_set(scene.frame_start + k)
+        got = deformed_points(scene, [body], [scene.frame_start + k])[0][i]
+        # Linear blend skinning by its weights: world @ pose @ inv(rest) of each bone.
+        want = np.zeros(3)
+        for bone, w in weights.items():
+            M = (np.array(arm.matrix_world) @ np.array(arm.pose.bones[bone].matrix)
+                 @ np.linalg.inv(np.array(arm.data.bones[bone].matrix_local)))
+            want += w * (M[:3, :3] @ rest[i] + M[:3, 3])
+        want /= sum(weights.values())
+        assert np.linalg.norm(got - want) < 1e-4, f"frame {k}: {np.linalg.norm(got - want) * 1000:.1f} mm off"
+        moved.append(got)
+    assert np.linalg.norm(moved[1] - moved[0]) > 0.1  # the hand swung: the check can tell
+    # The armature is the subject's: its bones are at the truth joints (pelvis, left wrist), not the file's.
+    names = list(plan.joint_names)
+    for k in (0, 29):
+        scene.frame_set(scene.frame_start + k)
+        for joint, bone in (("pelvis", "Hips"), ("left_wrist", "LeftHand"), ("right_ankle", "RightFoot")):
+            head = np.array(arm.matrix_world @ arm.pose.bones[bone].head)
+            assert np.linalg.norm(head - plan.joints[k, names.index(joint)]) < 1e-4
+    # Reframed on the clothed body: every vertex in frame, the shoes' lowest point on the floor.
+    pts = deformed_points(scene, built.limbs, range(scene.frame_start, scene.frame_start + 30))
+    uv, depth = built.plan.camera.project(pts.reshape(-1, 3))
+    assert built.plan.camera.in_frame(uv, depth).all()
+    assert pts[..., 2].min() == pytest.approx(built.plan.floor, abs=1e-6)
+    floor = np.array([tuple(v.co) for v in bpy.data.objects["floor"].data.vertices])
+    assert np.ptp(floor[:, 2]) == 0 and floor[0, 2] == pytest.approx(built.plan.floor, abs=1e-6)
+
+
+def test_truth_records_floor_subject_and_nominal_skeleton(empty_scene, tmp_path):
+    out = tmp_path / "subject"
+    opts = FootageOptions(resolution=(160, 120), frames=2, start=10, format="png", body="dress", scale=0.92,
+                          proportion_jitter=0.08, shadows=True, light_azimuth=70.0, seed=2)
+    render_footage(WALK, str(out), opts, scene=empty_scene.scene, **QUIET)
+    truth = read_truth(out)
+    seq = truth_sequence(truth)
+    from cyclic_motion.core.mocap_io import read_sequence
+    from cyclic_motion.core.skeleton import Skeleton
+
+    raw = read_sequence(WALK)
+    np.testing.assert_array_equal(seq.skeleton.offsets, raw.skeleton.offsets)  # nominal: the file's
+    person = Skeleton.from_arrays(truth, prefix="subject_skeleton_")
+    factors = truth["subject_proportions"]
+    assert float(truth["subject_scale"]) == 0.92 and np.ptp(factors) > 0.01
+    np.testing.assert_allclose(person.offsets, 0.92 * factors[:, None] * raw.skeleton.offsets)
+    # The joints are the person's: its skeleton under the truth's motion.
+    ev = evaluation_joints(person)
+    kin = Kinematics(person, seq.channels, seq.rotation_order, joints=ev.joints, dtype=np.float64)
+    np.testing.assert_allclose(truth["joints"], ev.positions(kin.sequence(seq)), atol=1e-6)
+    floor = np.array([tuple(v.co) for v in bpy.data.objects["floor"].data.vertices])[:, 2]
+    assert float(truth["floor"]) == pytest.approx(floor.max(), abs=1e-6) and np.ptp(floor) == 0
+    scene = empty_scene.scene
+    assert scene.display.shading.show_shadows and scene.display.shading.use_world_space_lighting
+
+
+def test_shadows_and_a_side_light_darken_the_floor_beside_the_walker(empty_scene, tmp_path):
+    """The shadow pass: with --shadows the floor next to the feet, away from the light, gets darker."""
+    flat = _rendered(empty_scene, tmp_path, "flat", body="casual", light_azimuth=80.0)
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    lit = _rendered(bpy.context, tmp_path, "shadow", body="casual", light_azimuth=80.0, shadows=True)
+    # The background renders (body hidden) of the two are alike; the body's shadow only shows with it.
+    for k in range(2):
+        body = np.abs(flat[1][k] - flat[2][k]).max(axis=2) > 12
+        body = cv2.dilate(body.astype(np.uint8), np.ones((3, 3), np.uint8)) > 0
+        # Off the body, pixels darker with the body there than without it: its shadow.
+        shaded = [((r[2][k].sum(axis=2) - r[1][k].sum(axis=2) > 30) & ~body).sum() for r in (flat, lit)]
+        print(f"frame {k}: {shaded} pixels off the body darkened without / with shadows")
+        assert shaded[0] < 5 and shaded[1] > 40
+
+
+@pytest.mark.parametrize("kw, match", [({"scale": 1.15}, "scale must be in"), ({"scale": 0.85}, "scale must be in"),
+                                       ({"body": "robot"}, "body must be one of"),
+                                       ({"proportion_jitter": 0.5}, "jitter must be in"),
+                                       ({"light_elevation": 0.0}, "elevation")])
+def test_bad_body_and_subject_options_write_nothing(empty_scene, tmp_path, kw, match):
+    with pytest.raises(CyclicMotionError, match=match):
+        render_footage(WALK, str(tmp_path / "o"), FootageOptions(frames=1, **kw), **QUIET)
+    assert os.listdir(tmp_path) == []
+
+
+def test_command_line_refuses_a_bad_scale_and_body_with_one_line(tmp_path):
+    env = dict(os.environ, PYTHONPATH=REPO)
+    for args, word in ((["--scale", "1.3"], "scale"), (["--body", "robot"], "robot")):
+        proc = subprocess.run([sys.executable, "-m", "cyclic_motion", "render", WALK, "--out", str(tmp_path / "o"),
+                               *args], cwd=REPO, env=env, capture_output=True, text=True, timeout=120)
+        assert proc.returncode == 2
+        lines = [ln for ln in proc.stderr.splitlines() if ln.startswith("cyclic_motion")]
+        assert len(lines) == 1 and word in lines[0]
+    assert os.listdir(tmp_path) == []
+
+
+def test_operator_renders_a_clothed_body_and_leaves_the_file_unchanged(empty_scene, tmp_path, data_counts):
+    before = data_counts()
+    done = bpy.ops.cyclic_motion.render_footage(mocap=WALK, output=str(tmp_path / "op"), width=64, height=48,
+                                                frames=1, media="png", body="dress", scale=1.05, shadows=True,
+                                                directional_light=True, light_azimuth=45.0)
+    assert done == {"FINISHED"}
+    assert data_counts() == before
+    truth = read_truth(tmp_path / "op")
+    assert str(truth["body"]) == "dress" and float(truth["subject_scale"]) == pytest.approx(1.05)
+    assert "floor" in truth
