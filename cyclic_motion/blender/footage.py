@@ -22,7 +22,7 @@ import numpy as np
 from ..core.errors import CyclicMotionError
 from ..core.footage_plan import plan_footage
 from ..core.mocap_io import read_sequence
-from ..core.outfits import check_body
+from ..core.outfits import check_body, outfit, skin_tree
 from ..core.subject import check_subject, subject_proportions
 from ..core.retarget import BVH_TO_BLENDER
 from ..core.truth import truth_arrays, write_truth
@@ -313,6 +313,8 @@ def footage_job(mocap_path, out_dir, options=None, scene=None):
                                       np.random.default_rng([options.seed, 2])) if seq.skeleton else None
     plan = plan_footage(seq, options.fps, options.frames, options.start, tuple(options.resolution),
                         options.azimuth, options.distance, scale=options.scale, proportions=proportions)
+    if options.body != "cylinders":
+        skin_tree(plan.sequence.skeleton, outfit(options.body))  # a skeleton it cannot dress fails here
     F = plan.n_frames
     total = 4 + F
     yield 0, total, plan.levelling

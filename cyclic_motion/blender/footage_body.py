@@ -13,7 +13,7 @@ import bpy
 import numpy as np
 from mathutils import Matrix
 
-from ..core.outfits import hair_mesh, outfit, skin_tree, skirt_mesh, surface_regions_and_uvs
+from ..core.outfits import hair_mesh, outfit, restrict_weights, skin_tree, skirt_mesh, surface_regions_and_uvs
 from ..core.retarget import BVH_TO_BLENDER
 from ..core.textures import outfit_texture
 
@@ -76,8 +76,14 @@ def _skin_to(obj, arm_obj):
     mod.use_vertex_groups = True
 
 
-def _auto_weights(body, arm_obj):
-    """Bone heat weights (Ctrl+P > With Automatic Weights); vertices it leaves out go to their nearest bone."""
+def _auto_weights(body, arm_obj, skeleton, tree):
+    """Bone heat weights (Ctrl+P > With Automatic Weights), kept to each vertex's own limb.
+
+    Heat weighting can also leave a vertex without weights, or let a bone reach
+    across to a limb it does not move (a hanging hand onto the thigh):
+    :func:`~cyclic_motion.core.outfits.restrict_weights` keeps every vertex to
+    the bones of its nearest tree edge.
+    """
     view_layer = bpy.context.view_layer
     for o in view_layer.objects.selected:
         o.select_set(False)
@@ -93,22 +99,29 @@ def _auto_weights(body, arm_obj):
         body.select_set(False)
         arm_obj.select_set(False)
     body.matrix_parent_inverse = Matrix.Identity(4)
-    # Heat weighting can fail for a few vertices (a bone it cannot reach); give them their nearest bone.
-    orphans = [v.index for v in body.data.vertices if not v.groups]
-    if orphans:
-        co, _ = _mesh_arrays(body.data)
-        bones = arm_obj.data.bones
-        heads = np.array([tuple(b.head_local) for b in bones])
-        tails = np.array([tuple(b.tail_local) for b in bones])
-        p = co[orphans]
-        ab = tails - heads
-        t = np.clip(((p[:, None] - heads) * ab).sum(-1) / np.maximum((ab * ab).sum(-1), 1e-12), 0, 1)
-        d = np.linalg.norm(p[:, None] - (heads + t[..., None] * ab), axis=-1)
-        for v, b in zip(orphans, d.argmin(axis=1)):
-            name = bones[int(b)].name
-            group = body.vertex_groups.get(name) or body.vertex_groups.new(name=name)
-            group.add([v], 1.0, "REPLACE")
-    return len(orphans)
+    co, _ = _mesh_arrays(body.data)
+    J = skeleton.n_joints
+    heat = np.zeros((len(co), J))
+    column = {g.index: skeleton.index(g.name) for g in body.vertex_groups if g.name in skeleton.names}
+    for v in body.data.vertices:
+        for g in v.groups:
+            if g.group in column:
+                heat[v.index, column[g.group]] = g.weight
+    weights = restrict_weights(skeleton, tree, co @ BVH_TO_BLENDER, heat)  # file axes, as the tree
+    body.vertex_groups.clear()
+    _add_weights(body, {name: weights[:, j] for j, name in enumerate(skeleton.names)})
+    return int((heat.sum(axis=1) <= 1e-6).sum())
+
+
+def _add_weights(obj, weights):
+    """Vertex groups from per-bone weight arrays (V,); zero weights are left out."""
+    for name, w in weights.items():
+        nonzero = np.nonzero(w > 1e-4)[0]
+        if len(nonzero) == 0:
+            continue
+        group = obj.vertex_groups.new(name=name)
+        for v in nonzero:
+            group.add([int(v)], float(w[v]), "REPLACE")
 
 
 def dress_outfit(scene, skeleton, arm_obj, body_name, rng, material):
@@ -151,7 +164,7 @@ def dress_outfit(scene, skeleton, arm_obj, body_name, rng, material):
     body = bpy.data.objects.new(f"{body_name}_body", mesh)
     for col in arm_obj.users_collection:  # beside the armature: automatic weights need both in one view layer
         col.objects.link(body)
-    _auto_weights(body, arm_obj)  # parents, and adds the Armature modifier
+    _auto_weights(body, arm_obj, skeleton, tree)  # parents, and adds the Armature modifier
     parts = [body]
 
     verts, faces, uvs, bone = hair_mesh(skeleton, fit)
@@ -163,10 +176,7 @@ def dress_outfit(scene, skeleton, arm_obj, body_name, rng, material):
         verts, faces, uvs, weights = skirt_mesh(skeleton, tree, fit)
         skirt = bpy.data.objects.new(f"{body_name}_skirt", _mesh(f"{body_name}_skirt", verts @ C.T, faces))
         _set_uvs_and_materials(skirt.data, uvs, np.full(len(faces), slot("bottom")), materials)
-        for name, w in weights.items():
-            group = skirt.vertex_groups.new(name=name)
-            for v in np.nonzero(w > 1e-4)[0]:
-                group.add([int(v)], float(w[v]), "REPLACE")
+        _add_weights(skirt, weights)
         parts.append(skirt)
     for part in parts[1:]:
         for col in arm_obj.users_collection:

@@ -133,7 +133,7 @@ OUTFITS = {
         "dress",
         _trunk("top") + _arm(0.034, 0.025, 0.021, "top", "skin") + _leg(0.048, 0.03, 0.022, "skin", 0.026),
         hair=(((0.6, -0.014, 0.01), (0.066, 0.06, 0.068)), ((0.05, -0.04, -0.05), (0.07, 0.1, 0.04))),
-        skirt=(0.0, 0.3, 0.085, 0.17, 0.8),
+        skirt=(-0.03, 0.3, 0.112, 0.19, 0.75),
         regions={"top": "dress", "bottom": "dress", "skin": "skin", "shoes": "shoes", "hair": "hair"}),
 }
 
@@ -172,7 +172,8 @@ class SkinTree:
         (parent, child) node indices.
     regions : tuple of str, length N
     bones : tuple of str, length N
-        The skeleton joint each node's first anchor is on (its bone).
+        The skeleton joint (bone) each node moves with: its anchor's, or the
+        lowest common ancestor of its anchors' (the pelvis: the root).
     """
 
     names: tuple
@@ -181,6 +182,22 @@ class SkinTree:
     edges: np.ndarray
     regions: tuple
     bones: tuple
+
+
+def _check_arms_out(skeleton, names, rest, what):
+    """Refuse a rest pose with the arms hanging down (an I-pose, as 3dsMax-named CMU files have).
+
+    The skin mesh and its weights are made in the rest pose: arms lying along
+    the torso would share its surface, and the torso's side would follow the arm.
+    """
+    for side in ("Left", "Right"):
+        a, b = (resolve_joint(skeleton, names, side + j, f"outfit {what!r}") for j in ("Arm", "ForeArm"))
+        d = rest[b] - rest[a]
+        if -d[1] > 0.8 * np.linalg.norm(d):
+            raise CyclicMotionError(
+                f"body {what!r}: the skeleton's rest pose has the arms down ({side.lower()} upper arm "
+                f"{np.degrees(np.arcsin(-d[1] / np.linalg.norm(d))):.0f} deg below horizontal); clothed bodies "
+                f"are made in the rest pose and need the arms out (T- or A-pose): use --body cylinders")
 
 
 def _sided(text, side):
@@ -208,6 +225,7 @@ def skin_tree(skeleton, fit, bone_map=None):
     names = canonical_names(skeleton, bone_map)
     rest = skeleton.rest_positions()
     h = stature(skeleton)
+    _check_arms_out(skeleton, names, rest, fit.name)
     out_names, points, radii, parents, regions, bones = [], [], [], [], [], []
     for node in fit.nodes:
         sides = (("Left", 1.0), ("Right", -1.0)) if "{side}" in node.name else (("", 1.0),)
@@ -225,10 +243,79 @@ def skin_tree(skeleton, fit, bone_map=None):
             radii.append(node.radius * h)
             parents.append(None if node.parent is None else _sided(node.parent, side))
             regions.append(node.region)
-            bones.append(skeleton.names[resolve_joint(skeleton, names, _sided(node.anchor[0][0], side), "")])
+            joints = [resolve_joint(skeleton, names, _sided(joint, side), "") for joint, _ in node.anchor]
+            bones.append(skeleton.names[_common_ancestor(skeleton, joints)])
     index = {n: i for i, n in enumerate(out_names)}
     edges = np.array([(index[p], i) for i, p in enumerate(parents) if p is not None], dtype=np.int64)
     return SkinTree(tuple(out_names), np.array(points), np.array(radii), edges, tuple(regions), tuple(bones))
+
+
+def _ancestry(skeleton, j):
+    chain = [j]
+    while skeleton.parents[chain[-1]] >= 0:
+        chain.append(int(skeleton.parents[chain[-1]]))
+    return chain
+
+
+def _common_ancestor(skeleton, joints):
+    chains = [_ancestry(skeleton, j) for j in joints]
+    return next(j for j in chains[0] if all(j in c for c in chains[1:]))
+
+
+def edge_bones(skeleton, tree):
+    """The bones that may move each edge's surface: the skeleton path between its nodes' bones.
+
+    A leaf node's bone brings its descendants too (a hand's fingers). Bone
+    heat weighting lets a bone reach surface it should not (a hanging hand
+    next to the thigh, arms next to the chest in an I-pose rest); weights are
+    kept to these bones (:func:`restrict_weights`).
+
+    Returns
+    -------
+    list of set of int
+        Skeleton joint indices, per edge.
+    """
+    has_child = set(tree.edges[:, 0].tolist())
+    out = []
+    for a, b in tree.edges:
+        ja, jb = skeleton.index(tree.bones[a]), skeleton.index(tree.bones[b])
+        ca, cb = _ancestry(skeleton, ja), _ancestry(skeleton, jb)
+        top = next(j for j in ca if j in cb)
+        path = set(ca[:ca.index(top) + 1]) | set(cb[:cb.index(top) + 1])
+        if b not in has_child:
+            path |= {j for j in range(skeleton.n_joints) if jb in _ancestry(skeleton, j)}
+        out.append(path)
+    return out
+
+
+def restrict_weights(skeleton, tree, points, weights):
+    """Skinning weights kept to the bones of each vertex's nearest tree edge, renormalised.
+
+    Parameters
+    ----------
+    skeleton : Skeleton
+    tree : SkinTree
+    points : ndarray, shape (V, 3)
+        Rest positions of the vertices (the tree's axes).
+    weights : ndarray, shape (V, J)
+        Per skeleton joint.
+
+    Returns
+    -------
+    ndarray, shape (V, J)
+        Rows sum to 1; a row left with no weight takes its edge's child bone.
+    """
+    edge, _ = nearest_edges(tree, points)
+    allowed = np.zeros((len(tree.edges), skeleton.n_joints), dtype=bool)
+    for e, bones in enumerate(edge_bones(skeleton, tree)):
+        allowed[e, sorted(bones)] = True
+    w = np.where(allowed[edge], np.asarray(weights, dtype=np.float64), 0.0)
+    total = w.sum(axis=1)
+    empty = total <= 1e-6
+    child = np.array([skeleton.index(tree.bones[b]) for b in tree.edges[:, 1]])
+    w[empty] = 0.0
+    w[np.nonzero(empty)[0], child[edge[empty]]] = 1.0
+    return w / w.sum(axis=1, keepdims=True)
 
 
 def nearest_edges(tree, points):
@@ -409,7 +496,9 @@ def skirt_mesh(skeleton, tree, fit, n_around=32, n_rings=8):
             faces.append((i * n_around + k, (i + 1) * n_around + k, (i + 1) * n_around + k1, i * n_around + k1))
             uvs.append(np.array([[k, i], [k, i + 1], [k + 1, i + 1], [k + 1, i]], dtype=float) * [4.0 / n_around,
                                                                                                0.5])
-    follow = np.repeat(0.75 * s, n_around)           # how much the legs carry the vertex
+    # How much the legs carry a vertex: not all the way, as a rest pose's splayed thighs
+    # turn inwards in walking and would pull the hem in.
+    follow = np.repeat(0.55 * s ** 1.5, n_around)
     lateral = np.tile(np.cos(phi), n_rings)          # +1 left side, -1 right side
     side = 1.0 / (1.0 + np.exp(-4.0 * lateral))
     weights = {root: 1.0 - follow, left: follow * side, right: follow * (1.0 - side)}

@@ -433,3 +433,11 @@ def test_operator_renders_a_clothed_body_and_leaves_the_file_unchanged(empty_sce
     truth = read_truth(tmp_path / "op")
     assert str(truth["body"]) == "dress" and float(truth["subject_scale"]) == pytest.approx(1.05)
     assert "floor" in truth
+
+
+def test_a_skeleton_the_clothes_cannot_fit_fails_before_anything_is_written(empty_scene, tmp_path, data_counts):
+    before = data_counts()
+    i_pose = os.path.join(REPO, "sample_scenes", "mocap", "131_01.bvh")  # 3dsMax names, arms down at rest
+    with pytest.raises(CyclicMotionError, match="arms down"):
+        render_footage(i_pose, str(tmp_path / "o"), FootageOptions(frames=1, body="casual"), **QUIET)
+    assert os.listdir(tmp_path) == [] and data_counts() == before

@@ -106,3 +106,27 @@ def test_outfit_textures_have_structure_and_differ_by_seed():
         assert np.abs(a - b).mean() > 0.01
     with pytest.raises(ValueError, match="texture kind"):
         outfit_texture(np.random.default_rng(0), "fur")
+
+
+def test_weights_are_kept_to_the_nearest_limb(walk):
+    from cyclic_motion.core.outfits import restrict_weights
+
+    skel = walk.skeleton
+    tree = skin_tree(skel, OUTFITS["casual"])
+    # A point on the chest's side and one on the left shin, with heat weights that leak across.
+    chest = tree.points[tree.names.index("chest")] + [tree.radii[tree.names.index("chest")], 0.0, 0.0]
+    shin = tree.points[tree.names.index("Left_shin")]
+    heat = np.zeros((2, skel.n_joints))
+    heat[0, skel.index("Spine1")], heat[0, skel.index("LeftHand")] = 0.6, 0.4   # a hand reaching the chest
+    heat[1, skel.index("LeftLeg")], heat[1, skel.index("RightLeg")] = 0.7, 0.3  # the other shin
+    w = restrict_weights(skel, tree, np.array([chest, shin]), heat)
+    assert w[0, skel.index("LeftHand")] == 0 and w[0, skel.index("Spine1")] == pytest.approx(1.0)
+    assert w[1, skel.index("RightLeg")] == 0 and w[1, skel.index("LeftLeg")] == pytest.approx(1.0)
+    # No weight left: the vertex takes its edge's bone.
+    assert restrict_weights(skel, tree, shin[None], np.zeros((1, skel.n_joints)))[0, skel.index("LeftLeg")] == 1
+
+
+def test_a_rest_pose_with_the_arms_down_is_refused_for_clothed_bodies():
+    i_pose = read_sequence(os.path.join(REPO, "sample_scenes", "mocap", "131_01.bvh")).skeleton
+    with pytest.raises(CyclicMotionError, match="arms down.*use --body cylinders"):
+        skin_tree(i_pose, OUTFITS["dress"])
