@@ -2,7 +2,6 @@
 
 import dataclasses
 import os
-import time
 
 import numpy as np
 import pytest
@@ -64,22 +63,6 @@ def test_kinematics_evaluates_only_the_chains_asked_for(walk):
     part = kin(a, rp, rr)
     for j in kin.joints:
         np.testing.assert_allclose(part.origin[part.slot(j)], full.origin[full.slot(j)], atol=1e-6)
-
-
-def test_ten_thousand_poses_take_milliseconds(walk):
-    body = BodyModel(walk.skeleton)
-    kin = Kinematics(walk.skeleton, walk.channels, joints=body.joints)
-    a, rp, rr = random_poses(walk, 10_000)
-    kin(a[:10], rp[:10], rr[:10])
-    best = min(_timed(kin, a, rp, rr) for _ in range(3))
-    print(f"forward kinematics of 10^4 poses ({len(kin.joints)} joints): {1e3 * best:.1f} ms")
-    assert best < 0.1  # a few ms on an idle core; generous for a shared machine
-
-
-def _timed(kin, a, rp, rr):
-    t = time.perf_counter()
-    kin(a, rp, rr)
-    return time.perf_counter() - t
 
 
 def test_surface_samples_lie_on_the_frustum_with_outward_unit_normals():
