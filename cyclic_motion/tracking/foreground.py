@@ -69,8 +69,9 @@ class ForegroundModel:
         sample = frames.background_sample()
         self.background = np.median(sample, axis=0).astype(np.float32)
         self.n_fg = int(n_fg)
-        diffs = [self._difference(f) for f in sample]
-        mad = float(np.median(np.stack(diffs[:: max(1, len(diffs) // 20)])))
+        # The threshold's robust spread from every (n // 20)-th sample frame's difference image.
+        diffs = [self._difference(f) for f in sample[:: max(1, len(sample) // 20)]]
+        mad = float(np.median(np.stack(diffs)))
         self.threshold = max(4.0 * 1.4826 * mad, 0.04)
         self._at = functools.lru_cache(maxsize=4)(lambda t: self._foreground(self._difference(self.frames.colour(t))))
 
