@@ -18,15 +18,18 @@ import numpy as np
 
 from .errors import MocapFormatError
 from .files import read_bytes
-from .rotations import nan_unwrap
+from .rotations import euler_to_matrix, matrix_to_euler, nan_unwrap
 from .sequence import MotionSequence, channel_name
 from .skeleton import Skeleton
 
 #: Metres per file unit for the units :func:`detect_unit_scale` chooses from.
 UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001, "inch": 0.0254, "cmu": 0.056444}
 
-#: Typical standing height used to guess the unit of a human skeleton.
-_TYPICAL_HEIGHT_M = 1.7
+#: Typical length along the bones from the hips to a leaf's tip (:func:`detect_unit_scale`).
+_TYPICAL_REACH_M = 1.0
+
+#: A position channel that varies by no more than this over the take (file units) is constant.
+_STATIC_TOL = 1e-5
 
 _POSITION = {"Xposition": "X", "Yposition": "Y", "Zposition": "Z"}
 _ROTATION = {"Xrotation": "X", "Yrotation": "Y", "Zrotation": "Z"}
@@ -307,15 +310,42 @@ def snap_fps(fps, rel=1e-4):
     return float(best) if best > 0 and abs(best - fps) <= rel * fps else float(fps)
 
 
-def detect_unit_scale(skeleton_in_file_units):
-    """Guess metres per file unit from a human skeleton's rest height.
+def _leaf_reaches(skeleton):
+    """Length along the bones from the root's head to every leaf's tip (End Site).
 
-    Picks, from :data:`UNITS`, the unit that makes the rest pose's vertical
-    extent (joints and end sites) closest to 1.7 m on a log scale.
+    The root's own offset is a placement, not a bone, so it does not count.
+
+    Returns
+    -------
+    ndarray, shape (n_leaves,)
+        File units.
+    """
+    sk = skeleton
+    reach = np.zeros(sk.n_joints)
+    for j in range(1, sk.n_joints):
+        reach[j] = reach[sk.parents[j]] + np.linalg.norm(sk.offsets[j])
+    leaves = [j for j in range(sk.n_joints) if not sk.children(j)]
+    ends = np.linalg.norm(np.nan_to_num(sk.end_offsets[leaves]), axis=1)
+    return reach[leaves] + ends
+
+
+def detect_unit_scale(skeleton_in_file_units):
+    """Guess metres per file unit from a human skeleton's bone lengths.
+
+    The measure is the median, over the leaves, of the length along the bones
+    from the root (the hips) to the leaf's tip: on a human it is about 1 m
+    whatever the rest pose (T-pose, A-pose, lying, Y- or Z-up) and whatever
+    the number of finger or toe leaves (the 31 CMU skeletons: 0.91-0.99 m;
+    legs 0.9-1.0, hands and finger tips 1.1-1.2, head 0.5). Of :data:`UNITS`
+    the unit that brings it closest to 1 m on a log scale is chosen; adjacent
+    units differ by a factor of 2.2 or more, so a skeleton from 0.67 to 1.5
+    times that typical reach gets the right unit.
 
     Parameters
     ----------
     skeleton_in_file_units : Skeleton
+        A static helper root above the hips already removed (as
+        :func:`parse_bvh` does), so that its offset is not counted.
 
     Returns
     -------
@@ -323,20 +353,114 @@ def detect_unit_scale(skeleton_in_file_units):
     unit : str
         Key of :data:`UNITS`.
     """
-    sk = skeleton_in_file_units
-    heads = sk.rest_positions()
-    ends = heads + np.nan_to_num(sk.end_offsets)
-    pts = np.vstack([heads, ends])
-    extent = np.ptp(pts, axis=0)
-    height = float(extent[1]) if extent[1] > 0.25 * extent.max() else float(extent.max())
-    if height <= 0:
+    reaches = _leaf_reaches(skeleton_in_file_units)
+    reach = float(np.median(reaches)) if len(reaches) else 0.0
+    if not reach > 0:
         return 1.0, "m"
-    unit = min(UNITS, key=lambda u: abs(np.log(height * UNITS[u] / _TYPICAL_HEIGHT_M)))
+    unit = min(UNITS, key=lambda u: abs(np.log(reach * UNITS[u] / _TYPICAL_REACH_M)))
     return UNITS[unit], unit
+
+
+def _joint_columns(joints):
+    """The data column of every channel.
+
+    Returns
+    -------
+    positions : list of dict
+        Per joint, axis ("X", "Y", "Z") -> column of its position channels.
+    rotations : list of list of (str, int)
+        Per joint, (axis, column) of its rotation channels in file order.
+    n_channels : int
+    """
+    positions, rotations, col = [], [], 0
+    for j in joints:
+        pos, rot = {}, []
+        for c in j.channels:
+            if c in _POSITION:
+                pos[_POSITION[c]] = col
+            else:
+                rot.append((_ROTATION[c], col))
+            col += 1
+        positions.append(pos)
+        rotations.append(rot)
+    return positions, rotations, col
+
+
+def _positions(data, columns):
+    """(T, 3) values of a joint's position channels; 0 on an axis without one, as Blender reads them."""
+    out = np.zeros((data.shape[0], 3))
+    for axis, c in columns.items():
+        out[:, "XYZ".index(axis)] = data[:, c]
+    return out
+
+
+def _spread(values):
+    """Largest range over time of any column of ``values`` (T, k), missing rows ignored."""
+    rows = values[~np.isnan(values).any(axis=1)]
+    return float(np.ptp(rows, axis=0).max()) if rows.size else 0.0
+
+
+def _rotation_matrices(data, rotations):
+    """(T, 3, 3) local rotation of a joint from its rotation channels (identity without)."""
+    axes = "".join(a for a, _ in rotations)
+    return euler_to_matrix(np.deg2rad(data[:, [c for _, c in rotations]]), axes)
+
+
+def _hoist_helper_roots(joints, data, positions, rotations):
+    """Fold helper roots above the body into the body's root.
+
+    A root with one child whose position channels carry the motion (a static
+    ``joint_Root`` above ``Hips``, or a moving ground marker above hips that
+    move relative to it) is not a body part: the child becomes the root, its
+    world position and rotation being what Blender's importer gives its head
+    and bone (parent's frame composed with the child's channels). Repeated
+    while it applies.
+
+    Returns
+    -------
+    k : int
+        Number of leading joints dropped (0: none).
+    root_position : ndarray, shape (T, 3), or None
+        World position of the new root, file units (None when ``k`` is 0).
+    root_matrix : ndarray, shape (T, 3, 3), or None
+        World rotation of the new root; None when the dropped joints never
+        rotate (the new root's own channels then stand as they are).
+    """
+    k, A, a = 0, None, None  # world rotation and position of the dropped joints' last frame
+    while True:
+        kids = [i for i in range(k + 1, len(joints)) if joints[i].parent is joints[k]]
+        if len(kids) != 1 or not positions[kids[0]]:
+            break
+        c = kids[0]
+        own = [col for col in positions[k].values()] + [col for _, col in rotations[k]]
+        static = _spread(data[:, own]) <= _STATIC_TOL if own else True
+        if not (static or _spread(_positions(data, positions[c])) > _STATIC_TOL):
+            break
+        head = _positions(data, positions[k]) if positions[k] else np.tile(joints[k].offset, (data.shape[0], 1))
+        R = _rotation_matrices(data, rotations[k])
+        if A is not None:
+            head = a + np.einsum("tij,tj->ti", A, head)
+            R = A @ R
+        A, a, k = R, head, c
+    if k == 0:
+        return 0, None, None
+    root_position = a + np.einsum("tij,tj->ti", A, _positions(data, positions[k]))
+    identity = np.all(A[~np.isnan(A).any(axis=(1, 2))] == np.eye(3))
+    root_matrix = None if identity else A @ _rotation_matrices(data, rotations[k])
+    return k, root_position, root_matrix
 
 
 def parse_bvh(text, path="<string>", scale=None, trim=True):
     """Parse BVH text into a :class:`MotionSequence` with its skeleton.
+
+    Position channels are read on every joint, as Blender's ``import_anim.bvh``
+    applies them: they replace the joint's OFFSET (0 on an axis without a
+    channel), so a translated joint moves its subtree. A helper root above the
+    body (a static ``joint_Root`` above ``Hips``) is folded into the body's
+    root, so root motion is the hips' motion (:func:`_hoist_helper_roots`).
+    Position channels of other joints that are constant over the take become
+    the bone's offset, which is exact; varying ones (stretching bones) are
+    taken at their median, with a note, since skeletons here have fixed bones.
 
     Parameters
     ----------
@@ -355,7 +479,7 @@ def parse_bvh(text, path="<string>", scale=None, trim=True):
     MotionSequence
         ``angles`` over every rotation channel of the non-root joints, the root's
         rotation and position separately; ``skeleton`` set; ``notes`` say what
-        was trimmed or detected.
+        was trimmed, folded or detected.
 
     Raises
     ------
@@ -365,25 +489,13 @@ def parse_bvh(text, path="<string>", scale=None, trim=True):
     lines = text.splitlines()
     joints, motion_line = _parse_hierarchy(lines, path)
     frames, frame_time, first = _parse_motion_header(lines, motion_line, path)
-    index = {id(j): n for n, j in enumerate(joints)}
-    root = joints[0]
-    col = 0
-    rot_cols, pos_cols = [], {}
-    for n, j in enumerate(joints):
-        for c in j.channels:
-            if c in _POSITION:
-                if n == 0:
-                    pos_cols[_POSITION[c]] = col
-            else:
-                rot_cols.append((n, _ROTATION[c], col))
-            col += 1
-    n_channels = col
+    positions, rotations, n_channels = _joint_columns(joints)
     if n_channels == 0:
-        raise MocapFormatError("the hierarchy has no channels", path, root.line)
+        raise MocapFormatError("the hierarchy has no channels", path, joints[0].line)
     data = _parse_frames(lines, first, n_channels, frames, path)
 
     notes = []
-    rotation_columns = np.array([c for _, _, c in rot_cols], dtype=int)
+    rotation_columns = np.array([c for rot in rotations for _, c in rot], dtype=int)
     start, stop, zero_rows = (0, data.shape[0], np.nonzero(np.all(data == 0, axis=1))[0])
     if trim:
         start, stop, zero_rows = calibration_frames(data, rotation_columns)
@@ -396,11 +508,31 @@ def parse_bvh(text, path="<string>", scale=None, trim=True):
     data = data[start:stop].copy()
     data[zero_rows - start] = np.nan
 
-    orders = tuple("".join(_ROTATION[c] for c in j.channels if c in _ROTATION) for j in joints)
-    parents = [-1] + [index[id(j.parent)] for j in joints[1:]]
-    offsets = np.array([j.offset for j in joints], dtype=np.float64)
-    ends = np.array([j.end if j.end is not None else [np.nan] * 3 for j in joints], dtype=np.float64)
-    raw = Skeleton(tuple(j.name for j in joints), np.array(parents), offsets, orders, ends, 1.0)
+    k, hoisted_position, hoisted_matrix = _hoist_helper_roots(joints, data, positions, rotations)
+    if k:
+        dropped = ", ".join(repr(j.name) for j in joints[:k])
+        notes.append(f"helper root {dropped} above {joints[k].name!r} folded into it: root motion is the motion of {joints[k].name!r}")
+    body, positions, rotations = joints[k:], positions[k:], rotations[k:]
+    root = body[0]
+    index = {id(j): n for n, j in enumerate(body)}
+    offsets = np.array([j.offset for j in body], dtype=np.float64)
+    varying = []
+    for n in range(1, len(body)):
+        if positions[n]:
+            values = _positions(data, positions[n])
+            if not np.isnan(values).all():
+                offsets[n] = np.nanmedian(values, axis=0)
+            spread = _spread(values)
+            if spread > _STATIC_TOL:
+                varying.append(f"{body[n].name} ({spread:.3g})")
+    if varying:
+        notes.append(f"position channels vary over the take (range in file units): {', '.join(varying[:5])}"
+                     f"{' ...' if len(varying) > 5 else ''}; their median is taken as the bone's offset")
+
+    orders = tuple("".join(a for a, _ in rot) for rot in rotations)
+    parents = [-1] + [index[id(j.parent)] for j in body[1:]]
+    ends = np.array([j.end if j.end is not None else [np.nan] * 3 for j in body], dtype=np.float64)
+    raw = Skeleton(tuple(j.name for j in body), np.array(parents), offsets, orders, ends, 1.0)
     if scale is None:
         scale, unit = detect_unit_scale(raw)
         notes.append(f"length unit detected as {unit} ({scale:g} m per unit)")
@@ -409,34 +541,33 @@ def parse_bvh(text, path="<string>", scale=None, trim=True):
     skeleton = Skeleton(raw.names, raw.parents, offsets * scale, orders, ends * scale, float(scale))
 
     radians = np.deg2rad(data)
-    root_order = orders[0]
     channels, cols = [], []
-    for n, axis, c in rot_cols:
-        if n == 0:
-            continue
-        channels.append(channel_name(joints[n].name, axis))
-        cols.append(c)
+    for n in range(1, len(body)):
+        for axis, c in rotations[n]:
+            channels.append(channel_name(body[n].name, axis))
+            cols.append(c)
     angles = nan_unwrap(radians[:, cols]) if cols else np.zeros((data.shape[0], 0))
-    root_rotation = None
-    if len(root_order) == 3:
-        root_rotation = nan_unwrap(radians[:, [c for n, _, c in rot_cols if n == 0]])
-    elif root_order:
+    root_order = orders[0]
+    if root_order and len(root_order) != 3:
         raise MocapFormatError(f"root joint {root.name!r} must have 0 or 3 rotation channels", path, root.line)
+    rotation_order = root_order or "ZYX"
+    root_rotation = None
+    if hoisted_matrix is not None:
+        root_rotation = nan_unwrap(matrix_to_euler(hoisted_matrix, rotation_order))
+    elif root_order:
+        root_rotation = nan_unwrap(radians[:, [c for _, c in rotations[0]]])
     root_position = None
-    if pos_cols:
-        root_position = np.zeros((data.shape[0], 3))
-        for a, c in pos_cols.items():
-            root_position[:, "XYZ".index(a)] = data[:, c] * scale
-        for a in "XYZ":
-            if a not in pos_cols:
-                root_position[:, "XYZ".index(a)] = offsets[0]["XYZ".index(a)] * scale
+    if hoisted_position is not None:
+        root_position = hoisted_position * scale
+    elif positions[0]:
+        root_position = _positions(data, positions[0]) * scale
     return MotionSequence(
         angles=angles,
         channels=tuple(channels),
         fps=snap_fps(1.0 / frame_time),
         root_position=root_position,
         root_rotation=root_rotation,
-        rotation_order=root_order if len(root_order) == 3 else "ZYX",
+        rotation_order=rotation_order,
         skeleton=skeleton,
         source=os.path.basename(path),
         notes=notes,

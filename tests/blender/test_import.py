@@ -12,6 +12,7 @@ from cyclic_motion.core.bvh import read_bvh
 from cyclic_motion.core.npz_io import write_npz
 from cyclic_motion.core.retarget import BVH_TO_BLENDER
 from cyclic_motion.core.skeleton import forward_kinematics, local_rotations
+from tools.bvh_layouts import convert
 
 
 def world_heads(obj, frames):
@@ -47,6 +48,26 @@ def test_same_world_heads_as_blenders_importer(empty_scene, mocap_dir, name, ste
     seq = read_bvh(path, scale=1.0, trim=False)
     _, P = forward_kinematics(seq.skeleton, local_rotations(seq.skeleton, seq), seq.root_position)
     assert np.abs(P[frames - 1] @ BVH_TO_BLENDER.T - b).max() < 1e-4
+
+
+@pytest.mark.parametrize("layout, unit, offset_scale", [("lr", "cm", 1.0), ("lr", "cm", 0.7), ("mixamo", "cm", 1.0),
+                                                         ("mixamo", "inch", 0.7)])
+def test_other_layouts_same_world_heads_as_blenders_importer(empty_scene, mocap_dir, tmp_path, layout, unit, offset_scale):
+    # Files written from CMU data in other libraries' layouts (tools/bvh_layouts.py): a static
+    # joint_Root above Hips and six channels on every joint (lr), mixamorig: names and Z X Y
+    # rotation channels (mixamo); OFFSETs at 0.7 of the position channels in two of them.
+    path = tmp_path / f"{layout}.bvh"
+    path.write_text(convert(mocap_dir / "07_01.bvh", layout, unit, offset_scale=offset_scale))
+    ours = import_ours(path, units="CUSTOM", custom_scale=1.0, trim=False)
+    bpy.ops.import_anim.bvh(filepath=str(path), global_scale=1.0)
+    theirs = bpy.context.view_layer.objects.active
+    names = [b.name for b in ours.pose.bones]
+    theirs_names = [b.name for b in theirs.pose.bones]
+    assert theirs_names[1:] == names if layout == "lr" else theirs_names == names  # ours without joint_Root
+    common = [theirs_names.index(n) for n in names]
+    frames = np.arange(1, read_bvh(path, trim=False).n_frames + 1, 7)
+    a, b = world_heads(theirs, frames)[:, common], world_heads(ours, frames)
+    assert np.abs(a - b).max() < 1e-4  # file units
 
 
 def test_import_is_not_slower_per_key_path(empty_scene, mocap_dir):

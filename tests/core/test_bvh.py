@@ -138,12 +138,11 @@ def test_angles_are_unwrapped_radians():
 
 def test_unit_detection_and_explicit_scale():
     rows = walkish(5)
-    # A 81-unit-tall chain: the nearest human height is in cm? 81 cm is too short; 81 inch too tall
-    # -> CMU units (81 * 0.0564 = 4.6 m)? The rule picks the unit closest to 1.7 m.
+    # The rule: the median length along the bones from the root to a leaf's tip is about 1 m.
+    # The chain's only leaf is 1 + 40 + 40 = 81 units from the root: 0.81 m in cm, 2.06 m in inch.
     seq = parse_bvh(chain(rows))
-    height = 80.0  # thigh + shin + end, in file units
-    chosen = seq.skeleton.unit_scale
-    assert min(UNITS.values(), key=lambda s: abs(np.log(height * s / 1.7))) == chosen
+    assert seq.skeleton.unit_scale == UNITS["cm"]
+    assert "length unit detected as cm" in " ".join(seq.notes)
     seq_m = parse_bvh(chain(rows), scale=0.01)
     np.testing.assert_allclose(seq_m.skeleton.offsets[2], [0, -0.4, 0])
     np.testing.assert_allclose(seq_m.root_position[:, 0], rows[:, 0] * 0.01)
