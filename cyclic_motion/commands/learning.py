@@ -6,12 +6,14 @@ written atomically, so a failing command leaves existing outputs untouched.
 
 import json
 import os
+import sys
 import time
 
 import numpy as np
 
 from ..core.atomic import atomic_write
 from ..core.errors import CyclicMotionError, ModelError, SequenceError
+from .batch import Batch
 
 
 def add_parser(subparsers):
@@ -34,10 +36,11 @@ def add_parser(subparsers):
     p.add_argument("--plot-dir", metavar="DIR", help="write stn.png and aligned.png (Figure 1) here")
     p.set_defaults(func=run_learn)
 
-    p = subparsers.add_parser("fill", help="fill the missing values of a motion file from a model")
-    p.add_argument("input", metavar="IN", help="BVH or NPZ file with gaps (NaN)")
+    p = subparsers.add_parser("fill", help="fill the missing values of motion files from a model")
+    p.add_argument("inputs", nargs="+", metavar="IN", help="BVH or NPZ files with gaps (NaN)")
     p.add_argument("--model", required=True, metavar="MODEL.npz")
-    p.add_argument("--out", required=True, metavar="OUT", help="output .npz or .bvh")
+    p.add_argument("--out", required=True, metavar="OUT",
+                   help="output .npz or .bvh for one input; a directory for several (each file keeps its name)")
     p.set_defaults(func=run_fill)
 
     p = subparsers.add_parser("synth", help="synthesise a walk from a model")
@@ -57,17 +60,63 @@ def _period_range_args(p):
                    help="longest candidate period in frames (default 250 at 120 fps, scaled by fps)")
 
 
-def _read_all(paths):
+def _read(path):
     from ..core.mocap_io import read_sequence
 
-    if not paths:
-        raise SequenceError("no input files given")
-    seqs = []
-    for path in paths:
-        seq = read_sequence(path)
-        seq.source = os.fspath(path)
-        seqs.append(seq)
-    return seqs
+    seq = read_sequence(path)
+    seq.source = os.fspath(path)
+    return seq
+
+
+def _read_batch(batch):
+    """The sequences of every file of ``batch`` that can be read."""
+    return [s for s in (batch.attempt(p, _read, p) for p in batch.paths) if s is not None]
+
+
+def _common_channels(seqs, batch):
+    """Keep the sequences with the most common channel set, in the first one's channel order.
+
+    A file of another skeleton (other joint names or channels) is refused
+    rather than stopping the batch.
+    """
+    from collections import Counter
+
+    if not seqs:
+        return []
+    counts = Counter(frozenset(s.channels) for s in seqs)
+    best = max(counts.values())
+    ref = next(s for s in seqs if counts[frozenset(s.channels)] == best)
+    keep = []
+    for s in seqs:
+        have, want = set(s.channels), set(ref.channels)
+        if have == want:
+            keep.append(s if s.channels == ref.channels else s.select(ref.channels))
+            continue
+        lacking, extra = sorted(want - have), sorted(have - want)
+        batch.refuse(s.source, f"{s.source}: channels differ from {ref.source} (the set of {best} of "
+                     f"{len(seqs)} files)" + (f"; lacks {lacking[:3]}" if lacking else "")
+                     + (f"; has extra {extra[:3]}" if extra else ""))
+    return keep
+
+
+def _estimate_batch(seqs, batch, args):
+    """(sequences, period estimates) of the sequences whose cycle length can be found."""
+    from ..core.period import estimate_period
+
+    kept, estimates = [], []
+    for s in seqs:
+        e = batch.attempt(s.source, estimate_period, s.angles, s.fps, args.min_period, args.max_period,
+                          channels=s.channels, name=s.source)
+        if e is not None:
+            kept.append(s)
+            estimates.append(e)
+    batch.require(len(kept))
+    return kept, estimates
+
+
+def _say(text, to_stderr=False):
+    """The one-line summary of a command that succeeded."""
+    print(text, file=sys.stderr if to_stderr else sys.stdout)
 
 
 def _json_bytes(report):
@@ -92,30 +141,29 @@ def _check_output(path, allowed=None):
 
 
 def run_periods(args):
-    """``periods``: cycle length per file."""
-    from ..core.period import estimate_period
-
+    """``periods``: cycle length per file; files that fail are refused, the rest reported."""
     _check_output(args.json)
     if args.plot:
         _check_output(args.plot, (".png",))
-    seqs = _read_all(args.files)
-    rows, curves = [], []
-    for seq in seqs:
-        est = estimate_period(seq.angles, seq.fps, args.min_period, args.max_period, channels=seq.channels,
-                              name=seq.source)
-        curves.append(est.curve)
-        rows.append({"file": seq.source, "period": round(est.period, 4), "stn_peak": round(est.stn_peak, 4),
-                     "n_frames": int(seq.n_frames), "fps": float(seq.fps)})
-    outputs = [(args.json, _json_bytes({"sequences": rows}))] if args.json else []
+    batch = Batch("periods", args.files)
+    seqs, estimates = _estimate_batch(_read_batch(batch), batch, args)
+    rows = [{"file": s.source, "period": round(e.period, 4), "stn_peak": round(e.stn_peak, 4),
+             "n_frames": int(s.n_frames), "fps": float(s.fps)} for s, e in zip(seqs, estimates)]
+    report = {"sequences": rows, "refused": batch.report()}
+    outputs = [(args.json, _json_bytes(report))] if args.json else []
     if args.plot:
         from ..core.plots import stn_png
 
-        outputs.append((args.plot, stn_png(curves, [os.path.basename(s.source) for s in seqs])))
+        outputs.append((args.plot, stn_png([e.curve for e in estimates], [os.path.basename(s.source) for s in seqs])))
     for path, data in outputs:
         _write(path, data)
     if not args.json:
-        print(json.dumps({"sequences": rows}, indent=2))
-    return 0
+        print(json.dumps(report, indent=2))
+    seconds = [e.period / s.fps for s, e in zip(seqs, estimates)]
+    # With the report on stdout the summary goes to stderr, so that stdout stays JSON.
+    _say(f"periods of {len(rows)} file(s): {min(seconds):.3f}-{max(seconds):.3f} s per cycle{batch.tail()}",
+         to_stderr=not args.json)
+    return batch.status
 
 
 def run_learn(args):
@@ -127,11 +175,13 @@ def run_learn(args):
     if args.plot_dir and os.path.exists(args.plot_dir) and not os.path.isdir(args.plot_dir):
         raise CyclicMotionError(f"{args.plot_dir}: exists and is not a directory")
     start = time.perf_counter()
-    seqs = _read_all(args.files)
+    batch = Batch("learn", args.files)
+    seqs, estimates = _estimate_batch(_common_channels(_read_batch(batch), batch), batch, args)
     model = CyclicMotionModel(n_components=args.components, n_fourier=args.fourier,
-                              min_period=args.min_period, max_period=args.max_period).fit(seqs)
+                              min_period=args.min_period, max_period=args.max_period).fit(seqs, estimates=estimates)
     seconds = time.perf_counter() - start
     report = {
+        "refused": batch.report(),
         "sequences": [
             {"file": s.source, "period": round(float(p), 4), "offset": round(float(o), 4), "n_cycles": int(k),
              "missing_fraction": round(float(f), 6)}
@@ -165,7 +215,10 @@ def run_learn(args):
         os.makedirs(args.plot_dir, exist_ok=True)
         for path, data in outputs:
             _write(path, data)
-    return 0
+    explained = 100 * float(np.sum(model.explained_variance_ratio_))
+    _say(f"learnt {model.n_components_} components ({explained:.0f}% of the variance) from "
+         f"{int(model.n_cycles_.sum())} cycles of {len(seqs)} file(s){batch.tail()}: {args.out}")
+    return batch.status
 
 
 def _origin_text(model):
@@ -176,21 +229,59 @@ def _origin_text(model):
     return f"{model.phase_extremum} of {ch} in the mean cycle ({model.phase_channel} absent)"
 
 
+def _fill_one(model, path, out):
+    from ..core.mocap_io import read_sequence
+
+    seq = read_sequence(path)
+    seq.source = path
+    filled = model.fill(seq)
+    if out.lower().endswith(".bvh"):
+        if np.isnan(filled.angles).any():
+            left = [c for c, bad in zip(filled.channels, np.isnan(filled.angles).any(axis=0)) if bad]
+            raise ModelError(f"{path}: channels {left[:5]} are not in the model and stay missing; write .npz")
+        if filled.skeleton is None:
+            raise ModelError(f"{path}: has no skeleton, so it cannot be written as BVH; write .npz")
+    return int(np.isnan(seq.angles).sum() - np.isnan(filled.angles).sum()), filled
+
+
 def run_fill(args):
-    """``fill``: the input with its missing values filled from a model."""
-    from ..core.mocap_io import read_sequence, write_sequence
+    """``fill``: each input with its missing values filled from a model."""
+    from ..core.mocap_io import EXTENSIONS, write_sequence
     from ..core.model import CyclicMotionModel
 
-    _check_output(args.out, (".npz", ".bvh"))
+    batch = Batch("fill", args.inputs)
+    if len(batch.paths) == 1:
+        _check_output(args.out, (".npz", ".bvh"))
+        outputs = {batch.paths[0]: args.out}
+    else:
+        if os.path.exists(args.out) and not os.path.isdir(args.out):
+            raise CyclicMotionError(f"{args.out}: with several inputs --out must be a directory")
+        _check_output(args.out)
+        outputs = {p: os.path.join(args.out, os.path.basename(p)) for p in batch.paths}
+        names = [os.path.basename(p) for p in batch.paths]
+        same = sorted({n for n in names if names.count(n) > 1})
+        if same:
+            raise CyclicMotionError(f"several inputs are named {same[0]}; they would be written to one file")
     model = CyclicMotionModel.load(args.model)
-    seq = read_sequence(args.input)
-    seq.source = args.input
-    filled = model.fill(seq)
-    if np.isnan(filled.angles).any() and args.out.lower().endswith(".bvh"):
-        left = [c for c, bad in zip(filled.channels, np.isnan(filled.angles).any(axis=0)) if bad]
-        raise ModelError(f"{args.input}: channels {left[:5]} are not in the model and stay missing; write .npz")
-    write_sequence(filled, args.out)
-    return 0
+    done = []
+    for path in batch.paths:
+        out = outputs[path]
+        if len(batch.paths) > 1 and os.path.splitext(out)[1].lower() not in EXTENSIONS:
+            batch.refuse(path, f"{path}: not a .bvh or .npz file")
+            continue
+        if os.path.abspath(out) == os.path.abspath(path):
+            batch.refuse(path, f"{path}: the output would overwrite the input")
+            continue
+        result = batch.attempt(path, _fill_one, model, path, out)
+        if result is not None:
+            done.append((out, *result))
+    batch.require(len(done))
+    if len(batch.paths) > 1:
+        os.makedirs(args.out, exist_ok=True)
+    for out, _, filled in done:
+        write_sequence(filled, out)
+    _say(f"filled {sum(n for _, n, _ in done)} missing values in {len(done)} file(s){batch.tail()}: {args.out}")
+    return batch.status
 
 
 def run_synth(args):
@@ -208,4 +299,5 @@ def run_synth(args):
     if args.out.lower().endswith(".bvh") and seq.skeleton is None:
         raise ModelError(f"{args.model}: the model has no skeleton (trained from NPZ); write .npz instead")
     write_sequence(seq, args.out)
+    _say(f"synthesised {seq.n_frames} frames at {seq.fps:g} fps: {args.out}")
     return 0

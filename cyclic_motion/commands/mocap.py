@@ -7,6 +7,7 @@ import time
 from ..core.atomic import atomic_write
 from ..core.errors import CyclicMotionError
 from ..core.mocap_io import read_sequence
+from .batch import Batch
 
 
 def sequence_summary(path, seq):
@@ -42,12 +43,19 @@ def _write_json(path, data):
 
 
 def run_info(args):
-    summaries = [sequence_summary(p, read_sequence(p, trim=not args.no_trim)) for p in args.files]
+    batch = Batch("info", args.files)
+    summaries = []
+    for p in batch.paths:
+        seq = batch.attempt(p, read_sequence, p, None, not args.no_trim)
+        if seq is not None:
+            summaries.append(sequence_summary(p, seq))
+    batch.require(len(summaries))
     for s in summaries:
         print(format_summary(s))
     if args.json:
-        _write_json(args.json, {"sequences": summaries})
-    return 0
+        _write_json(args.json, {"sequences": summaries, "refused": batch.report()})
+    print(f"read {len(summaries)} file(s){batch.tail()}")
+    return batch.status
 
 
 def run_import(args):

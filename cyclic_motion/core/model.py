@@ -194,7 +194,7 @@ class CyclicMotionModel:
         return {k: getattr(self, k) for k in _PARAMS}
 
     # ------------------------------------------------------------------ fit
-    def fit(self, sequences, periods=None):
+    def fit(self, sequences, periods=None, estimates=None):
         """Learn the model from training sequences.
 
         Parameters
@@ -203,16 +203,20 @@ class CyclicMotionModel:
             Same channel set (any order); NaN = missing.
         periods : array_like, optional
             Known periods in frames (skips the period search).
+        estimates : list of PeriodEstimate, optional
+            The period search already done, one per sequence (a batch that
+            refuses the files it cannot use does it first); their periods
+            and curves are used.
 
         Returns
         -------
         self
         """
-        for _ in self.iter_fit(sequences, periods):
+        for _ in self.iter_fit(sequences, periods, estimates):
             pass
         return self
 
-    def iter_fit(self, sequences, periods=None):
+    def iter_fit(self, sequences, periods=None, estimates=None):
         """:meth:`fit` as a generator of progress, for a UI that must stay responsive.
 
         Yields
@@ -227,7 +231,12 @@ class CyclicMotionModel:
         seqs = check_sequences(sequences)
         channels = seqs[0].channels
         names = [s.source or f"sequence {i}" for i, s in enumerate(seqs)]
-        if periods is None:
+        if estimates is not None:
+            if len(estimates) != len(seqs):
+                raise SequenceError(f"{len(estimates)} period estimates for {len(seqs)} sequences")
+            self.stn_curves_ = [e.curve for e in estimates]
+            periods = np.array([e.period for e in estimates])
+        elif periods is None:
             self.stn_curves_, est = [], []
             for i, (s, name) in enumerate(zip(seqs, names)):
                 yield 0.4 * i / len(seqs), f"cycle length of {name}"

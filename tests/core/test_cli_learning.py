@@ -52,7 +52,7 @@ def test_periods_on_held_out_walks_match_an_independent_estimate(tmp_path):
 
 def test_learn_report_model_and_figures(learned):
     model, report, plots = learned
-    assert set(report) == {"sequences", "model", "seconds"}
+    assert set(report) == {"sequences", "model", "seconds", "refused"} and report["refused"] == []
     assert [r["file"] for r in report["sequences"]] == TRAIN
     for r in report["sequences"]:
         assert set(r) >= {"file", "period", "offset", "n_cycles", "missing_fraction"}
@@ -124,7 +124,6 @@ def test_bad_inputs_fail_cleanly_and_write_nothing(tmp_path, capsys):
         "short": [_npz(tmp_path, "short.npz", _walk(180))],
         "all_nan": [_npz(tmp_path, "nan.npz", np.full((600, 2), np.nan))],
         "constant": [_npz(tmp_path, "const.npz", np.ones((600, 2)))],
-        "mismatch": [good, _npz(tmp_path, "other.npz", _walk(), ("LeftUpLeg:Xrotation", "RightLeg:Xrotation"))],
         "missing_file": [str(tmp_path / "absent.bvh")],
     }
     for name, files in cases.items():
@@ -133,7 +132,11 @@ def test_bad_inputs_fail_cleanly_and_write_nothing(tmp_path, capsys):
         assert err.count("\n") == 1 and "error" in err, (name, err)
         assert not out.exists() and not (tmp_path / "r.json").exists()
     assert "short.npz" in main_err(["periods", cases["short"][0]], capsys)
-    assert "other.npz" in main_err(["learn", *cases["mismatch"], "--out", str(out)], capsys)
+    # A file of another channel set is refused (exit 1), the rest learnt from.
+    other = _npz(tmp_path, "other.npz", _walk(), ("LeftUpLeg:Xrotation", "RightLeg:Xrotation"))
+    assert main(["learn", good, other, "--out", str(tmp_path / "m2.npz")]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "other.npz: channels differ from" in err[0] and (tmp_path / "m2.npz").exists()
     # Inf is rejected by the reader, naming file, frame and channel
     inf = tmp_path / "inf.npz"
     np.savez(inf, angles=np.where(np.arange(1200).reshape(600, 2) == 35, np.inf, _walk()), fps=120.0,

@@ -65,7 +65,7 @@ def argv(command, path, out):
     if command in ("info", "periods"):
         return [command, str(path), "--json", str(out)]
     if command == "learn":
-        return [command, str(path), str(GOOD), "--out", str(out)]
+        return [command, str(path), "--out", str(out)]
     if command == "synth":
         return [command, str(path), "--out", str(out)]
     if command == "fill":
