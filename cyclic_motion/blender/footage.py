@@ -19,8 +19,10 @@ from dataclasses import dataclass
 import bpy
 import numpy as np
 
+from ..core.bone_maps import load_bone_map
 from ..core.errors import CyclicMotionError
 from ..core.footage_plan import plan_footage
+from ..core.joints import with_bone_map
 from ..core.mocap_io import read_sequence
 from ..core.retarget import BVH_TO_BLENDER
 from ..core.truth import truth_arrays, write_truth
@@ -60,6 +62,9 @@ class FootageOptions:
         Replace a non-empty output directory.
     samples : int
         Cycles samples per pixel.
+    bone_map : str
+        A bone-map JSON file naming the mocap skeleton's canonical joints
+        ('' to detect them from the names); kept with the skeleton in truth.npz.
     """
 
     fps: float = 30.0
@@ -75,6 +80,7 @@ class FootageOptions:
     noise: float = 0.0
     overwrite: bool = False
     samples: int = 16
+    bone_map: str = ""
 
     def validate(self):
         """Raise CyclicMotionError for values no scene can be built with."""
@@ -278,6 +284,8 @@ def footage_job(mocap_path, out_dir, options=None, scene=None):
     options.validate()
     out = check_output_dir(out_dir, options.overwrite)
     seq = read_sequence(mocap_path)
+    if options.bone_map:
+        seq.skeleton = with_bone_map(seq.skeleton, load_bone_map(options.bone_map), seq.source)
     plan = plan_footage(seq, options.fps, options.frames, options.start, tuple(options.resolution),
                         options.azimuth, options.distance)
     F = plan.n_frames

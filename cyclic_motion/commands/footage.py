@@ -38,6 +38,9 @@ def add_parser(subparsers):
     p.add_argument("--occluders", type=int, default=0, metavar="N", help="poles between camera and walker")
     p.add_argument("--noise", type=float, default=0.0, metavar="SIGMA", help="Gaussian noise, 8-bit grey levels")
     p.add_argument("--overwrite", action="store_true", help="replace a non-empty output directory")
+    p.add_argument("--bone-map", metavar="JSON", default="",
+                   help="the skeleton's canonical joints, {\"bones\": {\"LeftUpLeg\": \"<joint>\", ...}} "
+                        "(default: detected from the names); kept in truth.npz for track")
     p.set_defaults(func=run_render)
 
 
@@ -48,7 +51,7 @@ def options_from_args(args):
     return FootageOptions(fps=args.fps, resolution=tuple(args.resolution), frames=args.frames, start=args.start,
                           seed=args.seed, azimuth=args.azimuth, distance=args.distance, engine=args.engine,
                           format=args.format, occluders=args.occluders, noise=args.noise,
-                          overwrite=args.overwrite, samples=args.samples)
+                          overwrite=args.overwrite, samples=args.samples, bone_map=args.bone_map)
 
 
 def run_render(args):

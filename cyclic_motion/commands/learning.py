@@ -34,6 +34,9 @@ def add_parser(subparsers):
     _period_range_args(p)
     p.add_argument("--json", metavar="REPORT", help="write the learning report here")
     p.add_argument("--plot-dir", metavar="DIR", help="write stn.png and aligned.png (Figure 1) here")
+    p.add_argument("--bone-map", metavar="JSON",
+                   help="the skeleton's canonical joints, {\"bones\": {\"LeftUpLeg\": \"<joint>\", ...}} "
+                        "(default: detected from the names); kept with the model's skeleton")
     p.set_defaults(func=run_learn)
 
     p = subparsers.add_parser("fill", help="fill the missing values of motion files from a model")
@@ -175,8 +178,18 @@ def run_learn(args):
     if args.plot_dir and os.path.exists(args.plot_dir) and not os.path.isdir(args.plot_dir):
         raise CyclicMotionError(f"{args.plot_dir}: exists and is not a directory")
     start = time.perf_counter()
+    bone_map = None
+    if args.bone_map:
+        from ..core.bone_maps import load_bone_map
+
+        bone_map = load_bone_map(args.bone_map)
     batch = Batch("learn", args.files)
     seqs, estimates = _estimate_batch(_common_channels(_read_batch(batch), batch), batch, args)
+    if bone_map is not None:
+        from ..core.joints import with_bone_map
+
+        for s in seqs:
+            s.skeleton = with_bone_map(s.skeleton, bone_map, s.source)
     model = CyclicMotionModel(n_components=args.components, n_fourier=args.fourier,
                               min_period=args.min_period, max_period=args.max_period).fit(seqs, estimates=estimates)
     seconds = time.perf_counter() - start

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .joints import bone_point, canonical_names, resolve_joint
+from .joints import bone_point, canonical_names, require_canonical, resolve_joint, stand_in
 
 _GOLDEN = np.pi * (3.0 - np.sqrt(5.0))
 
@@ -78,6 +78,7 @@ def _rest_point(skeleton, names, terms, what):
     rest = skeleton.rest_positions()
     p = np.zeros(3)
     for joint, fraction, weight in terms:
+        joint, fraction = stand_in(names, joint, fraction)
         j = resolve_joint(skeleton, names, joint, what)
         p += weight * (rest[j] + bone_point(skeleton, j, fraction))
     return p
@@ -179,6 +180,9 @@ class BodyModel:
 
     def __init__(self, skeleton, n_points=40, specs=LIMB_SPECS, bone_map=None):
         names = canonical_names(skeleton, bone_map)
+        needed = [spec.bone for spec in specs] + [stand_in(names, j, f)[0] for spec in specs
+                                                  for j, f, _ in spec.start + spec.end]
+        require_canonical(skeleton, names, needed, "the body model")
         limbs, pts, nrm = [], [], []
         for spec in specs:
             what = f"limb {spec.name!r}"

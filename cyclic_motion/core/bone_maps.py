@@ -66,7 +66,8 @@ class BoneMap:
         rig_names = list(rig_names)
         exact = set(rig_names)
         by_key = {}
-        for n in rig_names:
+        # A generated Rigify rig has DEF-thigh.L and ORG-thigh.L: the deform bone is the joint.
+        for n in sorted(rig_names, key=lambda n: not n.split(":")[-1].startswith("DEF-")):
             by_key.setdefault(_key(n), n)
         out = {}
         for canon, rig in self.bones.items():

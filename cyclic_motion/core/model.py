@@ -249,7 +249,8 @@ class CyclicMotionModel:
             self.stn_curves_ = None
             if periods.shape != (len(seqs),) or not np.all(periods >= 2):
                 raise SequenceError(f"periods must be {len(seqs)} values of at least 2 frames, got {periods}")
-        phase_index = channels.index(self.phase_channel) if self.phase_channel in channels else None
+        phase = _canonical_channel(self.phase_channel, channels, seqs[0].skeleton)
+        phase_index = channels.index(phase) if phase in channels else None
         yield 0.4, "aligning the sequences"
         self.alignment_ = align([s.angles for s in seqs], periods, self.n_knots, self.align_tol,
                                 phase_channel=phase_index, extremum=self.phase_extremum)
@@ -663,6 +664,19 @@ class CyclicMotionModel:
             return cls.from_dict(arrays)
         except ModelError as exc:
             raise ModelError(f"{os.fspath(path)}: {exc}") from None
+
+
+def _canonical_channel(channel, channels, skeleton):
+    """``channel`` (canonical joint names) as the skeleton names it: ``LeftUpLeg:Xrotation`` is
+    ``UpperLeg_L:Xrotation`` on an _L/_R skeleton (:func:`~cyclic_motion.core.joints.canonical_names`)."""
+    if channel in channels or skeleton is None:
+        return channel
+    from .joints import canonical_names
+    from .sequence import channel_name, split_channel
+
+    bone, axis = split_channel(channel)
+    names = canonical_names(skeleton)
+    return channel_name(names[bone], axis) if bone in names else channel
 
 
 def _skeleton_from(d):

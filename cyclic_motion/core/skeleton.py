@@ -5,7 +5,7 @@ parent (metres, file axes, all rest frames aligned with the file's axes), the
 axis order of their rotation channels, and an end-site offset for leaves.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -32,6 +32,12 @@ class Skeleton:
         Offset of the joint's End Site, NaN where it has none.
     unit_scale : float
         Metres per unit of the file the skeleton came from (1 for metres).
+    canonical : tuple of (str, str)
+        A user's bone map, (canonical joint, joint name) pairs, when one was
+        given (``learn --bone-map``, ``render --bone-map``); empty otherwise,
+        and the canonical joints are then detected from the names
+        (:func:`cyclic_motion.core.joints.canonical_names`). Saved with the
+        skeleton, so a model or footage made with a map keeps it.
     """
 
     names: tuple
@@ -40,6 +46,7 @@ class Skeleton:
     orders: tuple
     end_offsets: np.ndarray
     unit_scale: float = 1.0
+    canonical: tuple = ()
 
     def __post_init__(self):
         J = len(self.names)
@@ -53,6 +60,12 @@ class Skeleton:
         object.__setattr__(self, "end_offsets", np.asarray(self.end_offsets, dtype=np.float64).reshape(J, 3))
         object.__setattr__(self, "names", tuple(self.names))
         object.__setattr__(self, "orders", tuple(self.orders))
+        canonical = tuple((str(c), str(n)) for c, n in (self.canonical.items() if isinstance(self.canonical, dict)
+                                                          else self.canonical))
+        unknown = [n for _, n in canonical if n not in self.names]
+        if unknown:
+            raise SequenceError(f"skeleton: the bone map names joints it does not have: {unknown[:5]}")
+        object.__setattr__(self, "canonical", canonical)
 
     @property
     def n_joints(self):
@@ -117,9 +130,13 @@ class Skeleton:
             out.extend(f"{self.names[j]}:{a}rotation" for a in self.orders[j])
         return out
 
+    def with_canonical(self, canonical):
+        """A copy of the skeleton carrying a bone map (``{canonical: joint name}``)."""
+        return replace(self, canonical=tuple(dict(canonical).items()))
+
     def to_arrays(self, prefix="skeleton_"):
         """The skeleton as a dict of numpy arrays (for NPZ files)."""
-        return {
+        out = {
             prefix + "names": np.array(self.names, dtype=str),
             prefix + "parents": self.parents.copy(),
             prefix + "offsets": self.offsets.copy(),
@@ -127,6 +144,9 @@ class Skeleton:
             prefix + "end_offsets": self.end_offsets.copy(),
             prefix + "unit_scale": np.float64(self.unit_scale),
         }
+        if self.canonical:
+            out[prefix + "canonical"] = np.array(self.canonical, dtype=str)
+        return out
 
     @classmethod
     def from_arrays(cls, arrays, prefix="skeleton_"):
@@ -140,6 +160,8 @@ class Skeleton:
             orders=tuple(str(o) for o in np.asarray(arrays[prefix + "orders"]).tolist()),
             end_offsets=np.asarray(arrays[prefix + "end_offsets"], dtype=np.float64),
             unit_scale=float(arrays.get(prefix + "unit_scale", 1.0)),
+            canonical=tuple(tuple(str(x) for x in pair) for pair in
+                            np.asarray(arrays.get(prefix + "canonical", np.zeros((0, 2), dtype=str))).tolist()),
         )
 
 

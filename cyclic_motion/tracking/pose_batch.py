@@ -16,7 +16,7 @@ import numpy as np
 
 from ..core import fourier
 from ..core.errors import TrackingError
-from ..core.joints import evaluation_joints
+from ..core.joints import canonical_names, evaluation_joints
 from ..core.kinematics import Kinematics
 from ..core.sequence import split_channel
 
@@ -188,11 +188,12 @@ def forward_direction(skeleton):
 
 def leg_length(skeleton):
     """Hip-to-ankle length along the bones (m), for scaling the stride; NaN if unknown."""
+    names = canonical_names(skeleton)
     total = 0.0
     for name in ("LeftLeg", "LeftFoot"):
-        if name not in skeleton.names:
+        if name not in names:
             return float("nan")
-        total += float(np.linalg.norm(skeleton.offsets[skeleton.index(name)]))
+        total += float(np.linalg.norm(skeleton.offsets[skeleton.index(names[name])]))
     return total
 
 

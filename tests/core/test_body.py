@@ -178,8 +178,13 @@ def test_missing_joint_is_a_clear_error(walk):
                      sk.offsets[keep], tuple(sk.orders[j] for j in keep), sk.end_offsets[keep])
     with pytest.raises(RetargetError, match="RightArm"):
         evaluation_joints(small)
-    with pytest.raises(RetargetError, match="RightUpLeg.*limb .torso"):
+    # One error listing every canonical joint that did not resolve, and how to give a map.
+    with pytest.raises(RetargetError) as err:
         BodyModel(small)
+    message = str(err.value)
+    for canonical in ("RightArm", "RightForeArm", "RightHand", "RightUpLeg", "RightLeg", "RightFoot", "RightToeBase"):
+        assert canonical in message.split("(needed by")[0]
+    assert "needed by the body model" in message and '{"bones": {"RightArm"' in message and "--bone-map" in message
 
 
 def test_textures_are_seeded_and_distinct_per_limb():
