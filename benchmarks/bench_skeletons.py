@@ -50,6 +50,7 @@ def files(layout, work):
 
 def run_layout(layout, seeds, work, particles):
     base = work / layout
+    base.mkdir(parents=True, exist_ok=True)
     train, held = files(layout, work)
     model = base / "model.npz"
     print(cli("learn", *train, "--out", model).strip())

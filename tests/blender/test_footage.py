@@ -236,3 +236,27 @@ def test_blender_command_line_handler_renders(empty_scene, tmp_path):
     assert sorted(os.listdir(out / "frames")) == ["frame_0001.png", "frame_0002.png"]
     assert read_truth(out)["joints"].shape == (2, 15, 3)
     assert cli_command(["render", WALK, "--out", str(out), "--frames", "1"]) == 2  # not empty: refused
+
+
+def test_a_skeleton_of_unknown_names_renders_with_a_json_bone_map(empty_scene, tmp_path):
+    # 02_01 with its joints renamed j00, j01, ...: nothing to detect. Without a map, one error listing
+    # the canonical joints; with a map, the same truth as the CMU file's, and the map kept in truth.npz.
+    import json
+    import re
+
+    text = open(WALK).read()
+    names = re.findall(r"(?:ROOT|JOINT) (\S+)", text)
+    coded = tmp_path / "coded.bvh"
+    coded.write_text(re.sub(r"(ROOT|JOINT) (\S+)", lambda m: f"{m.group(1)} j{names.index(m.group(2)):02d}", text))
+    bone_map = tmp_path / "map.json"
+    bone_map.write_text(json.dumps({"bones": {n: f"j{k:02d}" for k, n in enumerate(names)}}))
+    opts = dict(resolution=(64, 48), frames=1, start=5, format="png")
+    with pytest.raises(CyclicMotionError, match="LowerBack.*--bone-map"):
+        render_footage(str(coded), str(tmp_path / "none"), FootageOptions(**opts), scene=empty_scene.scene, **QUIET)
+    assert not (tmp_path / "none").exists() or not os.listdir(tmp_path / "none")
+    render_footage(str(coded), str(tmp_path / "mapped"), FootageOptions(bone_map=str(bone_map), **opts),
+                   scene=empty_scene.scene, **QUIET)
+    render_footage(WALK, str(tmp_path / "cmu"), FootageOptions(**opts), scene=empty_scene.scene, **QUIET)
+    mapped, cmu = read_truth(tmp_path / "mapped"), read_truth(tmp_path / "cmu")
+    np.testing.assert_allclose(mapped["joints"], cmu["joints"], atol=1e-9)
+    assert truth_sequence(mapped).skeleton.canonical[0] == ("Hips", "j00")
