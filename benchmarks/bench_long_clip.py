@@ -14,7 +14,6 @@ printed. With ``--compare REV`` the same run of git revision REV follows.
 import argparse
 import os
 import shutil
-import subprocess
 import sys
 import tempfile
 import time
@@ -24,7 +23,7 @@ import cv2
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 
-from bench_track import _checkout, _commit, _drop_checkout  # noqa: E402
+from bench_track import _checkout, _commit, _drop_checkout, track_process  # noqa: E402
 
 
 def looped_clip(footage, frames, out):
@@ -50,18 +49,12 @@ def looped_clip(footage, frames, out):
 
 
 def run(root, clip, model, particles, work, label):
-    code = ("import resource, runpy, sys; sys.argv = ['cyclic_motion'] + sys.argv[1:]\n"
-            "try:\n    runpy.run_module('cyclic_motion', run_name='__main__')\n"
-            "finally:\n    print('MAXRSS_KB', resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, file=sys.stderr)")
-    out = os.path.join(work, f"track_{label}")
     tic = time.time()
-    proc = subprocess.run([sys.executable, "-c", code, "track", clip, "--model", model, "--out", out,
-                           "--particles", str(particles), "--quiet", "--overwrite"], cwd=root, capture_output=True,
-                          text=True)
+    proc, rss = track_process(["track", clip, "--model", model, "--out", os.path.join(work, f"track_{label}"),
+                               "--particles", str(particles), "--quiet", "--overwrite"], root)
     wall = time.time() - tic
-    rss = [int(ln.split()[1]) for ln in proc.stderr.splitlines() if ln.startswith("MAXRSS_KB")]
-    print(f"{label} ({_commit(root)}): exit {proc.returncode}, peak RSS {rss[-1] / 1024 if rss else float('nan'):.0f} MB, "
-          f"{wall:.0f} s" + ("" if proc.returncode == 0 else f"\n{proc.stderr[-800:]}"), flush=True)
+    print(f"{label} ({_commit(root)}): exit {proc.returncode}, peak RSS {rss:.0f} MB, {wall:.0f} s"
+          + ("" if proc.returncode == 0 else f"\n{proc.stderr[-800:]}"), flush=True)
     return proc.returncode
 
 

@@ -57,20 +57,24 @@ METRICS = ("mpjpe_mm", "mpjpe_root_relative_mm", "angle_error_deg", "reprojectio
            "tracking_fps")
 
 
-def _track(footage, model, out, particles, seed, extra, frames=None, root=ROOT):
-    cmd = [sys.executable, "-m", "cyclic_motion", "track", footage, "--model", model, "--out", out,
-           "--particles", str(particles), "--seed", str(seed), "--no-overlay", "--overwrite", "--quiet", *extra]
-    if frames:
-        cmd += ["--frames", str(frames)]
+def track_process(argv, root=ROOT):
+    """Run ``python -m cyclic_motion ARGV`` from checkout ``root``; (completed process, its peak RSS in MB)."""
     code = ("import resource, runpy, sys; sys.argv = ['cyclic_motion'] + sys.argv[1:]\n"
             "try:\n    runpy.run_module('cyclic_motion', run_name='__main__')\n"
             "finally:\n    print('MAXRSS_KB', resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, file=sys.stderr)")
     # cwd is the checkout whose code runs (``python -m`` imports the package from there).
-    proc = subprocess.run([sys.executable, "-c", code, *cmd[3:]], cwd=root, capture_output=True, text=True)
-    if proc.returncode != 0:
-        raise RuntimeError(f"track failed ({' '.join(cmd)}):\n{proc.stderr}")
+    proc = subprocess.run([sys.executable, "-c", code, *argv], cwd=root, capture_output=True, text=True)
     rss = [int(line.split()[1]) for line in proc.stderr.splitlines() if line.startswith("MAXRSS_KB")]
-    return rss[-1] / 1024.0 if rss else float("nan")
+    return proc, (rss[-1] / 1024.0 if rss else float("nan"))
+
+
+def _track(footage, model, out, particles, seed, extra, frames=None, root=ROOT):
+    argv = ["track", footage, "--model", model, "--out", out, "--particles", str(particles), "--seed", str(seed),
+            "--no-overlay", "--overwrite", "--quiet", *extra] + (["--frames", str(frames)] if frames else [])
+    proc, rss = track_process(argv, root)
+    if proc.returncode != 0:
+        raise RuntimeError(f"track failed ({' '.join(argv)}):\n{proc.stderr}")
+    return rss
 
 
 def _evaluate(rdir, truth):

@@ -19,8 +19,10 @@ from dataclasses import dataclass
 import bpy
 import numpy as np
 
+from ..core.bone_maps import load_bone_map
 from ..core.errors import CyclicMotionError
 from ..core.footage_plan import plan_footage
+from ..core.joints import with_bone_map
 from ..core.mocap_io import read_sequence
 from ..core.outfits import check_body, outfit, skin_tree
 from ..core.subject import check_subject, subject_proportions
@@ -78,6 +80,9 @@ class FootageOptions:
         (Workbench's frontal studio light, Cycles' fixed sun).
     light_elevation : float
         Degrees above the horizon, (0, 90].
+    bone_map : str
+        A bone-map JSON file naming the mocap skeleton's canonical joints
+        ('' to detect them from the names); kept with the skeleton in truth.npz.
     """
 
     fps: float = 30.0
@@ -99,6 +104,7 @@ class FootageOptions:
     shadows: bool = False
     light_azimuth: float = None
     light_elevation: float = 50.0
+    bone_map: str = ""
 
     def validate(self):
         """Raise CyclicMotionError for values no scene can be built with."""
@@ -308,6 +314,8 @@ def footage_job(mocap_path, out_dir, options=None, scene=None):
     options.validate()
     out = check_output_dir(out_dir, options.overwrite)
     seq = read_sequence(mocap_path)
+    if options.bone_map:
+        seq.skeleton = with_bone_map(seq.skeleton, load_bone_map(options.bone_map), seq.source)
     # Own stream for the build, so that the textures and clutter of a seed do not depend on it.
     proportions = subject_proportions(seq.skeleton, options.proportion_jitter,
                                       np.random.default_rng([options.seed, 2])) if seq.skeleton else None

@@ -3,7 +3,7 @@
 from ..core.errors import CyclicMotionError
 
 
-def _resolution(text):
+def parse_resolution(text):
     import argparse
 
     try:
@@ -22,7 +22,7 @@ def add_parser(subparsers):
     p.add_argument("--out", required=True, metavar="DIR",
                    help="output directory: footage.mp4 or frames/, truth.npz, scene.blend")
     p.add_argument("--fps", type=float, default=30.0, help="footage frame rate (default 30)")
-    p.add_argument("--resolution", type=_resolution, default=(640, 480), metavar="WxH", help="default 640x480")
+    p.add_argument("--resolution", type=parse_resolution, default=(640, 480), metavar="WxH", help="default 640x480")
     p.add_argument("--frames", type=int, metavar="N", help="number of frames (default: all from --start)")
     p.add_argument("--start", type=int, default=0, metavar="F",
                    help="first frame, counted at the footage fps from the mocap's first frame (default 0)")
@@ -52,6 +52,9 @@ def add_parser(subparsers):
     p.add_argument("--light-elevation", type=float, default=50.0, metavar="DEG",
                    help="light elevation above the horizon (default 50)")
     p.add_argument("--overwrite", action="store_true", help="replace a non-empty output directory")
+    p.add_argument("--bone-map", metavar="JSON", default="",
+                   help="the skeleton's canonical joints, {\"bones\": {\"LeftUpLeg\": \"<joint>\", ...}} "
+                        "(default: detected from the names); kept in truth.npz for track")
     p.set_defaults(func=run_render)
 
 
@@ -64,7 +67,8 @@ def options_from_args(args):
                           format=args.format, occluders=args.occluders, noise=args.noise,
                           overwrite=args.overwrite, samples=args.samples, body=args.body, scale=args.scale,
                           proportion_jitter=args.proportion_jitter, shadows=args.shadows,
-                          light_azimuth=args.light_azimuth, light_elevation=args.light_elevation)
+                          light_azimuth=args.light_azimuth, light_elevation=args.light_elevation,
+                          bone_map=args.bone_map)
 
 
 def run_render(args):

@@ -278,3 +278,68 @@ def frame_trajectory(points, resolution, azimuth=None, distance=None, height=0.3
         if best is None or fr.min_height_fraction > best.min_height_fraction:
             best = fr
     return best
+
+
+def camera_from_view(resolution, height, fov=None, focal_px=None, tilt=None, horizon_row=None, roll=0.0):
+    """A pinhole camera from what a person knows of a shot: field of view, height, tilt (or horizon row).
+
+    World axes as everywhere in the project: Z up, the floor at Z = 0. The
+    camera stands at (0, 0, ``height``) and looks along world +Y, tilted down
+    by ``tilt`` degrees and rolled by ``roll`` degrees about its axis.
+
+    Parameters
+    ----------
+    resolution : tuple of int
+        (width, height) in pixels.
+    height : float
+        Camera height above the floor, metres (> 0).
+    fov : float, optional
+        Horizontal field of view, degrees (0, 180); or give ``focal_px``.
+    focal_px : float, optional
+        Focal length in pixels (square pixels).
+    tilt : float, optional
+        Degrees below the horizontal (-89, 89); or give ``horizon_row``.
+    horizon_row : float, optional
+        The image row of the horizon (the vanishing line of the floor): the
+        tilt follows from it, ``tan(tilt) = (c_y - row) / f``.
+    roll : float
+        Degrees about the optical axis (clockwise in the image for positive roll).
+
+    Returns
+    -------
+    PinholeCamera
+
+    Raises
+    ------
+    ValueError
+        For a missing or out-of-range quantity, naming it.
+    """
+    w, h = (int(v) for v in resolution)
+    if w < 1 or h < 1:
+        raise ValueError(f"resolution must be positive, got {w}x{h}")
+    if (fov is None) == (focal_px is None):
+        raise ValueError("give the field of view or the focal length in pixels (one of them)")
+    if fov is not None:
+        if not 0 < fov < 180:
+            raise ValueError(f"field of view must be in (0, 180) degrees, got {fov}")
+        f = 0.5 * w / np.tan(np.radians(fov) / 2)
+    else:
+        if not focal_px > 0:
+            raise ValueError(f"focal length must be positive, got {focal_px}")
+        f = float(focal_px)
+    if not height > 0:
+        raise ValueError(f"camera height must be positive, got {height}")
+    cx, cy = (w - 1) / 2.0, (h - 1) / 2.0
+    if (tilt is None) == (horizon_row is None):
+        raise ValueError("give the tilt or the horizon row (one of them)")
+    t = np.radians(tilt) if tilt is not None else np.arctan2(cy - float(horizon_row), f)
+    if not abs(t) < np.radians(89):
+        raise ValueError(f"tilt must be within 89 degrees of the horizontal, got {np.degrees(t):.1f}")
+    forward = np.array([0.0, np.cos(t), -np.sin(t)])
+    right = np.array([1.0, 0.0, 0.0])
+    down = np.cross(forward, right)          # OpenCV axes: right x down = forward
+    R = np.stack([right, down, forward])
+    c, s = np.cos(np.radians(roll)), np.sin(np.radians(roll))
+    R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ R
+    K = np.array([[f, 0.0, cx], [0.0, f, cy], [0.0, 0.0, 1.0]])
+    return PinholeCamera(K, R, -R @ np.array([0.0, 0.0, float(height)]), (w, h))

@@ -32,6 +32,7 @@ from ..core.camera import PinholeCamera
 from ..core.errors import CyclicMotionError, TrackingError
 from ..core.kinematics import Kinematics
 from ..core.npz_io import load_npz_arrays
+from ..core.retarget import BVH_TO_BLENDER
 from ..core.rotations import euler_to_matrix
 from ..core.skeleton import Skeleton
 from ..core.joints import evaluation_joints
@@ -39,6 +40,9 @@ from .options import FootageOptions
 from .frames import FrameSource, scale_intrinsics
 from .pose_batch import tracked_channels
 from .state import NoiseLevels, initial_state
+
+#: Metres: the frame-0 pose's lowest point must be this near the init's floor (a foot is on it).
+FLOOR_TOLERANCE = 0.2
 
 #: Keys an init (or truth.npz) must have.
 INIT_KEYS = ("K", "R", "t", "resolution", "angles", "channels", "root_position", "root_rotation", "fps",
@@ -157,6 +161,16 @@ def check_init(arrays, name="init"):
     for key in ("root_position", "root_rotation"):
         a = np.asarray(arrays[key])
         _shaped({key: a[0] if a.ndim == 2 else a}, key, (3,), name)
+    # The root is in the skeleton file's axes (BVH: Y up), the camera in the world's (Z up); a root given in
+    # world axes lands below the floor or out of view, and the track would fail without saying why.
+    root = np.asarray(arrays["root_position"], dtype=np.float64).reshape(-1, 3)[0]
+    cam = (root @ BVH_TO_BLENDER.T) @ R.T + np.asarray(arrays["t"], dtype=np.float64).reshape(3)
+    w, h = res
+    u, v = (K @ cam)[:2] / cam[2] if cam[2] > 0 else (np.inf, np.inf)
+    if not (cam[2] > 0 and -w <= u <= 2 * w and -h <= v <= 2 * h):
+        raise TrackingError(f"{name}: 'root_position' {np.round(root, 3).tolist()} is not in front of the camera "
+                            "and near its view; it is in the skeleton file's axes (BVH: Y up, metres), the camera "
+                            "in the world's (Z up): world = (x, -z, y) of the file's (x, y, z)")
     fps = _shaped({"fps": np.asarray(arrays["fps"]).reshape(-1)}, "fps", (1,), name)[0]
     if fps <= 0:
         raise TrackingError(f"{name}: 'fps' must be positive, got {fps}")
@@ -245,8 +259,12 @@ def build_problem(frames, init, model, noise=None, seed=0, pyramid=0, source="fr
     if pyramid:
         h, w = frames.shape[1:]
         camera = PinholeCamera(scale_intrinsics(camera.K, pyramid), camera.R, camera.t, (w, h))
-    floor = float(np.asarray(init["floor"])) if "floor" in init else lowest_point(
-        skeleton, channels, angles, root, root_rot, order)
+    lowest = lowest_point(skeleton, channels, angles, root, root_rot, order)
+    floor = float(np.asarray(init["floor"])) if "floor" in init else lowest
+    if abs(lowest - floor) > FLOOR_TOLERANCE:
+        raise TrackingError(f"{init_name}: in the frame-0 pose the body's lowest point is {lowest - floor:+.2f} m from "
+                            f"the floor (Z = {floor:.3f}); a walker has a foot on it. Is 'root_position' in the "
+                            "skeleton file's axes (BVH: Y up), and 'floor' the world Z (up) of the floor?")
     noise = NoiseLevels() if noise is None else noise
     pose = angles[[channels.index(c) for c in model.channels_]]
     rng = np.random.default_rng([seed, 2])

@@ -108,6 +108,9 @@ def test_existing_output_is_kept_without_overwrite(footage_dir, model_path, tmp_
     (lambda a: a.update(root_position=np.array([0.0, np.nan, 1.0])), "'root_position' holds non-finite values"),
     (lambda a: a.update(fps=np.float64(0)), "'fps' must be positive"),
     (lambda a: a.pop("t"), "keys missing: ['t']"),
+    # The root written in world axes (Z up) instead of the file's (Y up): refused with the axes named.
+    (lambda a: a.update(root_position=a["root_position"][0] @ np.array([[1, 0, 0], [0, 0, -1], [0, 1, 0]]).T),
+     "in the skeleton file's axes"),
 ])
 def test_an_inconsistent_init_file_is_named_and_nothing_is_written(change, text, footage_dir, model_path, tmp_path,
                                                                    capsys):
