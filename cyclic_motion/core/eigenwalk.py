@@ -20,8 +20,10 @@ def walk_cycle(model, coeffs_sigma, n_frames, root_motion=True):
     n_frames : int
         Frames per cycle (the speed).
     root_motion : bool
-        Move the root forward (+Z, file axes) by the learnt stride over the cycle;
-        otherwise only the learnt root height.
+        Move the root by what keeps the stance foot planted
+        (:meth:`~cyclic_motion.core.model.CyclicMotionModel.root_travel`): the
+        last key is the first plus one cycle's travel. Otherwise only the
+        learnt root height.
 
     Returns
     -------
@@ -40,8 +42,8 @@ def walk_cycle(model, coeffs_sigma, n_frames, root_motion=True):
     root = np.zeros((n_frames + 1, 3))
     if np.isfinite(model.root_height_):
         root[:, 1] = model.root_height_
-    if root_motion and np.isfinite(model.stride_length_):
-        root[:, 2] = phase * model.stride_length_
+    if root_motion:
+        root[:, [0, 2]] = model.root_travel(c * model.sigma_, phase)[:, [0, 2]]
     fps = float(n_frames / model.period_seconds_)
     return MotionSequence(angles, model.channels_, fps, root_position=root, root_rotation=np.zeros((n_frames + 1, 3)),
                           rotation_order=model.rotation_order_, skeleton=model.skeleton_, source="eigen-walk")

@@ -341,3 +341,63 @@ class Kinematics:
             raise SequenceError(f"{sequence.source or 'sequence'}: channels or root rotation order differ "
                                 "from the kinematics'")
         return self(sequence.angles, sequence.root_position, sequence.root_rotation)
+
+
+#: Groups of at most this many points are placed all at once by :func:`place_points`.
+SMALL_GROUP = 3
+
+
+def place_points(pose, slots, local, R=None, t=None):
+    """Points fixed in bones, N-last layout, optionally in camera coordinates.
+
+    :meth:`PoseBatch.place` returns (N, L, S, 3) through many tiny matrix
+    products; here each limb is one GEMM of its S points against the 3N
+    columns of its bone's linear maps, and the result keeps N contiguous, so
+    the likelihood's element-wise work runs over long vectors.
+
+    Parameters
+    ----------
+    pose : PoseBatch
+    slots : ndarray of int, shape (L,)
+        Slot in ``pose.joints`` of each group's joint.
+    local : ndarray, shape (L, S, 3)
+        Offsets in the joints' rest frames (file axes).
+    R : ndarray, shape (3, 3), optional
+        World-to-camera rotation (with ``t``); world coordinates if omitted.
+    t : ndarray, shape (3,), optional
+        World-to-camera translation; None with ``R`` for directions (normals).
+
+    Returns
+    -------
+    ndarray, shape (L, S, 3, N), float32
+    """
+    dt = pose.linear.dtype
+    L, S, _ = local.shape
+    N = pose.n_poses
+    loc = np.asarray(local, dtype=dt)
+    Rc = None if R is None else np.asarray(R, dtype=dt)
+    translate = t is not None or R is None
+    if S <= SMALL_GROUP:
+        # A point or two per group (limb axes, joints): all groups in a few
+        # calls; a GEMM per group is mostly call overhead at this size.
+        A = pose.linear[slots]                                # (L, 3, 3, N)
+        out = A[:, None, :, 0] * loc[:, :, None, 0, None]     # (L, S, 3, N)
+        for c in (1, 2):
+            out += A[:, None, :, c] * loc[:, :, None, c, None]
+        if translate:
+            out += pose.origin[slots][:, None]
+        if Rc is not None:
+            out = np.matmul(Rc, out)
+            if t is not None:
+                out += np.asarray(t, dtype=dt)[:, None]
+        return out
+    out = np.empty((L, S, 3, N), dtype=dt)
+    for i, k in enumerate(slots):
+        A = pose.linear[k]                                    # (3, 3, N)
+        if Rc is not None:
+            A = np.einsum("ij,jkn->ikn", Rc, A)
+        out[i] = (loc[i] @ A.transpose(1, 0, 2).reshape(3, 3 * N)).reshape(S, 3, N)
+        if translate:
+            o = pose.origin[k] if R is None else Rc @ pose.origin[k] + np.asarray(t, dtype=dt)[:, None]
+            out[i] += o[None]
+    return out

@@ -16,8 +16,10 @@ import numpy as np
 
 from ..core import fourier
 from ..core.errors import TrackingError
+# Foot contact is shared with the eigen-walk synthesis, so it lives in core; re-exported here.
+from ..core.foot_contact import STANCE_CLEARANCE, FootContact, forward_direction, leg_length  # noqa: F401
 from ..core.joints import evaluation_joints
-from ..core.kinematics import Kinematics
+from ..core.kinematics import SMALL_GROUP, Kinematics, place_points  # noqa: F401
 from ..core.sequence import split_channel
 
 
@@ -167,94 +169,6 @@ class BodyPoser:
         return self.eval_joints.positions(pose)
 
 
-def forward_direction(skeleton):
-    """Unit horizontal forward direction of the rest pose, file axes (Y up).
-
-    The toes point forward: the mean horizontal offset of the toe bones from
-    the feet (CMU: +Z).
-
-    Returns
-    -------
-    ndarray, shape (3,)
-    """
-    toes = [j for j, n in enumerate(skeleton.names) if "toe" in n.lower()]
-    if not toes:
-        return np.array([0.0, 0.0, 1.0])
-    v = skeleton.offsets[toes].sum(axis=0)
-    v[1] = 0.0
-    n = np.linalg.norm(v)
-    return v / n if n > 1e-9 else np.array([0.0, 0.0, 1.0])
-
-
-def leg_length(skeleton):
-    """Hip-to-ankle length along the bones (m), for scaling the stride; NaN if unknown."""
-    total = 0.0
-    for name in ("LeftLeg", "LeftFoot"):
-        if name not in skeleton.names:
-            return float("nan")
-        total += float(np.linalg.norm(skeleton.offsets[skeleton.index(name)]))
-    return total
-
-
-#: Groups of at most this many points are placed all at once by :func:`place_points`.
-SMALL_GROUP = 3
-
-
-def place_points(pose, slots, local, R=None, t=None):
-    """Points fixed in bones, N-last layout, optionally in camera coordinates.
-
-    :meth:`PoseBatch.place` returns (N, L, S, 3) through many tiny matrix
-    products; here each limb is one GEMM of its S points against the 3N
-    columns of its bone's linear maps, and the result keeps N contiguous, so
-    the likelihood's element-wise work runs over long vectors.
-
-    Parameters
-    ----------
-    pose : PoseBatch
-    slots : ndarray of int, shape (L,)
-        Slot in ``pose.joints`` of each group's joint.
-    local : ndarray, shape (L, S, 3)
-        Offsets in the joints' rest frames (file axes).
-    R : ndarray, shape (3, 3), optional
-        World-to-camera rotation (with ``t``); world coordinates if omitted.
-    t : ndarray, shape (3,), optional
-        World-to-camera translation; None with ``R`` for directions (normals).
-
-    Returns
-    -------
-    ndarray, shape (L, S, 3, N), float32
-    """
-    dt = pose.linear.dtype
-    L, S, _ = local.shape
-    N = pose.n_poses
-    loc = np.asarray(local, dtype=dt)
-    Rc = None if R is None else np.asarray(R, dtype=dt)
-    translate = t is not None or R is None
-    if S <= SMALL_GROUP:
-        # A point or two per group (limb axes, joints): all groups in a few
-        # calls; a GEMM per group is mostly call overhead at this size.
-        A = pose.linear[slots]                                # (L, 3, 3, N)
-        out = A[:, None, :, 0] * loc[:, :, None, 0, None]     # (L, S, 3, N)
-        for c in (1, 2):
-            out += A[:, None, :, c] * loc[:, :, None, c, None]
-        if translate:
-            out += pose.origin[slots][:, None]
-        if Rc is not None:
-            out = np.matmul(Rc, out)
-            if t is not None:
-                out += np.asarray(t, dtype=dt)[:, None]
-        return out
-    out = np.empty((L, S, 3, N), dtype=dt)
-    for i, k in enumerate(slots):
-        A = pose.linear[k]                                    # (3, 3, N)
-        if Rc is not None:
-            A = np.einsum("ij,jkn->ikn", Rc, A)
-        out[i] = (loc[i] @ A.transpose(1, 0, 2).reshape(3, 3 * N)).reshape(S, 3, N)
-        if translate:
-            o = pose.origin[k] if R is None else Rc @ pose.origin[k] + np.asarray(t, dtype=dt)[:, None]
-            out[i] += o[None]
-    return out
-
 
 class SurfacePlacer:
     """Limbs' surface points in camera coordinates, and whether each faces the camera.
@@ -352,86 +266,3 @@ def place_facing(pose, slots, local_points, local_normals, R, t, K=None):
     facing : ndarray of bool, shape (L, S, N)
     """
     return SurfacePlacer(slots, local_points, local_normals, R, t, K, pose.linear.dtype).place(pose)
-
-
-#: Metres: a foot higher than this above the other foot's lowest point is in swing.
-STANCE_CLEARANCE = 0.03
-
-
-class FootContact:
-    """Root displacement that keeps the stance foot's contact point where it was.
-
-    A walker's stance foot does not slide: between two frames the root moves
-    by what the legs' motion implies, not by a free stride. At frame t - 1 the
-    lowest of the feet's surface samples is the contact point; its position
-    relative to the root (file axes, Y up) at frame t - 1 minus its position at
-    frame t under the new pose is the root's horizontal displacement (see
-    :meth:`displacement` for which foot is the stance foot). A
-    rolling foot's contact point moves along the sole, but the material point
-    in contact is at rest, so taking the lowest point afresh every frame follows
-    the roll. Stride and walking direction then come from the pose (leg swing,
-    pelvis rotation) instead of from the model's training stride, which for a
-    new subject can be far off (subject 05 walks 0.96 m per cycle, the subject-07
-    model 1.45 m scaled by leg length).
-
-    Parameters
-    ----------
-    body : BodyModel
-        The tracked person's body; its limbs named ``*foot`` are the feet.
-    channels : sequence of str
-        Angle channels of the poses (:func:`tracked_channels`).
-    rotation_order : str
-    """
-
-    def __init__(self, body, channels, rotation_order="ZYX"):
-        feet = [i for i, n in enumerate(body.names) if n.endswith("foot")]
-        if len(feet) != 2:
-            raise TrackingError(f"the body needs two feet to plant, it has {len(feet)}")
-        self.forward = forward_direction(body.skeleton)
-        joints = body.joints[feet]
-        self.kinematics = Kinematics(body.skeleton, channels, rotation_order, joints=set(joints.tolist()),
-                                     axes=np.eye(3))
-        self.slots = np.array([self.kinematics.joints.index(int(j)) for j in joints])
-        self.local = body.local_points[feet]                          # (2, S, 3)
-
-    def points(self, angles, rotation):
-        """Feet samples relative to the root, file axes: shape (2 S, 3, N).
-
-        Parameters
-        ----------
-        angles : ndarray, shape (N, m_s)
-        rotation : ndarray, shape (N, 3, 3)
-        """
-        N = len(angles)
-        pose = self.kinematics(angles, np.zeros((N, 3)), root_matrix=rotation)   # root at the origin
-        return place_points(pose, self.slots, self.local).reshape(-1, 3, N)
-
-    def displacement(self, before, after, rotation):
-        """Horizontal root displacement keeping the contact point fixed, file axes, shape (N, 3).
-
-        Each foot's lowest sample at t - 1 is its contact candidate. Of the
-        feet within :data:`STANCE_CLEARANCE` of the lower one, the stance foot is
-        the one that carries the body forward (the largest forward component of
-        the implied displacement): in swing a foot passes within a centimetre or
-        two of the floor, and taking it as planted would push the root
-        backwards by the swing speed.
-
-        Parameters
-        ----------
-        before, after : ndarray, shape (2 S, 3, N)
-            :meth:`points` of the same particles at frames t - 1 and t.
-        rotation : ndarray, shape (N, 3, 3)
-            Root rotations at t (file axes): the forward direction.
-        """
-        n = np.arange(before.shape[-1])
-        S = before.shape[0] // 2
-        h = before[:, 1].reshape(2, S, -1)                                  # heights (Y up), (2, S, N)
-        low = np.argmin(h, axis=1)                                          # (2, N)
-        height = np.take_along_axis(h, low[:, None], axis=1)[:, 0]          # (2, N)
-        idx = low + np.array([[0], [S]])
-        d = np.stack([before[i, :, n] - after[i, :, n] for i in idx]).astype(np.float64)   # (2, N, 3)
-        d[..., 1] = 0.0
-        forward = rotation @ self.forward                                   # (N, 3)
-        ahead = np.einsum("fnk,nk->fn", d, forward)
-        ahead[height > height.min(axis=0) + STANCE_CLEARANCE] = -np.inf
-        return d[np.argmax(ahead, axis=0), n]

@@ -1,0 +1,117 @@
+"""The root's horizontal travel of a synthesised walk, from the planted foot.
+
+The model describes joint angles only; a root that moves at a speed of its own
+(the training stride, whatever the sliders do to the legs) makes the feet
+slide. Here the root moves, frame by frame, by what keeps the stance foot's
+contact point in place (:class:`~.foot_contact.FootContact`, the tracker's
+contact logic). The travel is a function of the phase alone: it is integrated
+once per cycle on a fine phase grid, so the cadence changes the speed but not
+the stride, and any phase (any frame rate, any cycle length) is read off the
+same curve. The walk's angles are periodic, so the travel over a cycle is one
+constant vector: a cycle's last key is its first plus that offset, which a
+Cycles modifier repeats without a jump.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .body import BodyModel
+from .foot_contact import FootContact
+
+#: Phase steps per cycle the travel is integrated on (about a 120 fps frame each).
+STEPS = 256
+
+
+@dataclass(frozen=True)
+class CycleTravel:
+    """The root's horizontal travel over one cycle.
+
+    Attributes
+    ----------
+    grid : ndarray, shape (S + 1,)
+        Phases 0 .. 1.
+    travel : ndarray, shape (S + 1, 3)
+        Root offset from phase 0 at each grid phase (file axes, Y up; Y is 0).
+    foot : ndarray of int, shape (S,)
+        The planted foot over each step (0 the first foot limb, left; 1 right).
+    """
+
+    grid: np.ndarray
+    travel: np.ndarray
+    foot: np.ndarray
+
+    @property
+    def per_cycle(self):
+        """ndarray, shape (3,): the offset one cycle adds."""
+        return self.travel[-1]
+
+    def at(self, phase):
+        """Root offsets at any phases, relative to phase 0.
+
+        Parameters
+        ----------
+        phase : array_like, shape (P,)
+
+        Returns
+        -------
+        ndarray, shape (P, 3)
+        """
+        phase = np.asarray(phase, dtype=np.float64).ravel()
+        whole = np.floor(phase)
+        frac = phase - whole
+        out = whole[:, None] * self.per_cycle
+        for k in (0, 2):
+            out[:, k] += np.interp(frac, self.grid, self.travel[:, k])
+        return out
+
+
+def cycle_travel(angles_at, skeleton, channels, rotation_order="ZYX", steps=STEPS):
+    """Integrate the planted foot's root displacement over one cycle.
+
+    Parameters
+    ----------
+    angles_at : callable
+        ``angles_at(phase (P,)) -> (P, m)`` joint angles of the walk, periodic in phase.
+    skeleton : Skeleton
+        With canonical (or bone-map detectable) leg and foot joints.
+    channels : sequence of str, length m
+    rotation_order : str
+    steps : int
+
+    Returns
+    -------
+    CycleTravel
+
+    Raises
+    ------
+    RetargetError
+        The skeleton lacks a joint the feet need.
+    """
+    contact = FootContact(BodyModel(skeleton), channels, rotation_order)
+    grid = np.arange(steps + 1) / steps
+    angles = np.asarray(angles_at(grid), dtype=np.float64)
+    angles[-1] = angles[0]  # exactly periodic: the cycle closes on the same pose
+    eye = np.broadcast_to(np.eye(3), (steps + 1, 3, 3))
+    pts = contact.points(angles, eye)
+    foot, step = contact.stance(pts[..., :-1], pts[..., 1:], eye[1:])
+    travel = np.vstack([np.zeros((1, 3)), np.cumsum(step, axis=0)])
+    return CycleTravel(grid, travel, foot)
+
+
+def model_travel(model, coeffs, steps=STEPS):
+    """:func:`cycle_travel` of a model's walk.
+
+    Parameters
+    ----------
+    model : CyclicMotionModel
+        With a skeleton.
+    coeffs : ndarray, shape (q,)
+        Component coefficients (not sigma units).
+
+    Returns
+    -------
+    CycleTravel
+    """
+    return cycle_travel(lambda p: model.evaluate(p, coeffs), model.skeleton_, model.channels_,
+                        model.rotation_order_, steps)

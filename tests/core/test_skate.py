@@ -1,0 +1,102 @@
+"""Foot skate measure, root travel from the planted foot, and the shared foot contact."""
+
+import numpy as np
+import pytest
+
+from cyclic_motion.core.body import BodyModel
+from cyclic_motion.core.eigenwalk import walk_cycle
+from cyclic_motion.core.errors import SequenceError
+from cyclic_motion.core.foot_contact import FootContact
+from cyclic_motion.core.root_travel import model_travel
+from cyclic_motion.core.skate import foot_skate, stance_speed
+
+
+def test_stance_speed_of_known_toe_tracks():
+    """Toes that slide at 0.05 and 0.02 m/s on the floor and swing fast above it."""
+    fps, T = 100.0, 400
+    t = np.arange(T) / fps
+    swing = (np.arange(T) // 50) % 2 == 1                      # 0.5 s stance, 0.5 s swing
+    toes = np.zeros((T, 2, 3))
+    for f, slip in enumerate((0.05, 0.02)):
+        v = np.where(swing, 3.0, slip)                         # m/s along Z
+        toes[:, f, 2] = np.concatenate([[0.0], np.cumsum(v[1:] / fps)])
+        toes[:, f, 0] = 0.2 * f
+        toes[:, f, 1] = np.where(swing, 0.1 + 0.05 * np.sin(np.pi * (t % 0.5) / 0.5), 0.005 * f)
+    r = stance_speed(toes, fps)
+    np.testing.assert_allclose(r.per_foot, (0.05, 0.02), atol=1e-9)
+    assert r.speed == pytest.approx(0.035)
+    np.testing.assert_allclose(r.stance_fraction, 0.5)
+    with pytest.raises(SequenceError, match="toe positions"):
+        stance_speed(toes[:2], fps)
+
+
+def test_real_walks_plant_their_toes_and_a_frozen_root_skates(walks07):
+    for seq in walks07:
+        real = foot_skate(seq).speed
+        frozen = seq.copy()
+        frozen.root_position = np.broadcast_to(seq.root_position.mean(axis=0), seq.root_position.shape).copy()
+        # heel-toe roll: a real walk's planted toe moves slowly; held in place
+        # (a treadmill) the planted toe moves backwards at walking speed
+        assert 0.02 < real < 0.2, seq.source
+        assert foot_skate(frozen).speed > 0.8, seq.source
+
+
+def test_synthesised_walks_skate_no_more_than_the_training_walks(model07, walks07):
+    train = np.median([foot_skate(s).speed for s in walks07])
+    settings = [None, [2.0], [-2.0], [0.0, 2.0], [0.0, -2.0], [0.0, 0.0, 2.0], [0.0, 0.0, -2.0]]
+    for c in settings:
+        for speed in (0.8, 1.0, 1.25):
+            s = model07.synthesize(c, n_cycles=4, fps=120.0, speed=speed)
+            assert foot_skate(s).speed <= 1.5 * train, (c, speed)
+    # the learnt stride alone (the root at its own speed) slides the feet
+    s = model07.synthesize([-2.0], n_cycles=4, fps=120.0)
+    s.root_position[:, [0, 2]] = 0.0
+    s.root_position[:, 2] = np.arange(s.n_frames) / (model07.period_seconds_ * 120.0) * model07.stride_length_
+    assert foot_skate(s).speed > 2.0 * train
+
+
+def test_planted_foot_contact_point_stays_put(model07):
+    """The contact sample the travel plants at t - 1 is at the same world place at t."""
+    c = np.zeros(model07.n_components_)
+    c[0] = model07.sigma_[0]
+    travel = model_travel(model07, c, steps=128)
+    contact = FootContact(BodyModel(model07.skeleton_), model07.channels_, model07.rotation_order_)
+    angles = model07.evaluate(travel.grid, c)
+    angles[-1] = angles[0]
+    pts = contact.points(angles, np.broadcast_to(np.eye(3), (129, 3, 3))).astype(np.float64)   # (2S, 3, 129)
+    world = pts + travel.travel.T[None]
+    S = pts.shape[0] // 2
+    for k in range(128):
+        f = travel.foot[k]
+        i = f * S + np.argmin(pts[f * S:(f + 1) * S, 1, k])
+        np.testing.assert_allclose(world[i, [0, 2], k + 1], world[i, [0, 2], k], atol=1e-5)
+    # both feet take turns, and the walk goes forward (+Z) by about a training stride
+    assert 0.3 < travel.foot.mean() < 0.7
+    assert 0.7 * model07.stride_length_ < travel.per_cycle[2] < 1.2 * model07.stride_length_
+
+
+def test_cycle_closes_with_the_travel_as_offset(model07):
+    seq = walk_cycle(model07, [1.0, -0.5], 40)
+    np.testing.assert_array_equal(seq.angles[-1], seq.angles[0])
+    c = np.zeros(model07.n_components_)
+    c[:2] = np.array([1.0, -0.5]) * model07.sigma_[:2]
+    per_cycle = model_travel(model07, c).per_cycle
+    np.testing.assert_allclose(seq.root_position[-1] - seq.root_position[0], per_cycle, atol=1e-12)
+    # a long synthesis repeats the same cycle: one period later, one offset further
+    s = model07.synthesize([1.0, -0.5], n_cycles=3, fps=120.0)
+    period = model07.period_seconds_ * 120.0
+    k = np.arange(int(period))
+    later = model07.root_travel(c, k / period + 1.0)
+    np.testing.assert_allclose(later - model07.root_travel(c, k / period), np.tile(per_cycle, (k.size, 1)),
+                               atol=1e-9)
+    assert s.root_position[0, 2] == 0.0 and s.root_position[-1, 2] > 2.5 * per_cycle[2]
+
+
+def test_tracker_uses_the_shared_contact():
+    """One implementation: the tracker's names are the core's (no copy to drift apart)."""
+    from cyclic_motion.core import foot_contact, kinematics
+    from cyclic_motion.tracking import pose_batch
+
+    assert pose_batch.FootContact is foot_contact.FootContact
+    assert pose_batch.place_points is kinematics.place_points
+    assert pose_batch.STANCE_CLEARANCE == foot_contact.STANCE_CLEARANCE
