@@ -6,7 +6,9 @@ import numpy as np
 from ..core.bone_maps import correspondence
 from ..core.eigenwalk import walk_cycle
 from ..core.retarget import skeleton_from_rig
+from .action_io import keys_fps
 from .actions import bone_path, channelbag_of
+from .foot_locking import lock_action, wants_lock
 from .mocap_import import key_sequence, pose_channels, scene_fps
 from .model_store import PROP, load_model
 from .rig import rig_rest
@@ -65,13 +67,17 @@ def bake(context, obj):
     seq = walk_sequence(obj, context.scene)
     w = obj.cyclic_motion_walk
     start = context.scene.frame_start
+    # The root's travel and height scale by the rig's leg height against the model's skeleton.
     _, action, _, _ = key_sequence(context, seq, obj, f"{obj.name} EigenWalk", frame_start=start,
-                                   in_place=False, scale_root=False)
+                                   in_place=False, scale_root=True)
+    locked = w.root_motion and wants_lock(w.foot_lock, obj, seq.skeleton)
+    if locked:
+        action, _ = lock_action(context, obj, keys_fps(action, context.scene), cyclic=True)
     add_cycles(channelbag_of(obj), w.root_motion)
     n = seq.n_frames - 1
     context.scene.frame_end = max(context.scene.frame_end, start + w.n_cycles * n)
     action["cyclic_motion_eigenwalk"] = {"coeffs_sigma": list(w.coeffs), "cycle_frames": n,
-                                         "root_motion": bool(w.root_motion)}
+                                         "root_motion": bool(w.root_motion), "feet_locked": bool(locked)}
     return action
 
 

@@ -9,9 +9,11 @@ from ..core.errors import CyclicMotionError, RetargetError
 from .action_io import action_to_sequence, keys_fps
 from .actions import channelbag_of
 from .eigenwalk import add_cycles, bake, cached_model
+from .foot_locking import lock_action, wants_lock
 from .mocap_import import key_sequence
 from .model_store import has_model
 from .ops_import import _MAP_ITEMS, _bone_map
+from .properties import FOOT_LOCK_ITEMS
 
 
 def _armature(context):
@@ -62,6 +64,8 @@ class CYCLIC_MOTION_OT_retarget(bpy.types.Operator):
     source_map_file: StringProperty(name="Source Bone Map", subtype="FILE_PATH")
     target_map: EnumProperty(name="Target Bones", items=_MAP_ITEMS, default="AUTO")
     target_map_file: StringProperty(name="Target Bone Map", subtype="FILE_PATH")
+    foot_lock: EnumProperty(name="Foot Lock", items=FOOT_LOCK_ITEMS, default="AUTO",
+                            description="Pin the stance foot with a hip-knee-ankle IK (changed keys typed 'Generated')")
 
     def execute(self, context):
         try:
@@ -76,13 +80,18 @@ class CYCLIC_MOTION_OT_retarget(bpy.types.Operator):
                 context, seq, target, f"{source.animation_data.action.name} on {target.name}",
                 source_map=_bone_map(self.source_map, self.source_map_file),
                 target_map=_bone_map(self.target_map, self.target_map_file), frame_start=int(frames[0]))
-            if bag is not None and any(m.type == "CYCLES" for fc in bag.fcurves for m in fc.modifiers):
+            cyclic = bag is not None and any(m.type == "CYCLES" for fc in bag.fcurves for m in fc.modifiers)
+            locked = 0
+            if wants_lock(self.foot_lock, target, seq.skeleton):
+                action, locked = lock_action(context, target, keys_fps(action, context.scene), cyclic=cyclic)
+            if cyclic:
                 add_cycles(channelbag_of(target), any(
                     m.mode_after == "REPEAT_OFFSET" for fc in bag.fcurves for m in fc.modifiers if m.type == "CYCLES"))
         except CyclicMotionError as exc:
             self.report({"ERROR"}, str(exc))
             return {"CANCELLED"}
-        self.report({"INFO"}, f"Retargeted onto {n} of {total} bones: action '{action.name}'")
+        self.report({"INFO"}, f"Retargeted onto {n} of {total} bones: action '{action.name}'"
+                    + (f", feet locked on {locked} frames" if locked else ""))
         return {"FINISHED"}
 
 

@@ -95,6 +95,7 @@ class CYCLIC_MOTION_PT_eigenwalk(bpy.types.Panel):
         layout.prop(w, "cycle_frames")
         layout.prop(w, "n_cycles")
         layout.prop(w, "root_motion")
+        layout.prop(w, "foot_lock")
         layout.operator("cyclic_motion.bake_eigenwalk", icon="ACTION")
 
 

@@ -1,7 +1,7 @@
 """Property groups: one per kind of data the add-on keeps in the scene or on objects."""
 
 import bpy
-from bpy.props import (BoolProperty, CollectionProperty, FloatProperty, FloatVectorProperty, IntProperty,
+from bpy.props import (BoolProperty, CollectionProperty, EnumProperty, FloatProperty, FloatVectorProperty, IntProperty,
                        PointerProperty, StringProperty)
 
 MAX_SLIDERS = 10
@@ -37,6 +37,14 @@ def _preview(self, context):
     update_preview(self.id_data, context)
 
 
+#: Foot locking choices of Bake and Retarget (blender/foot_locking.py).
+FOOT_LOCK_ITEMS = (
+    ("AUTO", "Auto", "Lock the feet when the rig's legs differ in length from the motion's skeleton"),
+    ("ON", "On", "Always pin the stance foot (the changed keys are typed 'Generated')"),
+    ("OFF", "Off", "Keep the angles as they are"),
+)
+
+
 class CyclicMotionEigenWalk(bpy.types.PropertyGroup):
     """Sliders of an eigen-walk (Object > cyclic_motion_walk, on the armature holding the model)."""
 
@@ -47,7 +55,9 @@ class CyclicMotionEigenWalk(bpy.types.PropertyGroup):
     n_cycles: IntProperty(name="Cycles", default=2, min=1, max=1000,
                           description="How many cycles the baked action plays (Cycles modifier range)")
     root_motion: BoolProperty(name="Root Motion", default=True, update=_preview,
-                              description="Walk forward by the learnt stride per cycle (off: in place)")
+                              description="Walk forward by what keeps the stance foot planted (off: in place)")
+    foot_lock: EnumProperty(name="Foot Lock", items=FOOT_LOCK_ITEMS, default="AUTO",
+                            description="Pin the stance foot with a hip-knee-ankle IK when baking")
     live_preview: BoolProperty(name="Live Preview", default=False, update=_preview,
                                description="Show the walk on the armature while the sliders move "
                                            "(a preview action; the armature's own action is restored when off)")
