@@ -47,3 +47,32 @@ def walk_cycle(model, coeffs_sigma, n_frames, root_motion=True):
     fps = float(n_frames / model.period_seconds_)
     return MotionSequence(angles, model.channels_, fps, root_position=root, root_rotation=np.zeros((n_frames + 1, 3)),
                           rotation_order=model.rotation_order_, skeleton=model.skeleton_, source="eigen-walk")
+
+
+def repeat_cycle(cycle, n_cycles):
+    """A cycle (last frame = first one cycle on) played ``n_cycles`` times, as a Cycles modifier plays it.
+
+    Parameters
+    ----------
+    cycle : MotionSequence
+        ``N + 1`` frames; the root's offset per cycle is its last minus its first position.
+    n_cycles : int
+
+    Returns
+    -------
+    MotionSequence
+        ``n_cycles N + 1`` frames.
+    """
+    n = cycle.n_frames - 1
+    if n < 1 or int(n_cycles) < 1:
+        raise ModelError(f"a cycle of {cycle.n_frames} frames cannot repeat {n_cycles} times")
+    k = int(n_cycles)
+    out = cycle.frames(0, n)
+    out.angles = np.concatenate([cycle.angles[:n]] * k + [cycle.angles[:1]])
+    if cycle.root_position is not None:
+        step = cycle.root_position[-1] - cycle.root_position[0]
+        out.root_position = np.concatenate([cycle.root_position[:n] + i * step for i in range(k)]
+                                           + [cycle.root_position[:1] + k * step])
+    if cycle.root_rotation is not None:
+        out.root_rotation = np.concatenate([cycle.root_rotation[:n]] * k + [cycle.root_rotation[:1]])
+    return out

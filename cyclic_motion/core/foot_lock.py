@@ -17,7 +17,7 @@ are worked out on three copies of the cycle and the middle one is used, so a
 stance across the seam is one stance and the cycle still closes.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -138,6 +138,35 @@ def legs_of(skeleton, bone_map=None):
     """Joint indices of the two leg chains: array (2, 3) of (thigh, shin, foot)."""
     names = canonical_names(skeleton, bone_map)
     return np.array([[resolve_joint(skeleton, names, n, "foot locking") for n in leg] for leg in LEGS])
+
+
+def scale_legs(skeleton, factor, bone_map=None):
+    """A copy of a skeleton whose legs (thigh, shin, foot, toes) are ``factor`` times as long.
+
+    Parameters
+    ----------
+    skeleton : Skeleton
+    factor : float
+    bone_map : BoneMap, optional
+
+    Returns
+    -------
+    Skeleton
+    """
+    legs = legs_of(skeleton, bone_map)
+    scaled = set()
+    for leg in legs:
+        scaled.update(int(j) for j in leg[1:])  # the shin's and foot's offsets are the thigh's and shin's bones
+        stack = [int(leg[2])]
+        while stack:
+            j = stack.pop()
+            scaled.add(j)
+            stack.extend(int(c) for c in skeleton.children(j))
+    off, ends = skeleton.offsets.copy(), skeleton.end_offsets.copy()
+    idx = sorted(scaled)
+    off[idx] *= factor
+    ends[idx] *= factor
+    return replace(skeleton, offsets=off, end_offsets=ends)
 
 
 #: Relative difference in leg length above which a rig's legs count as different.

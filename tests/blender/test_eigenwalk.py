@@ -271,3 +271,54 @@ def test_model_on_an_armature_whose_bones_do_not_match(one_bone_armature, learnt
     with pytest.raises(RuntimeError, match="no bone of 'Other' is in the model"):
         bpy.ops.cyclic_motion.import_model(filepath=str(path))
     assert "cyclic_motion_model" not in obj.keys() and data_counts() == before
+
+
+def _leg_bone_key_types(obj):
+    """Keyframe types of each bone's keys in the object's action: {bone: set of types}."""
+    out = {}
+    for bone, props in pose_curves(channelbag_of(obj)).items():
+        out[bone] = {kp.type for fc in props.values() for kp in fc.keyframe_points}
+    return out
+
+
+@pytest.mark.parametrize("factor", [1.15, 0.85])
+def test_retarget_onto_other_legs_locks_the_feet(learnt, mocap_dir, factor):
+    """A baked eigen-walk retargeted onto legs 15 % longer or shorter: the root's travel scales with
+    the legs, Auto locks the feet (changed keys typed Generated, on the legs only), the skate is
+    within 1.5x the training walks' own and the earlier actions are kept."""
+    from cyclic_motion.blender.action_io import keys_fps
+    from cyclic_motion.blender.rig import build_armature
+    from cyclic_motion.core.eigenwalk import repeat_cycle
+    from cyclic_motion.core.foot_lock import scale_legs
+    from cyclic_motion.core.skate import foot_skate
+
+    train = np.median([foot_skate(read_bvh(mocap_dir / f"{n}.bvh")).speed for n in WALKS])
+    learnt.cyclic_motion_walk.cycle_frames = 40
+    learnt.cyclic_motion_walk.coeffs[0] = -2.0
+    assert bpy.ops.cyclic_motion.bake_eigenwalk() == {"FINISHED"}
+    baked = learnt.animation_data.action
+    assert not baked["cyclic_motion_eigenwalk"]["feet_locked"]  # the model's own legs: Auto leaves them
+    rig = build_armature(bpy.context, scale_legs(load_model(learnt).skeleton_, factor), "OtherLegs")
+    skate, travel = {}, {}
+    for mode in ("OFF", "AUTO"):
+        for o in bpy.data.objects:
+            o.select_set(o in (learnt, rig))
+        bpy.context.view_layer.objects.active = rig
+        assert bpy.ops.cyclic_motion.retarget(foot_lock=mode) == {"FINISHED"}
+        action = rig.animation_data.action
+        seq, _ = action_to_sequence(rig, keys_fps(action, bpy.context.scene))
+        skate[mode] = foot_skate(repeat_cycle(seq, 4)).speed
+        travel[mode] = seq.root_position[-1] - seq.root_position[0]
+        types = _leg_bone_key_types(rig)
+        generated = {b for b, t in types.items() if "GENERATED" in t}
+        if mode == "OFF":
+            assert not generated
+            unlocked = action
+        else:
+            assert generated and generated <= {f"{s}{b}" for s in ("Left", "Right") for b in ("UpLeg", "Leg", "Foot")}
+            assert unlocked.name in bpy.data.actions and unlocked.use_fake_user
+    src, _ = action_to_sequence(learnt, keys_fps(baked, bpy.context.scene))
+    ratio = travel["OFF"][2] / (src.root_position[-1, 2] - src.root_position[0, 2])
+    assert abs(ratio - factor) < 0.03, ratio
+    assert skate["AUTO"] <= 1.5 * train, (skate, train)
+    assert baked.name in bpy.data.actions
