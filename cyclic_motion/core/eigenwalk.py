@@ -22,8 +22,8 @@ def walk_cycle(model, coeffs_sigma, n_frames, root_motion=True):
     root_motion : bool
         Move the root by what keeps the stance foot planted
         (:meth:`~cyclic_motion.core.model.CyclicMotionModel.root_travel`): the
-        last key is the first plus one cycle's travel. Otherwise only the
-        learnt root height.
+        last key is the first plus one cycle's travel. Otherwise in place (the
+        root's height still follows the feet).
 
     Returns
     -------
@@ -39,11 +39,10 @@ def walk_cycle(model, coeffs_sigma, n_frames, root_motion=True):
     phase = np.arange(n_frames + 1) / n_frames
     angles = model.evaluate(phase, c * model.sigma_)
     angles[-1] = angles[0]  # exact periodicity, not round-off
-    root = np.zeros((n_frames + 1, 3))
-    if np.isfinite(model.root_height_):
-        root[:, 1] = model.root_height_
-    if root_motion:
-        root[:, [0, 2]] = model.root_travel(c * model.sigma_, phase)[:, [0, 2]]
+    root = model.root_travel(c * model.sigma_, phase)
+    root[-1, 1] = root[0, 1]  # exact periodicity of the height, as of the angles
+    if not root_motion:
+        root[:, [0, 2]] = 0.0
     fps = float(n_frames / model.period_seconds_)
     return MotionSequence(angles, model.channels_, fps, root_position=root, root_rotation=np.zeros((n_frames + 1, 3)),
                           rotation_order=model.rotation_order_, skeleton=model.skeleton_, source="eigen-walk")

@@ -66,7 +66,7 @@ def _rotations_between(a, b):
     return np.eye(3) + vx + vx @ vx / np.maximum(1.0 + c, 1e-9)[:, None, None]
 
 
-def _stance_corrections(slip, planted, cyclic):
+def _stance_corrections(slip, planted, travel):
     """Ankle offsets that undo each stance's accumulated slip, faded out over the swing.
 
     Parameters
@@ -75,12 +75,19 @@ def _stance_corrections(slip, planted, cyclic):
         Horizontal slip of this foot's contact point from frame t - 1 to t (0 at t = 0).
     planted : ndarray of bool, shape (T,)
         This foot is the stance foot over the step into frame t.
-    cyclic : bool
-        Whether the frames are three copies of one cycle (fade into the next copy's stance).
+    travel : ndarray, shape (T,)
+        Horizontal distance the foot (its ankle, as the angles put it) moves from frame t - 1 to t.
 
     Returns
     -------
     ndarray, shape (T, 3)
+
+    Notes
+    -----
+    The fade follows the distance the foot covers, not the frames: after its
+    stance a foot still rests on the floor while the other takes the weight,
+    and a correction fading in time would slide it there; fading by distance
+    moves it back while it swings, where a few centimetres do not show.
     """
     T = len(slip)
     corr = np.zeros((T, 3))
@@ -88,7 +95,6 @@ def _stance_corrections(slip, planted, cyclic):
     for t in range(T):
         acc = acc - slip[t] if planted[t] else np.zeros(3)
         corr[t] = acc
-    # swing: from the last stance value down to zero at the next stance's start
     t = 0
     while t < T:
         if planted[t]:
@@ -98,9 +104,11 @@ def _stance_corrections(slip, planted, cyclic):
         while t < T and not planted[t]:
             t += 1
         before = corr[start - 1] if start > 0 else np.zeros(3)
-        n = t - start + 1
-        ramp = 1.0 - np.arange(1, n) / n
-        corr[start:t] = before * ramp[:, None]
+        # the step into the next stance's first frame closes the swing
+        covered = np.cumsum(travel[start:min(t + 1, T)])
+        total = covered[-1] if t < T else covered[-1] + 1e-12
+        left = 1.0 - covered[: t - start] / max(total, 1e-12)
+        corr[start:t] = before * left[:, None]
     return corr
 
 
@@ -269,7 +277,9 @@ def lock_feet(sequence, cyclic=False, bone_map=None):
         slip[1:] = world[i, :, k + 1] - world[i, :, k]
         slip[:, 1] = 0.0
         planted = np.concatenate([[False], foot == limb_index])
-        corr = _stance_corrections(slip, planted, cyclic)
+        ankle = P[:, pose.slot(int(legs[f, 2]))]
+        moved = np.concatenate([[0.0], np.hypot(*np.diff(ankle[:, [0, 2]], axis=0).T)])
+        corr = _stance_corrections(slip, planted, moved)
         corrections[:, f] = corr
         move = np.linalg.norm(corr, axis=1) > MIN_CORRECTION
         if not move.any():

@@ -362,9 +362,8 @@ class CyclicMotionModel:
         Returns
         -------
         MotionSequence
-            With the training skeleton (if any) and a root at the learnt height
-            whose horizontal travel is what keeps the stance foot planted
-            (:meth:`root_travel`).
+            With the training skeleton (if any) and a root that moves as the
+            planted foot carries it (:meth:`root_travel`).
         """
         self._check_fitted()
         c = np.zeros(self.n_components_)
@@ -386,20 +385,19 @@ class CyclicMotionModel:
         n_frames = max(2, int(round(n_cycles * period)))
         phase = start_phase + np.arange(n_frames) / period
         angles = self.evaluate(phase, c * self.sigma_)
-        root = np.zeros((n_frames, 3))
-        if np.isfinite(self.root_height_):
-            root[:, 1] = self.root_height_
-        root[:, [0, 2]] = self.root_travel(c * self.sigma_, phase - start_phase, start_phase)[:, [0, 2]]
+        root = self.root_travel(c * self.sigma_, phase - start_phase, start_phase)
         return MotionSequence(angles, self.channels_, fps, root_position=root, root_rotation=np.zeros((n_frames, 3)),
                               rotation_order=self.rotation_order_, skeleton=self.skeleton_, source="synth",
                               notes=[f"synthesised: coefficients {c.tolist()} sigma, {n_cycles} cycles, speed {speed}"])
 
     def root_travel(self, coeffs, phase, start_phase=0.0):
-        """Horizontal root offsets of the walk ``coeffs`` at phases after ``start_phase``.
+        """Root positions of the walk ``coeffs`` at phases after ``start_phase``.
 
         From the planted foot (:mod:`.root_travel`, the tracker's foot contact)
-        on the training skeleton; without a skeleton, the learnt stride along
-        +Z (the feet then slide wherever the sliders change the stride).
+        on the training skeleton: the horizontal travel keeps the stance foot
+        in place, the height puts the feet's lowest point on the floor. Without
+        a skeleton, the learnt stride along +Z at the learnt root height (the
+        feet then slide wherever the sliders change the stride).
 
         Parameters
         ----------
@@ -412,18 +410,22 @@ class CyclicMotionModel:
         Returns
         -------
         ndarray, shape (P, 3)
-            File axes (Y up); Y is 0; zero at phase 0.
+            File axes (Y up): X and Z zero at phase 0, Y the root's height.
         """
         from .root_travel import model_travel
 
         phase = np.asarray(phase, dtype=np.float64).ravel()
         out = np.zeros((phase.size, 3))
         if self.skeleton_ is None:
+            if np.isfinite(self.root_height_):
+                out[:, 1] = self.root_height_
             if np.isfinite(self.stride_length_):
                 out[:, 2] = phase * self.stride_length_
             return out
         travel = model_travel(self, coeffs)
-        return travel.at(start_phase + phase) - travel.at([start_phase])
+        out = travel.at(start_phase + phase) - travel.at([start_phase])
+        out[:, 1] = travel.height_at(start_phase + phase)
+        return out
 
     # ------------------------------------------------------------- project
     def _select(self, sequence):

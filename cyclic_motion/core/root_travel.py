@@ -4,7 +4,13 @@ The model describes joint angles only; a root that moves at a speed of its own
 (the training stride, whatever the sliders do to the legs) makes the feet
 slide. Here the root moves, frame by frame, by what keeps the stance foot's
 contact point in place (:class:`~.foot_contact.FootContact`, the tracker's
-contact logic). The travel is a function of the phase alone: it is integrated
+contact logic). Its height puts the lowest point of the feet on the floor
+(Y = 0): a walker always has a foot down. A root at a constant height, as the
+learnt mean, let the stance foot sink and rise by a few centimetres (the
+model has no pelvis rotation to absorb it), so that on some settings a toe
+was lowest while pushing off rather than while planted; the bob this gives
+the pelvis is 7-10 cm per cycle on the subject-07 model against 3-7 cm in
+the captures. The travel is a function of the phase alone: it is integrated
 once per cycle on a fine phase grid, so the cadence changes the speed but not
 the stride, and any phase (any frame rate, any cycle length) is read off the
 same curve. The walk's angles are periodic, so the travel over a cycle is one
@@ -33,12 +39,15 @@ class CycleTravel:
         Phases 0 .. 1.
     travel : ndarray, shape (S + 1, 3)
         Root offset from phase 0 at each grid phase (file axes, Y up; Y is 0).
+    height : ndarray, shape (S + 1,)
+        Root height that puts the feet's lowest point on the floor (Y = 0).
     foot : ndarray of int, shape (S,)
         The planted foot over each step (0 the first foot limb, left; 1 right).
     """
 
     grid: np.ndarray
     travel: np.ndarray
+    height: np.ndarray
     foot: np.ndarray
 
     @property
@@ -64,6 +73,11 @@ class CycleTravel:
         for k in (0, 2):
             out[:, k] += np.interp(frac, self.grid, self.travel[:, k])
         return out
+
+    def height_at(self, phase):
+        """Root heights at any phases, shape (P,) (the cycle's height curve is periodic)."""
+        phase = np.asarray(phase, dtype=np.float64).ravel()
+        return np.interp(phase - np.floor(phase), self.grid, self.height)
 
 
 def cycle_travel(angles_at, skeleton, channels, rotation_order="ZYX", steps=STEPS):
@@ -96,7 +110,7 @@ def cycle_travel(angles_at, skeleton, channels, rotation_order="ZYX", steps=STEP
     pts = contact.points(angles, eye)
     foot, step = contact.stance(pts[..., :-1], pts[..., 1:], eye[1:])
     travel = np.vstack([np.zeros((1, 3)), np.cumsum(step, axis=0)])
-    return CycleTravel(grid, travel, foot)
+    return CycleTravel(grid, travel, -pts[:, 1, :].astype(np.float64).min(axis=0), foot)
 
 
 def model_travel(model, coeffs, steps=STEPS):

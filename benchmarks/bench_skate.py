@@ -1,0 +1,155 @@
+"""Foot skate of eigen-walks: stance toe speed of the training walks, of `synth` at every
+slider setting, of the baked action and after retargeting onto legs 15 % longer and shorter.
+
+    .venv/bin/python benchmarks/bench_skate.py [--walks DIR ...] [--fps 120] [--cycles 4]
+
+The measure is :func:`cyclic_motion.core.skate.foot_skate`: the median horizontal speed of
+each toe joint while within 2 cm of its lowest height, averaged over both feet. The model
+is learnt from the subject-07 walks (07_*.bvh) of every DIR (default sample_scenes/mocap).
+Rows:
+
+* each training walk (median, range);
+* `synth` (CyclicMotionModel.synthesize, ``--cycles`` cycles at ``--fps``): c = 0, +-2 sigma
+  on each of the first three components, cadence x0.8 and x1.25; beside it the same walk
+  with the root at the learnt stride and height (what synth did before the root followed
+  the legs);
+* the Bake Eigen-walk operator at the same settings (scene at ``--fps``; the one-cycle action
+  read back and repeated as its Cycles modifiers play it) and the Retarget operator onto
+  armatures whose legs are 15 % longer and shorter, foot lock Auto and Off.
+
+Stride/leg: root travel per cycle over thigh + shin length, against the training walks'
+range. Target: stance toe speed <= 1.5x the training walks' median at every setting.
+"""
+
+import argparse
+import pathlib
+import sys
+
+import numpy as np
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from cyclic_motion.core.eigenwalk import repeat_cycle  # noqa: E402
+from cyclic_motion.core.foot_lock import leg_lengths, scale_legs  # noqa: E402
+from cyclic_motion.core.mocap_io import read_sequence  # noqa: E402
+from cyclic_motion.core.model import CyclicMotionModel  # noqa: E402
+from cyclic_motion.core.skate import foot_skate  # noqa: E402
+
+SETTINGS = [("c = 0", [], 1.0)] + [
+    (f"{s:+d} sigma on component {k + 1}", [0.0] * k + [float(s)], 1.0) for k in range(3) for s in (2, -2)
+] + [("cadence x0.8", [], 0.8), ("cadence x1.25", [], 1.25)]
+
+
+def stride_ratio(travel, period, skeleton):
+    """Horizontal root travel per cycle over the mean thigh + shin length."""
+    return float(np.hypot(travel[0], travel[2]) / period / np.mean(leg_lengths(skeleton)))
+
+
+def training_rows(walks, model):
+    rows = []
+    for seq, period in zip(walks, model.periods_):
+        rp = seq.root_position
+        rows.append((seq.source, foot_skate(seq).speed, stride_ratio(rp[-1] - rp[0], (len(rp) - 1) / period,
+                                                                     seq.skeleton)))
+    return rows
+
+
+def synth_rows(model, fps, cycles):
+    rows = []
+    for name, c, speed in SETTINGS:
+        s = model.synthesize(c, n_cycles=cycles, fps=fps, speed=speed)
+        period = model.period_seconds_ * fps / speed
+        old = s.copy()
+        old.root_position[:, [0, 2]] = 0.0
+        old.root_position[:, 1] = model.root_height_
+        old.root_position[:, 2] = np.arange(s.n_frames) / period * model.stride_length_
+        travel = s.root_position[-1] - s.root_position[0]
+        rows.append((name, foot_skate(s).speed, foot_skate(old).speed,
+                     stride_ratio(travel, (s.n_frames - 1) / period, model.skeleton_)))
+    return rows
+
+
+def blender_rows(model, fps, cycles):
+    """Bake at every setting, then retarget onto longer and shorter legs (foot lock Auto and Off)."""
+    import bpy
+
+    import cyclic_motion
+    from cyclic_motion.blender.action_io import action_to_sequence, keys_fps
+    from cyclic_motion.blender.model_store import store_model
+    from cyclic_motion.blender.rig import build_armature
+
+    cyclic_motion.register()
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    scene = bpy.context.scene
+    scene.render.fps, scene.render.fps_base = int(fps), 1.0
+    walker = build_armature(bpy.context, model.skeleton_, "Walker")
+    store_model(walker, model)
+    rigs = {f: build_armature(bpy.context, scale_legs(model.skeleton_, f), name)
+            for f, name in ((1.15, "LongLegs"), (0.85, "ShortLegs"))}
+
+    def measure(obj):
+        seq, _ = action_to_sequence(obj, keys_fps(obj.animation_data.action, scene))
+        travel = seq.root_position[-1] - seq.root_position[0]
+        return foot_skate(repeat_cycle(seq, cycles)).speed, stride_ratio(travel, 1.0, seq.skeleton)
+
+    rows = []
+    for name, c, speed in SETTINGS:
+        w = walker.cyclic_motion_walk
+        for k in range(len(w.coeffs)):
+            w.coeffs[k] = c[k] if k < len(c) else 0.0
+        w.cycle_frames = max(2, int(round(model.period_seconds_ * fps / speed)))
+        bpy.context.view_layer.objects.active = walker
+        assert bpy.ops.cyclic_motion.bake_eigenwalk() == {"FINISHED"}
+        row = [name, *measure(walker)]
+        for f, rig in rigs.items():
+            for mode in ("AUTO", "OFF"):
+                for o in bpy.data.objects:
+                    o.select_set(o in (walker, rig))
+                bpy.context.view_layer.objects.active = rig
+                assert bpy.ops.cyclic_motion.retarget(foot_lock=mode) == {"FINISHED"}
+                row.extend(measure(rig))
+        rows.append(row)
+    cyclic_motion.unregister()
+    return rows
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--walks", nargs="+", default=[str(ROOT / "sample_scenes" / "mocap")], metavar="DIR",
+                    help="folders whose 07_*.bvh are the training walks")
+    ap.add_argument("--fps", type=float, default=120.0)
+    ap.add_argument("--cycles", type=int, default=4)
+    ap.add_argument("--no-blender", action="store_true", help="skip the Bake and Retarget rows")
+    args = ap.parse_args()
+    files = {p.name: p for d in args.walks for p in sorted(pathlib.Path(d).glob("07_*.bvh"))}
+    walks = [read_sequence(files[n]) for n in sorted(files)]
+    model = CyclicMotionModel().fit(walks)
+    train = training_rows(walks, model)
+    speeds = np.array([r[1] for r in train]) * 1000
+    ratios = np.array([r[2] for r in train])
+    target = 1.5 * np.median(speeds)
+    print(f"training walks ({len(walks)}, subject 07): stance toe speed median {np.median(speeds):.0f} mm/s, "
+          f"range {speeds.min():.0f}-{speeds.max():.0f}; stride/leg {ratios.min():.2f}-{ratios.max():.2f}")
+    for name, v, r in train:
+        print(f"  {name:<10} {v * 1000:6.0f} mm/s  stride/leg {r:.2f}")
+    print(f"target: <= {target:.0f} mm/s (1.5x the median)\n")
+    print(f"synth, {args.cycles} cycles at {args.fps:g} fps     toe speed  (root at learnt stride)  stride/leg")
+    worst = 0.0
+    for name, v, old, r in synth_rows(model, args.fps, args.cycles):
+        worst = max(worst, v * 1000)
+        print(f"  {name:<28} {v * 1000:6.0f} mm/s   ({old * 1000:4.0f})              {r:.2f}")
+    if not args.no_blender:
+        print(f"\nBake (scene {args.fps:g} fps) and Retarget onto other legs: toe speed mm/s (stride/leg)")
+        print(f"  {'setting':<28} {'bake':>12} {'x1.15 auto':>12} {'x1.15 off':>12} {'x0.85 auto':>12} "
+              f"{'x0.85 off':>12}")
+        for row in blender_rows(model, args.fps, args.cycles):
+            cells = [f"{row[i] * 1000:5.0f} ({row[i + 1]:.2f})" for i in range(1, len(row), 2)]
+            worst = max(worst, row[1] * 1000, row[3] * 1000, row[7] * 1000)
+            print(f"  {row[0]:<28} " + " ".join(f"{c:>12}" for c in cells))
+    print(f"\nworst with the defaults: {worst:.0f} mm/s against the target {target:.0f}: "
+          + ("met" if worst <= target else "NOT met"))
+
+
+if __name__ == "__main__":
+    main()
