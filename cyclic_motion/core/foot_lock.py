@@ -203,6 +203,63 @@ def legs_differ(skeleton, other, bone_map=None, other_map=None, tol=LEG_TOLERANC
     return bool(np.any(np.abs(a / b - 1.0) > tol))
 
 
+def _contact_slip(contact, angles, root, R_root):
+    """Each foot's contact slip and whether it is the planted foot, frame by frame.
+
+    Parameters
+    ----------
+    contact : FootContact
+        On a skeleton whose feet are left then right (:data:`LEGS`' order).
+    angles : ndarray, shape (N, m)
+    root : ndarray, shape (N, 3)
+    R_root : ndarray, shape (N, 3, 3)
+
+    Returns
+    -------
+    slip : ndarray, shape (N, 2, 3)
+        Horizontal world displacement, from frame t - 1 to t, of each foot's
+        lowest sample at t - 1 (0 at t = 0).
+    planted : ndarray of bool, shape (N, 2)
+        The foot :meth:`FootContact.stance` plants over the step into frame t.
+    """
+    pts = contact.points(angles, R_root).astype(np.float64)               # (2S, 3, N), root-relative
+    foot, _ = contact.stance(pts[..., :-1], pts[..., 1:], R_root[1:])
+    S, N = pts.shape[0] // 2, pts.shape[-1]
+    world = pts + np.asarray(root, dtype=np.float64).T[None]
+    k = np.arange(N - 1)
+    slip = np.zeros((N, 2, 3))
+    planted = np.zeros((N, 2), dtype=bool)
+    for f in range(2):
+        i = np.argmin(pts[f * S:(f + 1) * S, 1, :-1], axis=0) + f * S
+        slip[1:, f] = world[i, :, k + 1] - world[i, :, k]
+        planted[1:, f] = foot == f
+    slip[..., 1] = 0.0
+    return slip, planted
+
+
+def contact_slip_speed(sequence, bone_map=None):
+    """Mean horizontal speed (m/s) of the planted foot's contact point: what :func:`lock_feet` removes.
+
+    Parameters
+    ----------
+    sequence : MotionSequence
+        Complete, with skeleton and root position.
+    bone_map : BoneMap, optional
+
+    Returns
+    -------
+    float
+    """
+    if sequence.skeleton is None or sequence.root_position is None:
+        raise SequenceError(f"{sequence.source or 'sequence'}: contact slip needs a skeleton and the root's position")
+    R_root = euler_to_matrix(np.zeros((sequence.n_frames, 3)) if sequence.root_rotation is None
+                             else sequence.root_rotation, sequence.rotation_order)
+    contact = FootContact(BodyModel(sequence.skeleton, bone_map=bone_map), sequence.channels,
+                          sequence.rotation_order)
+    slip, planted = _contact_slip(contact, sequence.angles, sequence.root_position, R_root)
+    return float(np.linalg.norm(slip[1:], axis=2)[planted[1:]].mean() * sequence.fps)
+
+
 def lock_feet(sequence, cyclic=False, bone_map=None):
     """Pin the stance feet of a motion with a hip-knee-ankle IK (see the module docstring).
 
@@ -253,16 +310,11 @@ def lock_feet(sequence, cyclic=False, bone_map=None):
         root = np.concatenate([root[:n] + k * step for k in range(3)] + [root[:1] + 3 * step])
         R_root = np.concatenate([R_root[:n]] * 3 + [R_root[:1]])
     body = BodyModel(skel, bone_map=bone_map)
+    if [int(j) for j, nm in zip(body.joints, body.names) if nm.endswith("foot")] != legs[:, 2].tolist():
+        raise SequenceError(f"{name}: the body's feet are not on the legs' foot joints")  # the slips' order
     contact = FootContact(body, seq.channels, seq.rotation_order)
-    feet_order = [legs[0, 2], legs[1, 2]]
-    limb_feet = [int(body.joints[i]) for i, nm in enumerate(body.names) if nm.endswith("foot")]
-    pts = contact.points(angles, R_root).astype(np.float64)               # (2S, 3, N), root-relative
-    foot, _ = contact.stance(pts[..., :-1], pts[..., 1:], R_root[1:])
-    S = pts.shape[0] // 2
-    N = pts.shape[-1]
-    world = pts + root.T[None]
-    low = np.stack([np.argmin(pts[f * S:(f + 1) * S, 1, :-1], axis=0) + f * S for f in range(2)])   # (2, N-1)
-    k = np.arange(N - 1)
+    slips, planted_feet = _contact_slip(contact, angles, root, R_root)
+    N = len(angles)
     kin = Kinematics(skel, seq.channels, seq.rotation_order, joints=legs.ravel(), axes=np.eye(3), dtype=np.float64)
     pose = kin(angles, root, root_matrix=R_root)
     G = np.moveaxis(pose.linear, -1, 0)                                   # (N, K, 3, 3)
@@ -270,16 +322,10 @@ def lock_feet(sequence, cyclic=False, bone_map=None):
     out_angles = angles.copy()
     changed = np.zeros(angles.shape, dtype=bool)
     corrections = np.zeros((N, 2, 3))
-    for limb_index, j_foot in enumerate(limb_feet):
-        f = feet_order.index(j_foot)                                      # the leg of this foot limb
-        slip = np.zeros((N, 3))
-        i = low[limb_index]
-        slip[1:] = world[i, :, k + 1] - world[i, :, k]
-        slip[:, 1] = 0.0
-        planted = np.concatenate([[False], foot == limb_index])
+    for f in range(2):
         ankle = P[:, pose.slot(int(legs[f, 2]))]
         moved = np.concatenate([[0.0], np.hypot(*np.diff(ankle[:, [0, 2]], axis=0).T)])
-        corr = _stance_corrections(slip, planted, moved)
+        corr = _stance_corrections(slips[:, f], planted_feet[:, f], moved)
         corrections[:, f] = corr
         move = np.linalg.norm(corr, axis=1) > MIN_CORRECTION
         if not move.any():
