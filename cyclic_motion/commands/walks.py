@@ -2,7 +2,8 @@
 
     blend-learn SCENE.blend --holder ARM [--armatures A,B,...] --out OUT.blend [--model-out M.npz]
     blend-bake SCENE.blend --armature ARM --out OUT.blend [--coeffs 1,-0.5] [--cycle-frames N] [--cycles N] [--in-place]
-    blend-retarget SCENE.blend --source SRC --target TGT --out OUT.blend
+               [--foot-lock auto|on|off]
+    blend-retarget SCENE.blend --source SRC --target TGT --out OUT.blend [--foot-lock auto|on|off]
     blend-fill SCENE.blend --armature ARM --out OUT.blend [--model-from OBJ | --model M.npz]
 """
 
@@ -66,6 +67,7 @@ def run_bake(args):
     w.cycle_frames = args.cycle_frames
     w.n_cycles = args.cycles
     w.root_motion = not args.in_place
+    w.foot_lock = args.foot_lock.upper()
     run_operator(bpy.ops.cyclic_motion.bake_eigenwalk)
     save_blend(args.out)
     print(f"baked '{obj.animation_data.action.name}' in {args.out}")
@@ -83,7 +85,7 @@ def run_retarget(args):
         o.select_set(False)
     armature(args.source)
     target = armature(args.target)
-    run_operator(bpy.ops.cyclic_motion.retarget)
+    run_operator(bpy.ops.cyclic_motion.retarget, foot_lock=args.foot_lock.upper())
     save_blend(args.out)
     print(f"retargeted onto {target.name!r}: '{target.animation_data.action.name}' in {args.out}")
     return 0
@@ -119,6 +121,11 @@ def add_parser(sub):
         p.add_argument("--out", required=True, metavar="OUT.blend")
         p.add_argument("--overwrite", action="store_true")
 
+    def foot_lock(p):
+        p.add_argument("--foot-lock", choices=("auto", "on", "off"), default="auto",
+                       help="pin the stance foot with a hip-knee-ankle IK (auto: when the rig's legs differ "
+                            "from the motion's skeleton)")
+
     p = sub.add_parser("blend-learn", help="learn a model from the actions of armatures in a .blend (needs bpy)")
     common(p)
     p.add_argument("--holder", required=True, help="armature that stores the model")
@@ -133,12 +140,14 @@ def add_parser(sub):
     p.add_argument("--cycle-frames", type=int, default=0, help="frames per cycle (0: the model's at scene fps)")
     p.add_argument("--cycles", type=int, default=2)
     p.add_argument("--in-place", action="store_true")
+    foot_lock(p)
     p.set_defaults(func=run_bake)
 
     p = sub.add_parser("blend-retarget", help="retarget one armature's action onto another (needs bpy)")
     common(p)
     p.add_argument("--source", required=True)
     p.add_argument("--target", required=True)
+    foot_lock(p)
     p.set_defaults(func=run_retarget)
 
     p = sub.add_parser("blend-fill", help="fill the missing keys of an armature's action from a model (needs bpy)")

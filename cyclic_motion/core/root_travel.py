@@ -19,6 +19,7 @@ Cycles modifier repeats without a jump.
 """
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -80,6 +81,15 @@ class CycleTravel:
         return np.interp(phase - np.floor(phase), self.grid, self.height)
 
 
+@lru_cache(maxsize=8)
+def _contact(skeleton, channels, rotation_order):
+    """The feet of a skeleton, built once: the body takes ~50 ms, the live preview calls per slider move.
+
+    Skeletons are immutable and hash by identity, so a cached entry never goes stale.
+    """
+    return FootContact(BodyModel(skeleton), channels, rotation_order)
+
+
 def cycle_travel(angles_at, skeleton, channels, rotation_order="ZYX", steps=STEPS):
     """Integrate the planted foot's root displacement over one cycle.
 
@@ -102,7 +112,7 @@ def cycle_travel(angles_at, skeleton, channels, rotation_order="ZYX", steps=STEP
     RetargetError
         The skeleton lacks a joint the feet need.
     """
-    contact = FootContact(BodyModel(skeleton), channels, rotation_order)
+    contact = _contact(skeleton, tuple(channels), rotation_order)
     grid = np.arange(steps + 1) / steps
     angles = np.asarray(angles_at(grid), dtype=np.float64)
     angles[-1] = angles[0]  # exactly periodic: the cycle closes on the same pose

@@ -58,6 +58,16 @@ def test_headless_eigenwalk_commands(tmp_path, mocap_dir):
     action = bpy.data.objects["07_01"].animation_data.action
     assert action.name == "07_01 EigenWalk" and list(action["cyclic_motion_eigenwalk"]["coeffs_sigma"])[:2] == [1.5, -1.0]
     assert "07_01" in bpy.data.actions  # the imported action is kept
+    assert not action["cyclic_motion_eigenwalk"]["feet_locked"]  # auto: the model's own legs
+    run = _cli("blend-bake", tmp_path / "learnt.blend", "--armature", "07_01", "--cycle-frames", "32",
+               "--foot-lock", "on", "--out", tmp_path / "locked.blend", cwd=repo)
+    assert run.returncode == 0, run.stderr
+    bpy.ops.wm.open_mainfile(filepath=str(tmp_path / "locked.blend"))
+    action = bpy.data.objects["07_01"].animation_data.action
+    assert action["cyclic_motion_eigenwalk"]["feet_locked"]
+    types = {kp.type for fc in action.layers[0].strips[0].channelbags[0].fcurves
+             if '"LeftLeg"' in fc.data_path for kp in fc.keyframe_points}
+    assert "GENERATED" in types
     # Bad input: one line on stderr, exit 2, nothing written.
     run = _cli("blend-bake", tmp_path / "learnt.blend", "--armature", "07_01", "--coeffs", "9",
                "--out", tmp_path / "bad.blend", cwd=repo)
