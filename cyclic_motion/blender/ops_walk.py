@@ -76,13 +76,22 @@ class CYCLIC_MOTION_OT_retarget(bpy.types.Operator):
             source = sources[0]
             bag = channelbag_of(source)
             seq, frames = action_to_sequence(source, keys_fps(source.animation_data.action, context.scene))
+            lock = wants_lock(self.foot_lock, target, seq.skeleton)
+            gaps = np.isnan(seq.angles).any() or np.isnan(seq.root_position).any()
+            if lock and gaps:
+                # checked before anything is keyed, so a refusal changes nothing
+                if self.foot_lock == "ON":
+                    raise CyclicMotionError(f"action '{source.animation_data.action.name}' has missing keys: "
+                                            "fill the gaps before locking the feet")
+                self.report({"WARNING"}, "Feet not locked: the action has missing keys (fill the gaps first)")
+                lock = False
             _, action, n, total = key_sequence(
                 context, seq, target, f"{source.animation_data.action.name} on {target.name}",
                 source_map=_bone_map(self.source_map, self.source_map_file),
                 target_map=_bone_map(self.target_map, self.target_map_file), frame_start=int(frames[0]))
             cyclic = bag is not None and any(m.type == "CYCLES" for fc in bag.fcurves for m in fc.modifiers)
             locked = 0
-            if wants_lock(self.foot_lock, target, seq.skeleton):
+            if lock:
                 action, locked = lock_action(context, target, keys_fps(action, context.scene), cyclic=cyclic)
             if cyclic:
                 add_cycles(channelbag_of(target), any(

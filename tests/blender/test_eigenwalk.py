@@ -322,3 +322,37 @@ def test_retarget_onto_other_legs_locks_the_feet(learnt, mocap_dir, factor):
     assert abs(ratio - factor) < 0.03, ratio
     assert skate["AUTO"] <= 1.5 * train, (skate, train)
     assert baked.name in bpy.data.actions
+
+
+def test_retarget_of_mocap_with_gaps_onto_other_legs(learnt, data_counts):
+    """A real walk with deleted keys: Auto retargets it unlocked (a warning), On refuses and changes nothing;
+    complete, Auto locks it and the planted foot's contact point stops sliding."""
+    from cyclic_motion.blender.action_io import keys_fps
+    from cyclic_motion.blender.rig import build_armature
+    from cyclic_motion.core.foot_lock import contact_slip_speed, scale_legs
+
+    source = bpy.data.objects["07_02"]
+    skel = read_bvh(str(pathlib.Path(__file__).resolve().parents[2] / "sample_scenes" / "mocap" / "07_02.bvh")).skeleton
+    rig = build_armature(bpy.context, scale_legs(skel, 1.15), "LongLegs")
+
+    def retarget(mode):
+        for o in bpy.data.objects:
+            o.select_set(o in (source, rig))
+        bpy.context.view_layer.objects.active = rig
+        return bpy.ops.cyclic_motion.retarget(foot_lock=mode)
+
+    slip = {}
+    for mode in ("OFF", "AUTO"):
+        assert retarget(mode) == {"FINISHED"}
+        seq, _ = action_to_sequence(rig, keys_fps(rig.animation_data.action, bpy.context.scene))
+        slip[mode] = contact_slip_speed(seq)
+    assert slip["AUTO"] < 0.25 * slip["OFF"], slip
+    fc = pose_curves(channelbag_of(source))["LeftLeg"][("rotation_euler", 0)]
+    for k in reversed(range(100, 110)):
+        fc.keyframe_points.remove(fc.keyframe_points[k])
+    before = data_counts()
+    with pytest.raises(RuntimeError, match="fill the gaps"):
+        retarget("ON")
+    assert data_counts() == before
+    assert retarget("AUTO") == {"FINISHED"}
+    assert all("GENERATED" not in t for t in _leg_bone_key_types(rig).values())
