@@ -356,3 +356,31 @@ def test_retarget_of_mocap_with_gaps_onto_other_legs(learnt, data_counts):
     assert data_counts() == before
     assert retarget("AUTO") == {"FINISHED"}
     assert all("GENERATED" not in t for t in _leg_bone_key_types(rig).values())
+
+
+def test_bake_and_live_preview_move_the_root_by_the_planted_foot(learnt, mocap_dir):
+    """The root keyed by Bake and by the live preview is the core's contact travel, and it plants the feet."""
+    from cyclic_motion.blender.action_io import keys_fps
+    from cyclic_motion.core.eigenwalk import repeat_cycle, walk_cycle
+    from cyclic_motion.core.skate import foot_skate
+
+    model = load_model(learnt)
+    w = learnt.cyclic_motion_walk
+    w.cycle_frames = 36
+    w.coeffs[0], w.coeffs[1] = -2.0, 1.0
+    truth = walk_cycle(model, [-2.0, 1.0], 36)
+    train = np.median([foot_skate(read_bvh(mocap_dir / f"{n}.bvh")).speed for n in WALKS])
+    w.live_preview = True
+    for label in ("preview", "bake"):
+        if label == "bake":
+            w.live_preview = False
+            assert bpy.ops.cyclic_motion.bake_eigenwalk() == {"FINISHED"}
+        action = learnt.animation_data.action
+        assert ("Preview" in action.name) == (label == "preview")
+        seq, _ = action_to_sequence(learnt, keys_fps(action, bpy.context.scene))
+        np.testing.assert_allclose(seq.root_position, truth.root_position, atol=1e-5, err_msg=label)
+        assert foot_skate(repeat_cycle(seq, 4)).speed < train, label
+    # the walk goes forward by about a training stride per cycle, not by the learnt stride exactly
+    step = truth.root_position[-1] - truth.root_position[0]
+    assert 0.7 * model.stride_length_ < step[2] < 1.2 * model.stride_length_
+    assert abs(step[2] - model.stride_length_) > 1e-3
