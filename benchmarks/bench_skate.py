@@ -15,7 +15,9 @@ Rows:
   the legs);
 * the Bake Eigen-walk operator at the same settings (scene at ``--fps``; the one-cycle action
   read back and repeated as its Cycles modifiers play it) and the Retarget operator onto
-  armatures whose legs are 15 % longer and shorter, foot lock Auto and Off.
+  armatures whose legs are 15 % longer and shorter, foot lock Auto and Off; beside the toe
+  speed, the mean speed of the planted foot's contact point
+  (:func:`~cyclic_motion.core.foot_lock.contact_slip_speed`, what the lock removes).
 
 Stride/leg: root travel per cycle over thigh + shin length, against the training walks'
 range. Target: stance toe speed <= 1.5x the training walks' median at every setting.
@@ -31,7 +33,7 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from cyclic_motion.core.eigenwalk import repeat_cycle  # noqa: E402
-from cyclic_motion.core.foot_lock import leg_lengths, scale_legs  # noqa: E402
+from cyclic_motion.core.foot_lock import contact_slip_speed, leg_lengths, scale_legs  # noqa: E402
 from cyclic_motion.core.mocap_io import read_sequence  # noqa: E402
 from cyclic_motion.core.model import CyclicMotionModel  # noqa: E402
 from cyclic_motion.core.skate import foot_skate  # noqa: E402
@@ -91,7 +93,8 @@ def blender_rows(model, fps, cycles):
     def measure(obj):
         seq, _ = action_to_sequence(obj, keys_fps(obj.animation_data.action, scene))
         travel = seq.root_position[-1] - seq.root_position[0]
-        return foot_skate(repeat_cycle(seq, cycles)).speed, stride_ratio(travel, 1.0, seq.skeleton)
+        played = repeat_cycle(seq, cycles)
+        return (foot_skate(played).speed, contact_slip_speed(played), stride_ratio(travel, 1.0, seq.skeleton))
 
     rows = []
     for name, c, speed in SETTINGS:
@@ -140,13 +143,14 @@ def main():
         worst = max(worst, v * 1000)
         print(f"  {name:<28} {v * 1000:6.0f} mm/s   ({old * 1000:4.0f})              {r:.2f}")
     if not args.no_blender:
-        print(f"\nBake (scene {args.fps:g} fps) and Retarget onto other legs: toe speed mm/s (stride/leg)")
-        print(f"  {'setting':<28} {'bake':>12} {'x1.15 auto':>12} {'x1.15 off':>12} {'x0.85 auto':>12} "
-              f"{'x0.85 off':>12}")
+        print(f"\nBake (scene {args.fps:g} fps) and Retarget onto other legs: toe speed / planted contact "
+              "point's slip, mm/s (stride/leg)")
+        print(f"  {'setting':<28} {'bake':>15} {'x1.15 auto':>15} {'x1.15 off':>15} {'x0.85 auto':>15} "
+              f"{'x0.85 off':>15}")
         for row in blender_rows(model, args.fps, args.cycles):
-            cells = [f"{row[i] * 1000:5.0f} ({row[i + 1]:.2f})" for i in range(1, len(row), 2)]
-            worst = max(worst, row[1] * 1000, row[3] * 1000, row[7] * 1000)
-            print(f"  {row[0]:<28} " + " ".join(f"{c:>12}" for c in cells))
+            cells = [f"{row[i] * 1000:3.0f}/{row[i + 1] * 1000:3.0f} ({row[i + 2]:.2f})" for i in range(1, len(row), 3)]
+            worst = max(worst, row[1] * 1000, row[4] * 1000, row[10] * 1000)
+            print(f"  {row[0]:<28} " + " ".join(f"{c:>15}" for c in cells))
     print(f"\nworst with the defaults: {worst:.0f} mm/s against the target {target:.0f}: "
           + ("met" if worst <= target else "NOT met"))
 
