@@ -65,6 +65,7 @@ def synth_rows(model, fps, cycles):
         old = s.copy()
         old.root_position[:, [0, 2]] = 0.0
         old.root_position[:, 1] = model.root_height_
+        old.root_rotation[:] = 0.0
         old.root_position[:, 2] = np.arange(s.n_frames) / period * model.stride_length_
         travel = s.root_position[-1] - s.root_position[0]
         rows.append((name, foot_skate(s).speed, foot_skate(old).speed,

@@ -21,7 +21,7 @@ def walk_cycle(model, coeffs_sigma, n_frames, root_motion=True):
         Frames per cycle (the speed).
     root_motion : bool
         Move the root by what keeps the stance foot planted
-        (:meth:`~cyclic_motion.core.model.CyclicMotionModel.root_travel`): the
+        (:meth:`~cyclic_motion.core.model.CyclicMotionModel.root_path`): the
         last key is the first plus one cycle's travel. Otherwise in place (the
         root's height still follows the feet).
 
@@ -39,12 +39,12 @@ def walk_cycle(model, coeffs_sigma, n_frames, root_motion=True):
     phase = np.arange(n_frames + 1) / n_frames
     angles = model.evaluate(phase, c * model.sigma_)
     angles[-1] = angles[0]  # exact periodicity, not round-off
-    root = model.root_travel(c * model.sigma_, phase)
+    root, rotation = model.root_path(c * model.sigma_, phase)
     root[-1, 1] = root[0, 1]  # exact periodicity of the height, as of the angles
     if not root_motion:
         root[:, [0, 2]] = 0.0
     fps = float(n_frames / model.period_seconds_)
-    return MotionSequence(angles, model.channels_, fps, root_position=root, root_rotation=np.zeros((n_frames + 1, 3)),
+    return MotionSequence(angles, model.channels_, fps, root_position=root, root_rotation=rotation,
                           rotation_order=model.rotation_order_, skeleton=model.skeleton_, source="eigen-walk")
 
 

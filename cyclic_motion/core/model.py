@@ -363,7 +363,7 @@ class CyclicMotionModel:
         -------
         MotionSequence
             With the training skeleton (if any) and a root that moves as the
-            planted foot carries it (:meth:`root_travel`).
+            planted foot carries it (:meth:`root_path`).
         """
         self._check_fitted()
         c = np.zeros(self.n_components_)
@@ -385,19 +385,21 @@ class CyclicMotionModel:
         n_frames = max(2, int(round(n_cycles * period)))
         phase = start_phase + np.arange(n_frames) / period
         angles = self.evaluate(phase, c * self.sigma_)
-        root = self.root_travel(c * self.sigma_, phase - start_phase, start_phase)
-        return MotionSequence(angles, self.channels_, fps, root_position=root, root_rotation=np.zeros((n_frames, 3)),
+        root, rotation = self.root_path(c * self.sigma_, phase - start_phase, start_phase)
+        return MotionSequence(angles, self.channels_, fps, root_position=root, root_rotation=rotation,
                               rotation_order=self.rotation_order_, skeleton=self.skeleton_, source="synth",
                               notes=[f"synthesised: coefficients {c.tolist()} sigma, {n_cycles} cycles, speed {speed}"])
 
-    def root_travel(self, coeffs, phase, start_phase=0.0):
-        """Root positions of the walk ``coeffs`` at phases after ``start_phase``.
+    def root_path(self, coeffs, phase, start_phase=0.0):
+        """Root positions and rotations of the walk ``coeffs`` at phases after ``start_phase``.
 
         From the planted foot (:mod:`.root_travel`, the tracker's foot contact)
         on the training skeleton: the horizontal travel keeps the stance foot
-        in place, the height puts the feet's lowest point on the floor. Without
-        a skeleton, the learnt stride along +Z at the learnt root height (the
-        feet then slide wherever the sliders change the stride).
+        in place, the height puts the feet's lowest point on the floor, and the
+        root is turned about the vertical so that the walker faces where it
+        goes (:meth:`~.root_travel.CycleTravel.heading`). Without a skeleton,
+        the learnt stride along +Z at the learnt root height (the feet then
+        slide wherever the sliders change the stride).
 
         Parameters
         ----------
@@ -409,23 +411,30 @@ class CyclicMotionModel:
 
         Returns
         -------
-        ndarray, shape (P, 3)
+        position : ndarray, shape (P, 3)
             File axes (Y up): X and Z zero at phase 0, Y the root's height.
+        rotation : ndarray, shape (P, 3)
+            Root Euler angles in ``rotation_order_`` (a constant yaw).
         """
+        from .foot_contact import forward_direction
+        from .rotations import axis_rotation
         from .root_travel import model_travel
 
         phase = np.asarray(phase, dtype=np.float64).ravel()
-        out = np.zeros((phase.size, 3))
+        position, rotation = np.zeros((phase.size, 3)), np.zeros((phase.size, 3))
         if self.skeleton_ is None:
             if np.isfinite(self.root_height_):
-                out[:, 1] = self.root_height_
+                position[:, 1] = self.root_height_
             if np.isfinite(self.stride_length_):
-                out[:, 2] = phase * self.stride_length_
-            return out
+                position[:, 2] = phase * self.stride_length_
+            return position, rotation
         travel = model_travel(self, coeffs)
-        out = travel.at(start_phase + phase) - travel.at([start_phase])
-        out[:, 1] = travel.height_at(start_phase + phase)
-        return out
+        yaw = travel.heading(forward_direction(self.skeleton_))
+        # the whole body turns, so its travel turns with it (the contact rule is rotation invariant)
+        position = (travel.at(start_phase + phase) - travel.at([start_phase])) @ axis_rotation("Y", yaw).T
+        position[:, 1] = travel.height_at(start_phase + phase)
+        rotation[:, self.rotation_order_.index("Y")] = yaw
+        return position, rotation
 
     # ------------------------------------------------------------- project
     def _select(self, sequence):

@@ -75,6 +75,21 @@ class CycleTravel:
             out[:, k] += np.interp(frac, self.grid, self.travel[:, k])
         return out
 
+    def heading(self, forward):
+        """The yaw (radians about +Y) that turns the cycle's travel onto ``forward``.
+
+        The legs' angles relative to the pelvis carry the mean walk a few degrees
+        off the skeleton's forward direction (the subject-07 model: 3 degrees); turned
+        by this yaw the walker faces where it goes.
+
+        Parameters
+        ----------
+        forward : ndarray, shape (3,)
+            Horizontal, file axes.
+        """
+        d = self.per_cycle
+        return float(np.arctan2(d[2] * forward[0] - d[0] * forward[2], d[0] * forward[0] + d[2] * forward[2]))
+
     def height_at(self, phase):
         """Root heights at any phases, shape (P,) (the cycle's height curve is periodic)."""
         phase = np.asarray(phase, dtype=np.float64).ravel()

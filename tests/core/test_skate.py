@@ -6,7 +6,7 @@ import pytest
 from cyclic_motion.core.body import BodyModel
 from cyclic_motion.core.eigenwalk import walk_cycle
 from cyclic_motion.core.errors import SequenceError
-from cyclic_motion.core.foot_contact import FootContact
+from cyclic_motion.core.foot_contact import FootContact, forward_direction
 from cyclic_motion.core.root_travel import model_travel
 from cyclic_motion.core.skate import foot_skate, stance_speed
 
@@ -81,15 +81,20 @@ def test_cycle_closes_with_the_travel_as_offset(model07):
     c = np.zeros(model07.n_components_)
     c[:2] = np.array([1.0, -0.5]) * model07.sigma_[:2]
     per_cycle = model_travel(model07, c).per_cycle
-    np.testing.assert_allclose(seq.root_position[-1] - seq.root_position[0], per_cycle, atol=1e-12)
+    step = seq.root_position[-1] - seq.root_position[0]
+    np.testing.assert_allclose(np.linalg.norm(step), np.linalg.norm(per_cycle), rtol=1e-12)
+    # turned to face where it goes: along the toes' rest direction (CMU: +Z within a degree), yaw constant
+    forward = forward_direction(model07.skeleton_)
+    np.testing.assert_allclose(step, np.linalg.norm(step) * forward, atol=1e-9)
+    assert forward[2] > np.cos(np.radians(1.0))
+    assert np.ptp(seq.root_rotation, axis=0).max() == 0.0
     # a long synthesis repeats the same cycle: one period later, one offset further
     s = model07.synthesize([1.0, -0.5], n_cycles=3, fps=120.0)
     period = model07.period_seconds_ * 120.0
     k = np.arange(int(period))
-    later = model07.root_travel(c, k / period + 1.0)
-    np.testing.assert_allclose(later - model07.root_travel(c, k / period), np.tile(per_cycle, (k.size, 1)),
-                               atol=1e-9)
-    assert s.root_position[0, 2] == 0.0 and s.root_position[-1, 2] > 2.5 * per_cycle[2]
+    (later, _), (now, _) = model07.root_path(c, k / period + 1.0), model07.root_path(c, k / period)
+    np.testing.assert_allclose(later - now, np.tile(step, (k.size, 1)), atol=1e-9)
+    assert s.root_position[0, 2] == 0.0 and s.root_position[-1, 2] > 2.5 * step[2]
 
 
 def test_tracker_uses_the_shared_contact():
