@@ -67,10 +67,10 @@ def bake(context, obj):
     seq = walk_sequence(obj, context.scene)
     w = obj.cyclic_motion_walk
     start = context.scene.frame_start
+    locked = w.root_motion and wants_lock(w.foot_lock, obj, seq.skeleton)  # may refuse: before any key
     # The root's travel and height scale by the rig's leg height against the model's skeleton.
     _, action, _, _ = key_sequence(context, seq, obj, f"{obj.name} EigenWalk", frame_start=start,
                                    in_place=False, scale_root=True)
-    locked = w.root_motion and wants_lock(w.foot_lock, obj, seq.skeleton)
     if locked:
         action, _ = lock_action(context, obj, keys_fps(action, context.scene), cyclic=True)
     add_cycles(channelbag_of(obj), w.root_motion)

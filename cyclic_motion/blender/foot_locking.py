@@ -3,7 +3,8 @@
 import bpy
 import numpy as np
 
-from ..core.foot_lock import legs_differ, lock_feet
+from ..core.errors import CyclicMotionError
+from ..core.foot_lock import legs_differ, lock_feet, lockable
 from ..core.retarget import skeleton_from_rig
 from .action_io import action_to_sequence
 from .mocap_import import key_sequence
@@ -20,11 +21,23 @@ def wants_lock(mode, obj, skeleton):
     """bool: foot locking for ``mode`` ('AUTO', 'ON', 'OFF') on ``obj``, whose motion came from ``skeleton``.
 
     'AUTO' locks when the armature's legs differ in length from ``skeleton``'s
-    (or either has no legs to compare).
+    (or ``skeleton``'s are unknown), and only on an armature whose legs and feet
+    it can name (a rig without toes is left as it is); 'ON' always. Call it
+    before keying anything: it raises for 'ON' on a rig it cannot lock.
+
+    Raises
+    ------
+    CyclicMotionError
+        'ON' on an armature without the leg and foot bones.
     """
+    if mode == "OFF":
+        return False
+    rig = rig_skeleton(obj)
     if mode == "AUTO":
-        return skeleton is None or legs_differ(rig_skeleton(obj), skeleton)
-    return mode == "ON"
+        return lockable(rig) and (skeleton is None or legs_differ(rig, skeleton))
+    if not lockable(rig):
+        raise CyclicMotionError(f"{obj.name!r}: foot locking needs both legs' thigh, shin, foot and toe bones")
+    return True
 
 
 def lock_action(context, obj, fps, cyclic):

@@ -8,8 +8,13 @@ relative, file axes (Y up), from :class:`~.kinematics.Kinematics`.
 
 import numpy as np
 
+from .body import LIMB_SPECS
 from .errors import TrackingError
 from .kinematics import Kinematics, place_points
+
+#: The body's two feet alone (left, right): all a foot contact needs, and on a rig
+#: without arms or head the only limbs that can be built.
+FOOT_SPECS = tuple(spec for spec in LIMB_SPECS if spec.name.endswith("foot"))
 
 
 def forward_direction(skeleton):

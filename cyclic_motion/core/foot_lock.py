@@ -23,7 +23,7 @@ import numpy as np
 
 from .body import BodyModel
 from .errors import CyclicMotionError, SequenceError
-from .foot_contact import FootContact
+from .foot_contact import FOOT_SPECS, FootContact
 from .joints import canonical_names, resolve_joint
 from .kinematics import Kinematics
 from .rotations import euler_near, euler_to_matrix
@@ -191,6 +191,16 @@ def leg_lengths(skeleton, bone_map=None):
     return off[legs[:, 1]] + off[legs[:, 2]]
 
 
+def lockable(skeleton, bone_map=None):
+    """Whether :func:`lock_feet` can work on a skeleton: both legs' thigh, shin, foot and toes named."""
+    try:
+        legs_of(skeleton, bone_map)
+        BodyModel(skeleton, specs=FOOT_SPECS, bone_map=bone_map)
+    except CyclicMotionError:
+        return False
+    return True
+
+
 def legs_differ(skeleton, other, bone_map=None, other_map=None, tol=LEG_TOLERANCE):
     """Whether two skeletons' legs differ in length by more than ``tol`` (or either has none).
 
@@ -254,7 +264,7 @@ def contact_slip_speed(sequence, bone_map=None):
         raise SequenceError(f"{sequence.source or 'sequence'}: contact slip needs a skeleton and the root's position")
     R_root = euler_to_matrix(np.zeros((sequence.n_frames, 3)) if sequence.root_rotation is None
                              else sequence.root_rotation, sequence.rotation_order)
-    contact = FootContact(BodyModel(sequence.skeleton, bone_map=bone_map), sequence.channels,
+    contact = FootContact(BodyModel(sequence.skeleton, specs=FOOT_SPECS, bone_map=bone_map), sequence.channels,
                           sequence.rotation_order)
     slip, planted = _contact_slip(contact, sequence.angles, sequence.root_position, R_root)
     return float(np.linalg.norm(slip[1:], axis=2)[planted[1:]].mean() * sequence.fps)
@@ -309,7 +319,7 @@ def lock_feet(sequence, cyclic=False, bone_map=None):
         angles = np.concatenate([angles[:n]] * 3 + [angles[:1]])
         root = np.concatenate([root[:n] + k * step for k in range(3)] + [root[:1] + 3 * step])
         R_root = np.concatenate([R_root[:n]] * 3 + [R_root[:1]])
-    body = BodyModel(skel, bone_map=bone_map)
+    body = BodyModel(skel, specs=FOOT_SPECS, bone_map=bone_map)
     if [int(j) for j, nm in zip(body.joints, body.names) if nm.endswith("foot")] != legs[:, 2].tolist():
         raise SequenceError(f"{name}: the body's feet are not on the legs' foot joints")  # the slips' order
     contact = FootContact(body, seq.channels, seq.rotation_order)

@@ -24,7 +24,7 @@ from functools import lru_cache
 import numpy as np
 
 from .body import BodyModel
-from .foot_contact import FootContact
+from .foot_contact import FOOT_SPECS, FootContact
 
 #: Phase steps per cycle the travel is integrated on (about a 120 fps frame each).
 STEPS = 256
@@ -98,11 +98,11 @@ class CycleTravel:
 
 @lru_cache(maxsize=8)
 def _contact(skeleton, channels, rotation_order):
-    """The feet of a skeleton, built once: the body takes ~50 ms, the live preview calls per slider move.
+    """The feet of a skeleton, built once (the live preview asks on every slider move).
 
     Skeletons are immutable and hash by identity, so a cached entry never goes stale.
     """
-    return FootContact(BodyModel(skeleton), channels, rotation_order)
+    return FootContact(BodyModel(skeleton, specs=FOOT_SPECS), channels, rotation_order)
 
 
 def cycle_travel(angles_at, skeleton, channels, rotation_order="ZYX", steps=STEPS):

@@ -384,3 +384,29 @@ def test_bake_and_live_preview_move_the_root_by_the_planted_foot(learnt, mocap_d
     step = truth.root_position[-1] - truth.root_position[0]
     assert 0.7 * model.stride_length_ < step[2] < 1.2 * model.stride_length_
     assert abs(step[2] - model.stride_length_) > 1e-3
+
+
+def test_foot_lock_on_a_rig_without_toes(learnt, data_counts):
+    """Auto leaves a rig it cannot lock as the angles put it; On refuses before keying anything."""
+    from cyclic_motion.blender.rig import build_armature
+    from cyclic_motion.core.foot_lock import scale_legs
+    from cyclic_motion.core.skeleton import Skeleton
+
+    skel = scale_legs(load_model(learnt).skeleton_, 1.15)
+    keep = [j for j, n in enumerate(skel.names) if "Toe" not in n]
+    new = {j: i for i, j in enumerate(keep)}
+    ends = skel.end_offsets[keep].copy()
+    for side in ("Left", "Right"):
+        ends[new[skel.index(f"{side}Foot")]] = skel.offsets[skel.index(f"{side}ToeBase")]
+    toeless = Skeleton(tuple(skel.names[j] for j in keep), [new.get(int(skel.parents[j]), -1) for j in keep],
+                       skel.offsets[keep], tuple(skel.orders[j] for j in keep), ends, skel.unit_scale)
+    rig = build_armature(bpy.context, toeless, "NoToes")
+    for o in bpy.data.objects:
+        o.select_set(o in (learnt, rig))
+    bpy.context.view_layer.objects.active = rig
+    before = data_counts()
+    with pytest.raises(RuntimeError, match="toe bones"):
+        bpy.ops.cyclic_motion.retarget(foot_lock="ON")
+    assert data_counts() == before
+    assert bpy.ops.cyclic_motion.retarget(foot_lock="AUTO") == {"FINISHED"}
+    assert all("GENERATED" not in t for t in _leg_bone_key_types(rig).values())
