@@ -23,6 +23,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from . import fourier
 from .body import BodyModel
 from .foot_contact import FOOT_SPECS, FootContact
 
@@ -152,5 +153,8 @@ def model_travel(model, coeffs, steps=STEPS):
     -------
     CycleTravel
     """
-    return cycle_travel(lambda p: model.evaluate(p, coeffs), model.skeleton_, model.channels_,
+    # One walk: its curves' coefficients summed once, then one product per phase grid
+    # (model.evaluate mixes the components at every phase, 10x slower at 257 phases).
+    coef = model.mean_coef_ + np.einsum("q,qmf->mf", np.asarray(coeffs, dtype=np.float64), model.components_coef_)
+    return cycle_travel(lambda p: fourier.basis(p, coef.shape[1]) @ coef.T, model.skeleton_, model.channels_,
                         model.rotation_order_, steps)
