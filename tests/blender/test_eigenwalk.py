@@ -410,3 +410,40 @@ def test_foot_lock_on_a_rig_without_toes(learnt, data_counts):
     assert data_counts() == before
     assert bpy.ops.cyclic_motion.retarget(foot_lock="AUTO") == {"FINISHED"}
     assert all("GENERATED" not in t for t in _leg_bone_key_types(rig).values())
+
+
+def test_bake_onto_an_armature_with_longer_legs_locks_by_default(learnt, mocap_dir):
+    """The model on a rig whose legs are 15 % longer than its skeleton's: Bake scales the root's travel
+    with the legs and Auto pins the feet (Generated keys on the legs), the cycle still closing."""
+    from cyclic_motion.blender.action_io import keys_fps
+    from cyclic_motion.blender.model_store import store_model
+    from cyclic_motion.blender.rig import build_armature
+    from cyclic_motion.core.eigenwalk import repeat_cycle, walk_cycle
+    from cyclic_motion.core.foot_lock import contact_slip_speed, scale_legs
+    from cyclic_motion.core.skate import foot_skate
+
+    model = load_model(learnt)
+    rig = build_armature(bpy.context, scale_legs(model.skeleton_, 1.15), "LongLegs")
+    store_model(rig, model)
+    rig.cyclic_motion_walk.cycle_frames = 40
+    bpy.context.view_layer.objects.active = rig
+    assert bpy.ops.cyclic_motion.bake_eigenwalk() == {"FINISHED"}
+    action = rig.animation_data.action
+    assert action["cyclic_motion_eigenwalk"]["feet_locked"]
+    assert any("GENERATED" in t for b, t in _leg_bone_key_types(rig).items() if b.endswith("Leg"))
+    seq, _ = action_to_sequence(rig, keys_fps(action, bpy.context.scene))
+    own = walk_cycle(model, [], 40).root_position
+    ratio = (seq.root_position[-1, 2] - seq.root_position[0, 2]) / (own[-1, 2] - own[0, 2])
+    assert 1.1 < ratio < 1.16, ratio
+    legs = [i for i, c in enumerate(seq.channels) if "Leg" in c or "Foot" in c]
+    np.testing.assert_allclose(seq.angles[-1, legs], seq.angles[0, legs], atol=1e-5)
+    played = repeat_cycle(seq, 4)
+    train = np.median([foot_skate(read_bvh(mocap_dir / f"{n}.bvh")).speed for n in WALKS])
+    assert foot_skate(played).speed < train
+    rig.cyclic_motion_walk.foot_lock = "OFF"
+    assert bpy.ops.cyclic_motion.bake_eigenwalk() == {"FINISHED"}
+    off, _ = action_to_sequence(rig, keys_fps(rig.animation_data.action, bpy.context.scene))
+    assert not rig.animation_data.action["cyclic_motion_eigenwalk"]["feet_locked"]
+    slip_off, slip_auto = contact_slip_speed(repeat_cycle(off, 4)), contact_slip_speed(played)
+    assert slip_auto < 0.25 * slip_off, (slip_auto, slip_off)
+    assert action.name in bpy.data.actions  # the locked bake is kept beside the new one
