@@ -281,9 +281,8 @@ def _leg_bone_key_types(obj):
     return out
 
 
-@pytest.mark.parametrize("factor", [1.15, 0.85])
-def test_retarget_onto_other_legs_locks_the_feet(learnt, mocap_dir, factor):
-    """A baked eigen-walk retargeted onto legs 15 % longer or shorter: the root's travel scales with
+def test_retarget_onto_other_legs_locks_the_feet(learnt, mocap_dir):
+    """A baked eigen-walk retargeted onto legs 15 % longer and shorter: the root's travel scales with
     the legs, Auto locks the feet (changed keys typed Generated, on the legs only), the skate is
     within 1.5x the training walks' own and the earlier actions are kept."""
     from cyclic_motion.blender.action_io import keys_fps
@@ -298,31 +297,31 @@ def test_retarget_onto_other_legs_locks_the_feet(learnt, mocap_dir, factor):
     assert bpy.ops.cyclic_motion.bake_eigenwalk() == {"FINISHED"}
     baked = learnt.animation_data.action
     assert not baked["cyclic_motion_eigenwalk"]["feet_locked"]  # the model's own legs: Auto leaves them
-    rig = build_armature(bpy.context, scale_legs(load_model(learnt).skeleton_, factor), "OtherLegs")
-    skate, travel = {}, {}
-    for mode in ("OFF", "AUTO"):
-        for o in bpy.data.objects:
-            o.select_set(o in (learnt, rig))
-        bpy.context.view_layer.objects.active = rig
-        assert bpy.ops.cyclic_motion.retarget(foot_lock=mode) == {"FINISHED"}
-        action = rig.animation_data.action
-        seq, _ = action_to_sequence(rig, keys_fps(action, bpy.context.scene))
-        skate[mode] = foot_skate(repeat_cycle(seq, 4)).speed
-        travel[mode] = seq.root_position[-1] - seq.root_position[0]
-        types = _leg_bone_key_types(rig)
-        generated = {b for b, t in types.items() if "GENERATED" in t}
-        if mode == "OFF":
-            assert not generated
-            unlocked = action
-        else:
-            assert generated and generated <= {f"{s}{b}" for s in ("Left", "Right") for b in ("UpLeg", "Leg", "Foot")}
-            assert unlocked.name in bpy.data.actions and unlocked.use_fake_user
     src, _ = action_to_sequence(learnt, keys_fps(baked, bpy.context.scene))
-    ratio = travel["OFF"][2] / (src.root_position[-1, 2] - src.root_position[0, 2])
-    assert abs(ratio - factor) < 0.03, ratio
-    assert skate["AUTO"] <= 1.5 * train, (skate, train)
+    legs = {f"{s}{b}" for s in ("Left", "Right") for b in ("UpLeg", "Leg", "Foot")}
+    for factor in (1.15, 0.85):
+        rig = build_armature(bpy.context, scale_legs(load_model(learnt).skeleton_, factor), f"Legs{factor * 100:.0f}")
+        skate, travel = {}, {}
+        for mode in ("OFF", "AUTO"):
+            for o in bpy.data.objects:
+                o.select_set(o in (learnt, rig))
+            bpy.context.view_layer.objects.active = rig
+            assert bpy.ops.cyclic_motion.retarget(foot_lock=mode) == {"FINISHED"}
+            action = rig.animation_data.action
+            seq, _ = action_to_sequence(rig, keys_fps(action, bpy.context.scene))
+            skate[mode] = foot_skate(repeat_cycle(seq, 4)).speed
+            travel[mode] = seq.root_position[-1] - seq.root_position[0]
+            generated = {b for b, t in _leg_bone_key_types(rig).items() if "GENERATED" in t}
+            if mode == "OFF":
+                assert not generated
+                unlocked = action
+            else:
+                assert generated and generated <= legs
+                assert unlocked.name in bpy.data.actions and unlocked.use_fake_user
+        ratio = travel["OFF"][2] / (src.root_position[-1, 2] - src.root_position[0, 2])
+        assert abs(ratio - factor) < 0.03, (factor, ratio)
+        assert skate["AUTO"] <= 1.5 * train, (factor, skate, train)
     assert baked.name in bpy.data.actions
-
 
 def test_retarget_of_mocap_with_gaps_onto_other_legs(learnt, data_counts):
     """A real walk with deleted keys: Auto retargets it unlocked (a warning), On refuses and changes nothing;
