@@ -36,7 +36,8 @@ from ..core.joints import JOINT_NAMES
 from ..core.rotations import matrix_to_euler
 from .geometry import BodyGeometry, check_frames
 from .options import TrackerOptions
-from .pose_batch import FootContact, ModelAngles
+from ..core.foot_contact import FootContact
+from .pose_batch import ModelAngles
 from .result import TrackingResult
 from .state import AngleDynamics, ModelDynamics
 from .terms import Measurements, build_terms

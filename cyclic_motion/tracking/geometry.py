@@ -17,7 +17,8 @@ from ..core.errors import TrackingError
 from ..core.joints import evaluation_joints
 from ..core.kinematics import Kinematics
 from .kernels import rim_extremes, surface_samples
-from .pose_batch import SurfacePlacer, place_facing, place_points, tracked_channels
+from ..core.kinematics import place_points
+from .pose_batch import SurfacePlacer, place_facing, tracked_channels
 
 
 def world_up(R, t):

@@ -59,7 +59,7 @@ class TrackerOptions:
         :class:`~cyclic_motion.tracking.terms.ground.GroundTerm`.
     gait : bool
         The root moves by what keeps the stance foot planted
-        (:class:`~cyclic_motion.tracking.pose_batch.FootContact`); off: the
+        (:class:`~cyclic_motion.core.foot_contact.FootContact`); off: the
         paper's free random walk on the translation.
     silhouette : bool
         :class:`~cyclic_motion.tracking.terms.silhouette.SilhouetteTerm`.

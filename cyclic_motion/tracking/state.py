@@ -20,7 +20,7 @@ Dynamics, per video frame, all increments Gaussian and independent:
 * ``theta' = exp([rotation_step eps]_x) theta`` (small rotation about file axes);
 * translation, the paper's prior: ``tau' = tau + root_step eps``; with
   ``gait=True`` (the tracker's default) a
-  :class:`~cyclic_motion.tracking.pose_batch.FootContact` moves it:
+  :class:`~cyclic_motion.core.foot_contact.FootContact` moves it:
   ``tau' = tau + d + gait_root_step eps`` with d the horizontal displacement
   that keeps the stance foot's contact point where it was between the old and
   the new pose. Stride and walking direction then come from the pose (leg
@@ -103,7 +103,7 @@ class Particles:
         likelihood does not evaluate it again.
     feet : ndarray, shape (N, 2 S, 3), optional
         Cache, not state: :meth:`FootContact.points
-        <cyclic_motion.tracking.pose_batch.FootContact.points>` of these
+        <cyclic_motion.core.foot_contact.FootContact.points>` of these
         particles, N first (so that :meth:`take` carries it), so that the next
         frame's foot contact need not redo this frame's feet kinematics.
 
@@ -248,7 +248,7 @@ class ModelDynamics:
     noise : NoiseLevels
     contact : FootContact, optional
         The root moves by what keeps the stance foot planted
-        (:class:`~cyclic_motion.tracking.pose_batch.FootContact`); without it
+        (:class:`~cyclic_motion.core.foot_contact.FootContact`); without it
         by the paper's free random walk.
     """
 

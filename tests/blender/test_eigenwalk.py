@@ -271,3 +271,178 @@ def test_model_on_an_armature_whose_bones_do_not_match(one_bone_armature, learnt
     with pytest.raises(RuntimeError, match="no bone of 'Other' is in the model"):
         bpy.ops.cyclic_motion.import_model(filepath=str(path))
     assert "cyclic_motion_model" not in obj.keys() and data_counts() == before
+
+
+def _leg_bone_key_types(obj):
+    """Keyframe types of each bone's keys in the object's action: {bone: set of types}."""
+    out = {}
+    for bone, props in pose_curves(channelbag_of(obj)).items():
+        out[bone] = {kp.type for fc in props.values() for kp in fc.keyframe_points}
+    return out
+
+
+def test_retarget_onto_other_legs_locks_the_feet(learnt, mocap_dir):
+    """A baked eigen-walk retargeted onto legs 15 % longer and shorter: the root's travel scales with
+    the legs, Auto locks the feet (changed keys typed Generated, on the legs only), the skate is
+    within 1.5x the training walks' own and the earlier actions are kept."""
+    from cyclic_motion.blender.action_io import keys_fps
+    from cyclic_motion.blender.rig import build_armature
+    from cyclic_motion.core.eigenwalk import repeat_cycle
+    from cyclic_motion.core.foot_lock import scale_legs
+    from cyclic_motion.core.skate import foot_skate
+
+    train = np.median([foot_skate(read_bvh(mocap_dir / f"{n}.bvh")).speed for n in WALKS])
+    learnt.cyclic_motion_walk.cycle_frames = 40
+    learnt.cyclic_motion_walk.coeffs[0] = -2.0
+    assert bpy.ops.cyclic_motion.bake_eigenwalk() == {"FINISHED"}
+    baked = learnt.animation_data.action
+    assert not baked["cyclic_motion_eigenwalk"]["feet_locked"]  # the model's own legs: Auto leaves them
+    src, _ = action_to_sequence(learnt, keys_fps(baked, bpy.context.scene))
+    legs = {f"{s}{b}" for s in ("Left", "Right") for b in ("UpLeg", "Leg", "Foot")}
+    for factor in (1.15, 0.85):
+        rig = build_armature(bpy.context, scale_legs(load_model(learnt).skeleton_, factor), f"Legs{factor * 100:.0f}")
+        skate, travel = {}, {}
+        for mode in ("OFF", "AUTO"):
+            for o in bpy.data.objects:
+                o.select_set(o in (learnt, rig))
+            bpy.context.view_layer.objects.active = rig
+            assert bpy.ops.cyclic_motion.retarget(foot_lock=mode) == {"FINISHED"}
+            action = rig.animation_data.action
+            seq, _ = action_to_sequence(rig, keys_fps(action, bpy.context.scene))
+            skate[mode] = foot_skate(repeat_cycle(seq, 4)).speed
+            travel[mode] = seq.root_position[-1] - seq.root_position[0]
+            generated = {b for b, t in _leg_bone_key_types(rig).items() if "GENERATED" in t}
+            if mode == "OFF":
+                assert not generated
+                unlocked = action
+            else:
+                assert generated and generated <= legs
+                assert unlocked.name in bpy.data.actions and unlocked.use_fake_user
+        ratio = travel["OFF"][2] / (src.root_position[-1, 2] - src.root_position[0, 2])
+        assert abs(ratio - factor) < 0.03, (factor, ratio)
+        assert skate["AUTO"] <= 1.5 * train, (factor, skate, train)
+    assert baked.name in bpy.data.actions
+
+def test_retarget_of_mocap_with_gaps_onto_other_legs(learnt, data_counts):
+    """A real walk with deleted keys: Auto retargets it unlocked (a warning), On refuses and changes nothing;
+    complete, Auto locks it and the planted foot's contact point stops sliding."""
+    from cyclic_motion.blender.action_io import keys_fps
+    from cyclic_motion.blender.rig import build_armature
+    from cyclic_motion.core.foot_lock import contact_slip_speed, scale_legs
+
+    source = bpy.data.objects["07_02"]
+    skel = read_bvh(str(pathlib.Path(__file__).resolve().parents[2] / "sample_scenes" / "mocap" / "07_02.bvh")).skeleton
+    rig = build_armature(bpy.context, scale_legs(skel, 1.15), "LongLegs")
+
+    def retarget(mode):
+        for o in bpy.data.objects:
+            o.select_set(o in (source, rig))
+        bpy.context.view_layer.objects.active = rig
+        return bpy.ops.cyclic_motion.retarget(foot_lock=mode)
+
+    slip = {}
+    for mode in ("OFF", "AUTO"):
+        assert retarget(mode) == {"FINISHED"}
+        seq, _ = action_to_sequence(rig, keys_fps(rig.animation_data.action, bpy.context.scene))
+        slip[mode] = contact_slip_speed(seq)
+    assert slip["AUTO"] < 0.25 * slip["OFF"], slip
+    fc = pose_curves(channelbag_of(source))["LeftLeg"][("rotation_euler", 0)]
+    for k in reversed(range(100, 110)):
+        fc.keyframe_points.remove(fc.keyframe_points[k])
+    before = data_counts()
+    with pytest.raises(RuntimeError, match="fill the gaps"):
+        retarget("ON")
+    assert data_counts() == before
+    assert retarget("AUTO") == {"FINISHED"}
+    assert all("GENERATED" not in t for t in _leg_bone_key_types(rig).values())
+
+
+def test_bake_and_live_preview_move_the_root_by_the_planted_foot(learnt, mocap_dir):
+    """The root keyed by Bake and by the live preview is the core's contact travel, and it plants the feet."""
+    from cyclic_motion.blender.action_io import keys_fps
+    from cyclic_motion.core.eigenwalk import repeat_cycle, walk_cycle
+    from cyclic_motion.core.skate import foot_skate
+
+    model = load_model(learnt)
+    w = learnt.cyclic_motion_walk
+    w.cycle_frames = 36
+    w.coeffs[0], w.coeffs[1] = -2.0, 1.0
+    truth = walk_cycle(model, [-2.0, 1.0], 36)
+    train = np.median([foot_skate(read_bvh(mocap_dir / f"{n}.bvh")).speed for n in WALKS])
+    w.live_preview = True
+    for label in ("preview", "bake"):
+        if label == "bake":
+            w.live_preview = False
+            assert bpy.ops.cyclic_motion.bake_eigenwalk() == {"FINISHED"}
+        action = learnt.animation_data.action
+        assert ("Preview" in action.name) == (label == "preview")
+        seq, _ = action_to_sequence(learnt, keys_fps(action, bpy.context.scene))
+        np.testing.assert_allclose(seq.root_position, truth.root_position, atol=1e-5, err_msg=label)
+        assert foot_skate(repeat_cycle(seq, 4)).speed < train, label
+    # the walk goes forward by about a training stride per cycle, not by the learnt stride exactly
+    step = truth.root_position[-1] - truth.root_position[0]
+    assert 0.7 * model.stride_length_ < step[2] < 1.2 * model.stride_length_
+    assert abs(step[2] - model.stride_length_) > 1e-3
+
+
+def test_foot_lock_on_a_rig_without_toes(learnt, data_counts):
+    """Auto leaves a rig it cannot lock as the angles put it; On refuses before keying anything."""
+    from cyclic_motion.blender.rig import build_armature
+    from cyclic_motion.core.foot_lock import scale_legs
+    from cyclic_motion.core.skeleton import Skeleton
+
+    skel = scale_legs(load_model(learnt).skeleton_, 1.15)
+    keep = [j for j, n in enumerate(skel.names) if "Toe" not in n]
+    new = {j: i for i, j in enumerate(keep)}
+    ends = skel.end_offsets[keep].copy()
+    for side in ("Left", "Right"):
+        ends[new[skel.index(f"{side}Foot")]] = skel.offsets[skel.index(f"{side}ToeBase")]
+    toeless = Skeleton(tuple(skel.names[j] for j in keep), [new.get(int(skel.parents[j]), -1) for j in keep],
+                       skel.offsets[keep], tuple(skel.orders[j] for j in keep), ends, skel.unit_scale)
+    rig = build_armature(bpy.context, toeless, "NoToes")
+    for o in bpy.data.objects:
+        o.select_set(o in (learnt, rig))
+    bpy.context.view_layer.objects.active = rig
+    before = data_counts()
+    with pytest.raises(RuntimeError, match="toe bones"):
+        bpy.ops.cyclic_motion.retarget(foot_lock="ON")
+    assert data_counts() == before
+    assert bpy.ops.cyclic_motion.retarget(foot_lock="AUTO") == {"FINISHED"}
+    assert all("GENERATED" not in t for t in _leg_bone_key_types(rig).values())
+
+
+def test_bake_onto_an_armature_with_longer_legs_locks_by_default(learnt, mocap_dir):
+    """The model on a rig whose legs are 15 % longer than its skeleton's: Bake scales the root's travel
+    with the legs and Auto pins the feet (Generated keys on the legs), the cycle still closing."""
+    from cyclic_motion.blender.action_io import keys_fps
+    from cyclic_motion.blender.model_store import store_model
+    from cyclic_motion.blender.rig import build_armature
+    from cyclic_motion.core.eigenwalk import repeat_cycle, walk_cycle
+    from cyclic_motion.core.foot_lock import contact_slip_speed, scale_legs
+    from cyclic_motion.core.skate import foot_skate
+
+    model = load_model(learnt)
+    rig = build_armature(bpy.context, scale_legs(model.skeleton_, 1.15), "LongLegs")
+    store_model(rig, model)
+    rig.cyclic_motion_walk.cycle_frames = 40
+    bpy.context.view_layer.objects.active = rig
+    assert bpy.ops.cyclic_motion.bake_eigenwalk() == {"FINISHED"}
+    action = rig.animation_data.action
+    assert action["cyclic_motion_eigenwalk"]["feet_locked"]
+    assert any("GENERATED" in t for b, t in _leg_bone_key_types(rig).items() if b.endswith("Leg"))
+    seq, _ = action_to_sequence(rig, keys_fps(action, bpy.context.scene))
+    own = walk_cycle(model, [], 40).root_position
+    ratio = (seq.root_position[-1, 2] - seq.root_position[0, 2]) / (own[-1, 2] - own[0, 2])
+    assert 1.1 < ratio < 1.16, ratio
+    legs = [i for i, c in enumerate(seq.channels) if "Leg" in c or "Foot" in c]
+    np.testing.assert_allclose(seq.angles[-1, legs], seq.angles[0, legs], atol=1e-5)
+    played = repeat_cycle(seq, 4)
+    train = np.median([foot_skate(read_bvh(mocap_dir / f"{n}.bvh")).speed for n in WALKS])
+    assert foot_skate(played).speed < train
+    rig.cyclic_motion_walk.foot_lock = "OFF"
+    assert bpy.ops.cyclic_motion.bake_eigenwalk() == {"FINISHED"}
+    off, _ = action_to_sequence(rig, keys_fps(rig.animation_data.action, bpy.context.scene))
+    assert not rig.animation_data.action["cyclic_motion_eigenwalk"]["feet_locked"]
+    slip_off, slip_auto = contact_slip_speed(repeat_cycle(off, 4)), contact_slip_speed(played)
+    assert slip_auto < 0.25 * slip_off, (slip_auto, slip_off)
+    assert action.name in bpy.data.actions  # the locked bake is kept beside the new one

@@ -7,7 +7,7 @@ from cyclic_motion.tracking.engine import Tracker
 from cyclic_motion.tracking.options import TrackerOptions
 from cyclic_motion.tracking.kernels import outline_distances
 from cyclic_motion.tracking.likelihood import bilinear, project
-from cyclic_motion.tracking.pose_batch import place_points
+from cyclic_motion.core.kinematics import place_points
 
 
 def test_blocks_weigh_as_the_whole_array_terms(problem):

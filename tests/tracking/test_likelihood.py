@@ -5,7 +5,7 @@ import numpy as np
 from cyclic_motion.tracking.engine import Tracker
 from cyclic_motion.tracking.likelihood import ImageLikelihood, bilinear, calibrate_sigma, project
 from cyclic_motion.tracking.options import TrackerOptions
-from cyclic_motion.tracking.pose_batch import place_points
+from cyclic_motion.core.kinematics import place_points
 from cyclic_motion.tracking.terms.base import on_edge
 
 from .conftest import truth_state
