@@ -41,6 +41,10 @@ class SequenceError(CyclicMotionError):
     """A motion sequence whose content cannot be used (shape, channels, values)."""
 
 
+class ShortSequenceError(SequenceError):
+    """A sequence too short for its cycle length to be estimated or learnt (too few cycles)."""
+
+
 class RetargetError(CyclicMotionError):
     """A bone map or target armature that does not fit the source."""
 

@@ -20,6 +20,7 @@ from .alignment import PHASE_CHANNEL, PHASE_EXTREMUM, align, best_offset
 from .atomic import atomic_write
 from .errors import ModelError, SequenceError
 from .fpca import dissect, fpca
+from .joint_period import estimate_periods
 from .period import estimate_period
 from .sequence import MotionSequence
 
@@ -163,6 +164,9 @@ class CyclicMotionModel:
         Of the first training sequence.
     stn_curves_ : list of StnCurve or None
         Not saved.
+    period_methods_ : tuple of str
+        How each period was found (``"eq1"``, ``"eq1-short-joint"`` for a
+        clip of fewer than two cycles, ``"given"``); not saved.
     alignment_ : AlignmentResult
         Not saved.
     fpca_ : FPCAResult
@@ -228,16 +232,18 @@ class CyclicMotionModel:
         channels = seqs[0].channels
         names = [s.source or f"sequence {i}" for i, s in enumerate(seqs)]
         if periods is None:
-            self.stn_curves_, est = [], []
-            for i, (s, name) in enumerate(zip(seqs, names)):
-                yield 0.4 * i / len(seqs), f"cycle length of {name}"
-                e = estimate_period(s.angles, s.fps, self.min_period, self.max_period, channels=channels, name=name)
-                self.stn_curves_.append(e.curve)
-                est.append(e.period)
-            periods = np.array(est)
+            yield 0.0, f"cycle lengths of {len(seqs)} sequences"
+            # short takes (1.15-2 cycles) are read with the joint curve of all
+            # the clips; a clip below the limit raises ShortSequenceError naming it
+            est = estimate_periods([(s.angles, s.fps, name) for s, name in zip(seqs, names)], self.min_period,
+                                   self.max_period, channels=channels)
+            self.stn_curves_ = [e.curve for e in est]
+            self.period_methods_ = tuple(e.method for e in est)
+            periods = np.array([e.period for e in est])
         else:
             periods = np.asarray(periods, dtype=np.float64)
             self.stn_curves_ = None
+            self.period_methods_ = ("given",) * len(seqs)
             if periods.shape != (len(seqs),) or not np.all(periods >= 2):
                 raise SequenceError(f"periods must be {len(seqs)} values of at least 2 frames, got {periods}")
         phase_index = channels.index(self.phase_channel) if self.phase_channel in channels else None

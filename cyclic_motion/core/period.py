@@ -38,7 +38,7 @@ import numpy as np
 from scipy.optimize import minimize_scalar
 from scipy.signal import find_peaks
 
-from .errors import SequenceError
+from .errors import SequenceError, ShortSequenceError
 
 #: Candidate range at 120 frames per second (the paper's {50, ..., 250}); scaled by fps.
 DEFAULT_RANGE_120 = (50.0, 250.0)
@@ -119,7 +119,24 @@ def usable_channels(angles, rtol=1e-9):
     return (counts >= 3) & (spread > rtol * scale)
 
 
-def _prepare(angles, name):
+def prepare_angles(angles, name="sequence"):
+    """Centred angles of the varying channels, as the fold functions take them.
+
+    Parameters
+    ----------
+    angles : array_like, shape (T, m)
+        NaN marks missing frames.
+    name : str
+        Used in error messages.
+
+    Returns
+    -------
+    x : ndarray, shape (T, m_used)
+        Centred, zero where missing.
+    valid : ndarray, shape (T, m_used)
+        1.0 where observed.
+    used : ndarray of bool, shape (m,)
+    """
     angles = np.asarray(angles, dtype=np.float64)
     if angles.ndim != 2:
         raise SequenceError(f"{name}: angles must be (T, m), got shape {angles.shape}")
@@ -177,7 +194,7 @@ def stn_curve(angles, periods, min_coverage=0.5, channels=None, name="sequence")
     -------
     StnCurve
     """
-    x, valid, used = _prepare(angles, name)
+    x, valid, used = prepare_angles(angles, name)
     return _curve(x, valid, used, periods, min_coverage, channels)
 
 
@@ -225,7 +242,7 @@ def fractional_stn(angles, period, name="sequence"):
     -------
     float
     """
-    x, valid, _ = _prepare(angles, name)
+    x, valid, _ = prepare_angles(angles, name)
     return _fractional(x, valid, period)
 
 
@@ -255,7 +272,7 @@ def refine_period(angles, period, name="sequence"):
     period : float
     stn : float
     """
-    x, valid, _ = _prepare(angles, name)
+    x, valid, _ = prepare_angles(angles, name)
     return _refine(x, valid, period)
 
 
@@ -269,6 +286,60 @@ def _refine(x, valid, period):
     if -res.fun > best_s:
         best_p, best_s = float(res.x), float(-res.fun)
     return float(best_p), float(best_s)
+
+
+def candidate_periods(fps, min_period=None, max_period=None, name="sequence"):
+    """The candidate range and integer candidates of the period search.
+
+    Parameters
+    ----------
+    fps : float
+    min_period, max_period : float, optional
+        In frames; default :func:`default_period_range`.
+    name : str
+
+    Returns
+    -------
+    lo, hi : float
+    candidates : ndarray of int, shape (P,)
+    """
+    lo, hi = default_period_range(fps)
+    lo = lo if min_period is None else float(min_period)
+    hi = hi if max_period is None else float(max_period)
+    if not (2 <= lo <= hi):
+        raise SequenceError(f"{name}: invalid candidate period range [{lo}, {hi}] frames")
+    candidates = np.arange(int(np.ceil(lo)), int(np.floor(hi)) + 1)
+    if candidates.size == 0:
+        raise SequenceError(f"{name}: no integer period in [{lo}, {hi}] frames")
+    return lo, hi, candidates
+
+
+def refine_with_submultiples(x, valid, period, lo):
+    """Sub-frame refinement of an integer peak, then the check of its half and third.
+
+    Parameters
+    ----------
+    x, valid : ndarray, shape (T, m_used)
+        Prepared data (centred, zero where missing) and validity.
+    period : float
+        Integer peak.
+    lo : float
+        Shortest admissible period.
+
+    Returns
+    -------
+    period, stn : float
+    """
+    period, peak = _refine(x, valid, period)
+    # On long sequences an integer fold smears a fractional period P (drift
+    # of |p - P| frames per cycle) more than it smears 2P or 3P, so the
+    # integer peak can sit on a multiple. Scored at the exact fraction, the
+    # true period wins (F halves per extra cycle folded together).
+    for k in (2, 3):
+        sub = period / k
+        if sub >= lo and _fractional(x, valid, sub) > peak:
+            return _refine(x, valid, sub)
+    return period, peak
 
 
 def estimate_period(angles, fps, min_period=None, max_period=None, min_coverage=0.5, refine=True,
@@ -300,47 +371,31 @@ def estimate_period(angles, fps, min_period=None, max_period=None, min_coverage=
     SequenceError
         No admissible candidate, or the sequence holds fewer than two cycles.
     """
-    lo, hi = default_period_range(fps)
-    lo = lo if min_period is None else float(min_period)
-    hi = hi if max_period is None else float(max_period)
-    if not (2 <= lo <= hi):
-        raise SequenceError(f"{name}: invalid candidate period range [{lo}, {hi}] frames")
-    candidates = np.arange(int(np.ceil(lo)), int(np.floor(hi)) + 1)
-    if candidates.size == 0:
-        raise SequenceError(f"{name}: no integer period in [{lo}, {hi}] frames")
+    lo, hi, candidates = candidate_periods(fps, min_period, max_period, name)
     n_frames = np.shape(angles)[0]
     if n_frames < 2 * candidates[0]:
-        raise SequenceError(
+        raise ShortSequenceError(
             f"{name}: {n_frames} frames are fewer than two cycles of the shortest candidate period "
             f"({candidates[0]} frames)"
         )
-    x, valid, used = _prepare(angles, name)
+    x, valid, used = prepare_angles(angles, name)
     curve = _curve(x, valid, used, candidates, min_coverage, channels)
     if not curve.admissible.any():
-        raise SequenceError(
+        raise ShortSequenceError(
             f"{name}: {n_frames} frames hold fewer than two observed cycles of any period in [{lo:g}, {hi:g}] frames"
         )
     best = int(np.nanargmax(curve.total))
     last_admissible = int(np.flatnonzero(curve.admissible)[-1])
     if best == last_admissible and best < candidates.size - 1:
-        raise SequenceError(
+        raise ShortSequenceError(
             f"{name}: the signal-to-noise ratio still rises at {candidates[best]} frames, the longest period "
             f"{n_frames} frames can hold twice; the sequence is shorter than two cycles"
         )
     period, peak = float(candidates[best]), float(curve.total[best])
     if refine:
-        period, peak = _refine(x, valid, period)
-        # On long sequences an integer fold smears a fractional period P (drift
-        # of |p - P| frames per cycle) more than it smears 2P or 3P, so the
-        # integer peak can sit on a multiple. Scored at the exact fraction, the
-        # true period wins (F halves per extra cycle folded together).
-        for k in (2, 3):
-            sub = period / k
-            if sub >= lo and _fractional(x, valid, sub) > peak:
-                period, peak = _refine(x, valid, sub)
-                break
+        period, peak = refine_with_submultiples(x, valid, period, lo)
     if n_frames < 2 * period:
-        raise SequenceError(
+        raise ShortSequenceError(
             f"{name}: {n_frames} frames hold fewer than two cycles of the best period ({period:.1f} frames)"
         )
     return PeriodEstimate(period, peak, curve)
