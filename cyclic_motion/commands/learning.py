@@ -93,19 +93,21 @@ def _check_output(path, allowed=None):
 
 def run_periods(args):
     """``periods``: cycle length per file."""
-    from ..core.period import estimate_period
+    from ..core.joint_period import estimate_periods
 
     _check_output(args.json)
     if args.plot:
         _check_output(args.plot, (".png",))
     seqs = _read_all(args.files)
     rows, curves = [], []
-    for seq in seqs:
-        est = estimate_period(seq.angles, seq.fps, args.min_period, args.max_period, channels=seq.channels,
-                              name=seq.source)
+    # short takes (1.15-2 cycles) are read with the joint curve of the files given
+    ests = estimate_periods([(s.angles, s.fps, s.source, s.channels) for s in seqs], args.min_period,
+                            args.max_period)
+    for seq, est in zip(seqs, ests):
         curves.append(est.curve)
         rows.append({"file": seq.source, "period": round(est.period, 4), "stn_peak": round(est.stn_peak, 4),
-                     "n_frames": int(seq.n_frames), "fps": float(seq.fps)})
+                     "n_frames": int(seq.n_frames), "fps": float(seq.fps), "method": est.method,
+                     "n_cycles": round(est.n_cycles, 3)})
     outputs = [(args.json, _json_bytes({"sequences": rows}))] if args.json else []
     if args.plot:
         from ..core.plots import stn_png
@@ -134,8 +136,9 @@ def run_learn(args):
     report = {
         "sequences": [
             {"file": s.source, "period": round(float(p), 4), "offset": round(float(o), 4), "n_cycles": int(k),
-             "missing_fraction": round(float(f), 6)}
-            for s, p, o, k, f in zip(seqs, model.periods_, model.offsets_, model.n_cycles_, model.missing_fraction_)
+             "missing_fraction": round(float(f), 6), "period_method": how}
+            for s, p, o, k, f, how in zip(seqs, model.periods_, model.offsets_, model.n_cycles_,
+                                          model.missing_fraction_, model.period_methods_)
         ],
         "model": {
             "n_components": int(model.n_components_),

@@ -235,8 +235,8 @@ class CyclicMotionModel:
             yield 0.0, f"cycle lengths of {len(seqs)} sequences"
             # short takes (1.15-2 cycles) are read with the joint curve of all
             # the clips; a clip below the limit raises ShortSequenceError naming it
-            est = estimate_periods([(s.angles, s.fps, name) for s, name in zip(seqs, names)], self.min_period,
-                                   self.max_period, channels=channels)
+            est = estimate_periods([(s.angles, s.fps, name, channels) for s, name in zip(seqs, names)],
+                                   self.min_period, self.max_period)
             self.stn_curves_ = [e.curve for e in est]
             self.period_methods_ = tuple(e.method for e in est)
             periods = np.array([e.period for e in est])

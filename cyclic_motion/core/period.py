@@ -426,9 +426,10 @@ def knee_event_period(angles, channels, fps, legs=("LeftLeg:Xrotation", "RightLe
     Raises
     ------
     SequenceError
-        A knee channel is absent or fewer than two peaks were found.
+        A knee channel is absent, or no leg has two peaks and the two legs'
+        peaks do not alternate (or are fewer than two).
     """
-    rows, times = [], []
+    rows, times, events = [], [], []
     for leg, channel in enumerate(legs):
         if channel not in channels:
             raise SequenceError(f"knee channel {channel} not present")
@@ -437,14 +438,36 @@ def knee_event_period(angles, channels, fps, legs=("LeftLeg:Xrotation", "RightLe
         peaks = peaks[(peaks > 0) & (peaks < len(x) - 1)]
         a, b, c = x[peaks - 1], x[peaks], x[peaks + 1]
         t = peaks + 0.5 * (a - c) / np.where(a - 2 * b + c < 0, a - 2 * b + c, -np.inf)
+        events += [(tt, leg) for tt in t]
         if t.size < 2:
             continue
         k = np.round((t - t[0]) / np.median(np.diff(t)))
         rows += [(leg, kk) for kk in k]
         times += list(t)
     if not times:
-        raise SequenceError("fewer than two knee-flexion peaks: no event-based period")
+        return _alternating_event_period(events)
     design = np.zeros((len(times), len(legs) + 1))
     for r, (leg, k) in enumerate(rows):
         design[r, leg], design[r, -1] = 1.0, k
     return float(np.linalg.lstsq(design, np.array(times), rcond=None)[0][-1])
+
+
+def _alternating_event_period(events):
+    """Period from swing peaks of both legs taken half a cycle apart.
+
+    Parameters
+    ----------
+    events : list of (time, leg)
+
+    Returns
+    -------
+    float
+    """
+    events = sorted(events)
+    legs = [leg for _, leg in events]
+    if len(events) < 2 or any(a == b for a, b in zip(legs, legs[1:])):
+        raise SequenceError("fewer than two knee-flexion peaks of one leg, and the two legs' peaks do not "
+                            "alternate: no event-based period")
+    times = np.array([t for t, _ in events])
+    half = np.polyfit(np.arange(times.size), times, 1)[0]
+    return float(2.0 * half)

@@ -44,7 +44,8 @@ def test_periods_on_held_out_walks_match_an_independent_estimate(tmp_path):
     rows = json.loads(out.read_text())["sequences"]
     assert [r["file"] for r in rows] == HELD_OUT
     for r, path in zip(rows, HELD_OUT):
-        assert set(r) == {"file", "period", "stn_peak", "n_frames", "fps"}
+        assert set(r) == {"file", "period", "stn_peak", "n_frames", "fps", "method", "n_cycles"}
+        assert r["method"] == "eq1" and r["n_cycles"] > 2
         assert abs(r["period"] - knee_event_period(read_sequence(path))) <= 2.0
         assert r["fps"] == pytest.approx(120.0, rel=1e-3)
     assert png.read_bytes().startswith(PNG)
@@ -121,7 +122,7 @@ def test_bad_inputs_fail_cleanly_and_write_nothing(tmp_path, capsys):
     out = tmp_path / "model.npz"
     good = _npz(tmp_path, "good.npz", _walk())
     cases = {
-        "short": [_npz(tmp_path, "short.npz", _walk(180))],
+        "short": [_npz(tmp_path, "short.npz", _walk(130))],  # 1.04 cycles: below the 1.15 limit
         "all_nan": [_npz(tmp_path, "nan.npz", np.full((600, 2), np.nan))],
         "constant": [_npz(tmp_path, "const.npz", np.ones((600, 2)))],
         "mismatch": [good, _npz(tmp_path, "other.npz", _walk(), ("LeftUpLeg:Xrotation", "RightLeg:Xrotation"))],
@@ -163,7 +164,7 @@ def main_err(argv, capsys):
 def test_failure_leaves_an_existing_output_untouched(tmp_path, capsys):
     out = tmp_path / "model.npz"
     out.write_bytes(b"previous")
-    short = _npz(tmp_path, "short.npz", _walk(180))
+    short = _npz(tmp_path, "short.npz", _walk(130))
     assert main(["learn", short, "--out", str(out)]) == 2
     assert out.read_bytes() == b"previous"
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".tmp")] == []

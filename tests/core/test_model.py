@@ -190,8 +190,8 @@ def test_unfitted_and_bad_training_sets():
     a2.angles[:, 4] = np.nan
     with pytest.raises(SequenceError, match="Spine:Zrotation"):
         CyclicMotionModel().fit([a2, dead])
-    short = MotionSequence(a.angles[:200], CHANNELS, 120.0, source="short.npz")  # 1.5 cycles
-    with pytest.raises(SequenceError, match="short.npz"):
+    short = MotionSequence(a.angles[:120], CHANNELS, 120.0, source="short.npz")  # 0.8-1.1 cycles
+    with pytest.raises(SequenceError, match="short.npz.*cycle"):
         CyclicMotionModel().fit([a, short])
 
 
