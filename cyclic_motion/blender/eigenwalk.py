@@ -8,7 +8,7 @@ from ..core.eigenwalk import walk_cycle
 from ..core.retarget import skeleton_from_rig
 from .actions import bone_path, channelbag_of
 from .mocap_import import key_sequence, pose_channels, scene_fps
-from .model_store import PROP, load_model
+from .model_store import active_model_name, has_model, load_model, raw_model
 from .rig import rig_rest
 
 PREVIEW = "cyclic_motion_preview"  # object prop: name of the preview action
@@ -17,9 +17,9 @@ _cache = {}
 
 
 def cached_model(obj):
-    """The object's model, parsed once per change of the stored dict."""
-    raw = obj.get(PROP)
-    key = (obj.name, tuple(raw["sigma"]), tuple(raw["mean"][:8]), int(raw["n_components"])) if raw is not None else None
+    """The object's active model, parsed once per change of the stored dict or of the choice."""
+    raw = raw_model(obj)
+    key = (obj.name, active_model_name(obj), tuple(raw["sigma"]), tuple(raw["mean"][:8]), int(raw["n_components"]))
     if _cache.get("key") != key:
         _cache["key"], _cache["model"] = key, load_model(obj)
     return _cache["model"]
@@ -120,7 +120,7 @@ def _rewrite_keys(obj, seq, start):
 
 def update_preview(obj, context):
     """Slider callback: (re)write the preview action in place, in bulk."""
-    if obj is None or PROP not in obj.keys():
+    if not has_model(obj):
         return
     w = obj.cyclic_motion_walk
     if not w.live_preview:

@@ -33,7 +33,7 @@ def training_sources(context, settings):
 
 
 def learn_steps(context, settings, target):
-    """Learn a model, yielding progress; store it on ``target`` at the end.
+    """Learn a model, yielding progress; store it on ``target`` at the end, under ``settings.model_name``.
 
     A generator: each ``next`` does one step and yields ``(fraction, message)``;
     it stores nothing until the last step, so stopping early (ESC) changes nothing.
@@ -52,6 +52,8 @@ def learn_steps(context, settings, target):
     """
     if target is None or target.type != "ARMATURE":
         raise CyclicMotionError("make the armature that will hold the model active")
+    if not settings.model_name.strip():
+        raise CyclicMotionError("give the model a name (Model Name), e.g. walk or run")
     pairs = training_sources(context, settings)
     sequences = []
     # Reading takes a fifth of the bar, fitting (the model's own progress) most of the rest.
@@ -73,10 +75,13 @@ def learn_steps(context, settings, target):
     )
     for fraction, message in model.iter_fit(sequences):
         yield 0.2 + 0.75 * fraction, message
-    store_model(target, model)
-    images = [plot_images.snr_image(model), plot_images.aligned_image(model, sequences),
-              plot_images.eigencurve_image(model), plot_images.scores_image(model)]
-    target["cyclic_motion_plots"] = [im.name for im in images if im is not None]
+    # one set of plot images per (armature, model): a second model must not replace the first's
+    tag = f" ({target.name}: {settings.model_name.strip()})"
+    images = [plot_images.snr_image(model, name="CM SNR" + tag),
+              plot_images.aligned_image(model, sequences, name="CM Aligned Cycles" + tag),
+              plot_images.eigencurve_image(model, name="CM Eigen-curves" + tag),
+              plot_images.scores_image(model, name="CM Cycle Scores" + tag)]
+    store_model(target, model, settings.model_name, plots=[im.name for im in images if im is not None])
     yield 1.0, learn_report(model)
 
 

@@ -1,5 +1,7 @@
 """Operators on models: learn (modal, with progress and ESC), export/import .npz, show plots."""
 
+import os
+
 import bpy
 from bpy.props import StringProperty
 from bpy_extras.io_utils import ExportHelper, ImportHelper
@@ -8,7 +10,7 @@ from ..core.errors import CyclicMotionError
 from ..core.model import CyclicMotionModel
 from .learning import learn_steps
 from .modal_job import ModalJob
-from .model_store import has_model, load_model, store_model
+from .model_store import active_model_name, has_model, load_model, remove_model, store_model
 
 
 class CYCLIC_MOTION_OT_learn_model(ModalJob, bpy.types.Operator):
@@ -29,7 +31,7 @@ class CYCLIC_MOTION_OT_learn_model(ModalJob, bpy.types.Operator):
 
 
 class CYCLIC_MOTION_OT_export_model(bpy.types.Operator, ExportHelper):
-    """Save the active armature's model as .npz (the file the command line reads and writes)"""
+    """Save the active armature's chosen model as .npz (the file the command line reads and writes)"""
 
     bl_idname = "cyclic_motion.export_model"
     bl_label = "Export Model"
@@ -51,13 +53,15 @@ class CYCLIC_MOTION_OT_export_model(bpy.types.Operator, ExportHelper):
 
 
 class CYCLIC_MOTION_OT_import_model(bpy.types.Operator, ImportHelper):
-    """Load a model .npz onto the active armature"""
+    """Load a model .npz onto the active armature (under a name; it becomes the chosen model)"""
 
     bl_idname = "cyclic_motion.import_model"
     bl_label = "Import Model"
     bl_options = {"REGISTER", "UNDO"}
     filename_ext = ".npz"
     filter_glob: StringProperty(default="*.npz", options={"HIDDEN"})
+    model_name: StringProperty(name="Model Name", default="",
+                               description="Name to store the model under (empty: the file's name)")
 
     def execute(self, context):
         obj = context.view_layer.objects.active
@@ -71,11 +75,35 @@ class CYCLIC_MOTION_OT_import_model(bpy.types.Operator, ImportHelper):
             if len(unknown) == len({c.rpartition(":")[0] for c in model.channels_}):
                 # Not one bone of the model exists here: almost surely the wrong rig.
                 raise CyclicMotionError(f"no bone of {obj.name!r} is in the model (model bones start {unknown[:3]})")
-            store_model(obj, model)
+            name = self.model_name.strip() or os.path.splitext(os.path.basename(self.filepath))[0]
+            store_model(obj, model, name)
         except CyclicMotionError as exc:
             self.report({"ERROR"}, str(exc))
             return {"CANCELLED"}
-        self.report({"INFO"}, f"Loaded a {model.n_components_}-component model onto {obj.name}")
+        self.report({"INFO"}, f"Loaded a {model.n_components_}-component model onto {obj.name} as {name!r}")
+        return {"FINISHED"}
+
+
+class CYCLIC_MOTION_OT_remove_model(bpy.types.Operator):
+    """Remove the chosen model from the active armature (another one on it becomes the chosen model)"""
+
+    bl_idname = "cyclic_motion.remove_model"
+    bl_label = "Remove Model"
+    bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        return has_model(context.view_layer.objects.active)
+
+    def execute(self, context):
+        obj = context.view_layer.objects.active
+        name = active_model_name(obj)
+        try:
+            remove_model(obj, name)
+        except CyclicMotionError as exc:
+            self.report({"ERROR"}, str(exc))
+            return {"CANCELLED"}
+        self.report({"INFO"}, f"Removed the model {name!r} from {obj.name}")
         return {"FINISHED"}
 
 
@@ -102,4 +130,4 @@ class CYCLIC_MOTION_OT_show_plot(bpy.types.Operator):
 
 
 classes = (CYCLIC_MOTION_OT_learn_model, CYCLIC_MOTION_OT_export_model, CYCLIC_MOTION_OT_import_model,
-           CYCLIC_MOTION_OT_show_plot)
+           CYCLIC_MOTION_OT_remove_model, CYCLIC_MOTION_OT_show_plot)

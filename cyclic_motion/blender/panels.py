@@ -2,7 +2,7 @@
 
 import bpy
 
-from .model_store import PROP, has_model
+from .model_store import has_model, model_names, model_plots, raw_model
 from .properties import MAX_SLIDERS
 
 
@@ -55,9 +55,14 @@ class CYCLIC_MOTION_PT_learn(bpy.types.Panel):
         col.prop(s, "components")
         col.prop(s, "n_fourier")
         layout.operator("cyclic_motion.learn_model", icon="LIGHT_DATA")
+        layout.prop(s, "model_name")
         obj = context.active_object
         if has_model(obj):
-            m = obj[PROP]
+            row = layout.row(align=True)
+            row.prop(obj.cyclic_motion_walk, "model")
+            row.operator("cyclic_motion.remove_model", icon="X", text="")
+            layout.label(text=f"{len(model_names(obj))} model(s) on {obj.name}")
+            m = raw_model(obj)
             ev = sum(list(m["explained_variance_ratio"])[: int(m["n_components"])])
             layout.label(text=f"Model: {int(m['n_components'])} components, {100 * ev:.0f}% variance")
             for src, p in zip(list(m["sources"]), list(m["periods"])):
@@ -65,7 +70,7 @@ class CYCLIC_MOTION_PT_learn(bpy.types.Panel):
             row = layout.row(align=True)
             row.operator("cyclic_motion.export_model", icon="EXPORT")
             row.operator("cyclic_motion.import_model", icon="IMPORT")
-            for name in obj.get("cyclic_motion_plots", []):
+            for name in model_plots(obj):
                 layout.operator("cyclic_motion.show_plot", text=name, icon="IMAGE_DATA").image = name
         else:
             layout.operator("cyclic_motion.import_model", icon="IMPORT")
@@ -86,8 +91,9 @@ class CYCLIC_MOTION_PT_eigenwalk(bpy.types.Panel):
     def draw(self, context):
         obj = context.active_object
         w = obj.cyclic_motion_walk
-        q = min(int(obj[PROP]["n_components"]), MAX_SLIDERS)
+        q = min(int(raw_model(obj)["n_components"]), MAX_SLIDERS)
         layout = self.layout
+        layout.prop(w, "model")
         layout.prop(w, "live_preview")
         col = layout.column(align=True)
         for k in range(q):

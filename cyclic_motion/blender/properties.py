@@ -1,8 +1,8 @@
 """Property groups: one per kind of data the add-on keeps in the scene or on objects."""
 
 import bpy
-from bpy.props import (BoolProperty, CollectionProperty, FloatProperty, FloatVectorProperty, IntProperty,
-                       PointerProperty, StringProperty)
+from bpy.props import (BoolProperty, CollectionProperty, EnumProperty, FloatProperty, FloatVectorProperty,
+                       IntProperty, PointerProperty, StringProperty)
 
 MAX_SLIDERS = 10
 
@@ -29,6 +29,9 @@ class CyclicMotionLearnSettings(bpy.types.PropertyGroup):
                             description="Number of principal components (0: explain 90% of the variance, at most 10)")
     n_fourier: IntProperty(name="Fourier Coefficients", default=20, min=3, max=63,
                            description="Real Fourier coefficients per angle (the paper's 20)")
+    model_name: StringProperty(name="Model Name", default="walk",
+                               description="Name the model is stored under on the armature (a model of the same "
+                                           "name is replaced; another name adds a model, e.g. walk and run)")
 
 
 def _preview(self, context):
@@ -37,9 +40,38 @@ def _preview(self, context):
     update_preview(self.id_data, context)
 
 
+_model_items_keep = []  # Blender needs the enum item strings kept alive while it shows them
+
+
+def _model_items(self, context):
+    from .model_store import model_names
+
+    names = model_names(self.id_data)
+    _model_items_keep[:] = [(n, n, f"Use the model {n!r}") for n in names] or [("", "(none)", "No model")]
+    return _model_items_keep
+
+
+def _get_model(self):
+    from .model_store import active_model_name, model_names
+
+    names = model_names(self.id_data)
+    active = active_model_name(self.id_data)
+    return names.index(active) if active in names else 0
+
+
+def _set_model(self, value):
+    from .model_store import model_names, set_active_model
+
+    names = model_names(self.id_data)
+    if 0 <= value < len(names):
+        set_active_model(self.id_data, names[value])
+
+
 class CyclicMotionEigenWalk(bpy.types.PropertyGroup):
     """Sliders of an eigen-walk (Object > cyclic_motion_walk, on the armature holding the model)."""
 
+    model: EnumProperty(name="Model", items=_model_items, get=_get_model, set=_set_model, update=_preview,
+                        description="The model on this armature that the sliders, Bake, Fill and Track use")
     coeffs: FloatVectorProperty(name="Coefficients", size=MAX_SLIDERS, min=-3.0, max=3.0, default=[0.0] * MAX_SLIDERS,
                                 description="Component coefficients in units of the prior's sigma", update=_preview)
     cycle_frames: IntProperty(name="Cycle Length", default=0, min=0, max=2000, update=_preview,

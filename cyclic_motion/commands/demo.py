@@ -78,7 +78,7 @@ def step_blender(work, report):
     import bpy
 
     from ..blender.headless import ensure_registered, import_files, run_operator, save_blend
-    from ..blender.model_store import load_model
+    from ..blender.model_store import load_model, model_plots
 
     files = sample_mocap()
     t = time.perf_counter()
@@ -102,7 +102,7 @@ def step_blender(work, report):
     report.append("## In Blender\n")
     report.append(f"*Learn Model* on the armatures {', '.join(TRAINING)} in {learn_s:.2f} s: {model.n_components_} "
                   f"components, periods {', '.join(f'{p:.1f}' for p in model.periods_)} frames; the model is stored "
-                  f"on `{holder.name}` with its plots ({', '.join(holder['cyclic_motion_plots'])}). "
+                  f"on `{holder.name}` with its plots ({', '.join(model_plots(holder))}). "
                   f"*Bake Eigen-walk* at +1 sigma on component 1: action `{holder.animation_data.action.name}` "
                   "(one cycle, Cycles modifier). Everything is in `scene.blend`.\n")
 

@@ -1,7 +1,8 @@
 """Eigen-walk commands on .blend files (need bpy): the operators of the panel, headless.
 
-    blend-learn SCENE.blend --holder ARM [--armatures A,B,...] --out OUT.blend [--model-out M.npz]
-    blend-bake SCENE.blend --armature ARM --out OUT.blend [--coeffs 1,-0.5] [--cycle-frames N] [--cycles N] [--in-place]
+    blend-learn SCENE.blend --holder ARM [--armatures A,B,...] [--name NAME] --out OUT.blend [--model-out M.npz]
+    blend-bake SCENE.blend --armature ARM [--model NAME] --out OUT.blend [--coeffs 1,-0.5] [--cycle-frames N]
+               [--cycles N] [--in-place]
     blend-retarget SCENE.blend --source SRC --target TGT --out OUT.blend
     blend-fill SCENE.blend --armature ARM --out OUT.blend [--model-from OBJ | --model M.npz]
 """
@@ -39,11 +40,12 @@ def run_learn(args):
     for n in names:
         armature(n)
     holder = armature(args.holder)
+    bpy.context.scene.cyclic_motion_learn.model_name = args.name
     run_operator(bpy.ops.cyclic_motion.learn_model)
     if args.model_out:
         load_model(holder).save(args.model_out)
     save_blend(args.out)
-    print(f"learnt from {len(names)} actions; model on {holder.name!r} in {args.out}")
+    print(f"learnt from {len(names)} actions; model {args.name!r} on {holder.name!r} in {args.out}")
     return 0
 
 
@@ -55,6 +57,10 @@ def run_bake(args):
     _out(args)
     open_blend(args.blend)
     obj = armature(args.armature)
+    if args.model:
+        from ..blender.model_store import set_active_model
+
+        set_active_model(obj, args.model)
     w = obj.cyclic_motion_walk
     coeffs = _parse_coeffs(args.coeffs) if args.coeffs else []
     if len(coeffs) > len(w.coeffs):
@@ -123,12 +129,15 @@ def add_parser(sub):
     common(p)
     p.add_argument("--holder", required=True, help="armature that stores the model")
     p.add_argument("--armatures", help="comma-separated armatures to learn from (default: all with an action)")
+    p.add_argument("--name", default="walk",
+                   help="name of the model on the holder (default walk; a model of that name is replaced)")
     p.add_argument("--model-out", metavar="MODEL.npz")
     p.set_defaults(func=run_learn)
 
     p = sub.add_parser("blend-bake", help="bake an eigen-walk onto the armature holding the model (needs bpy)")
     common(p)
     p.add_argument("--armature", required=True)
+    p.add_argument("--model", metavar="NAME", help="which model on the armature (default: the chosen one)")
     p.add_argument("--coeffs", help="component coefficients in sigma units, e.g. 1.5,-0.5")
     p.add_argument("--cycle-frames", type=int, default=0, help="frames per cycle (0: the model's at scene fps)")
     p.add_argument("--cycles", type=int, default=2)

@@ -11,7 +11,7 @@ import pytest
 
 from cyclic_motion.blender.action_io import action_to_sequence
 from cyclic_motion.blender.actions import channelbag_of, pose_curves, read_curve
-from cyclic_motion.blender.model_store import load_model
+from cyclic_motion.blender.model_store import has_model, load_model
 from cyclic_motion.core.bvh import read_bvh
 from cyclic_motion.core.model import CyclicMotionModel
 
@@ -39,7 +39,7 @@ def test_learn_stores_model_that_survives_save_and_reload(learnt, tmp_path):
     model.save(tmp_path / "before.npz")
     blend = tmp_path / "learnt.blend"
     bpy.ops.wm.save_as_mainfile(filepath=str(blend))
-    code = ("import bpy, sys; from cyclic_motion.blender.model_store import load_model; "
+    code = ("import bpy, sys; from cyclic_motion.blender.model_store import has_model, load_model; "
             f"bpy.ops.wm.open_mainfile(filepath={str(blend)!r}); "
             f"load_model(bpy.data.objects[{WALKS[0]!r}]).save({str(tmp_path / 'after.npz')!r}); "
             "import os; sys.stdout.flush(); os._exit(0)")
@@ -57,7 +57,7 @@ def test_learn_stores_model_that_survives_save_and_reload(learnt, tmp_path):
 
 def test_snr_plot_peak_column_is_the_detected_period(learnt):
     model = load_model(learnt)
-    image = bpy.data.images["CM SNR"]
+    image = bpy.data.images[f"CM SNR ({WALKS[0]}: walk)"]
     w, h = image.size
     px = np.empty(w * h * 4, np.float32)
     image.pixels.foreach_get(px)
@@ -192,14 +192,14 @@ def test_undo_restores_after_each_operator(learnt, data_counts):
 def test_undo_restores_after_retarget_fill_and_model_import(learnt, data_counts, tmp_path):
     def undoable(run):
         names = {o.name: (o.animation_data.action.name if o.animation_data and o.animation_data.action else None,
-                          "cyclic_motion_model" in o.keys()) for o in bpy.data.objects}
+                          has_model(o)) for o in bpy.data.objects}
         before = (data_counts(), names)
         bpy.ops.ed.undo_push(message="before")
         run()
         bpy.ops.ed.undo_push(message="after")
         bpy.ops.ed.undo()
         after = {o.name: (o.animation_data.action.name if o.animation_data and o.animation_data.action else None,
-                          "cyclic_motion_model" in o.keys()) for o in bpy.data.objects}
+                          has_model(o)) for o in bpy.data.objects}
         assert (data_counts(), after) == before
 
     path = tmp_path / "m.npz"
@@ -239,7 +239,7 @@ def test_undo_removes_a_learnt_model(empty_scene, mocap_dir):
     assert bpy.ops.cyclic_motion.learn_model() == {"FINISHED"}
     bpy.ops.ed.undo_push(message="after learn")
     bpy.ops.ed.undo()
-    assert all("cyclic_motion_model" not in o.keys() for o in bpy.data.objects)
+    assert all(not has_model(o) for o in bpy.data.objects)
 
 
 def test_refusals_change_nothing(empty_scene, mocap_dir, data_counts):
@@ -270,4 +270,4 @@ def test_model_on_an_armature_whose_bones_do_not_match(one_bone_armature, learnt
     before = data_counts()
     with pytest.raises(RuntimeError, match="no bone of 'Other' is in the model"):
         bpy.ops.cyclic_motion.import_model(filepath=str(path))
-    assert "cyclic_motion_model" not in obj.keys() and data_counts() == before
+    assert not has_model(obj) and data_counts() == before

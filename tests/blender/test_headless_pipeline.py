@@ -6,6 +6,8 @@ import sys
 
 import bpy
 
+from cyclic_motion.blender.model_store import has_model
+
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 
 
@@ -18,5 +20,5 @@ def test_pipeline_script(tmp_path):
     bpy.ops.wm.open_mainfile(filepath=str(tmp_path / "pipeline.blend"))
     arm = next(o for o in bpy.data.objects if o.type == "ARMATURE")
     assert arm.animation_data.action.name.startswith("Tracked")
-    assert "cyclic_motion_model" in arm.keys()
+    assert has_model(arm)
     assert any(s.name.endswith("overlay") for s in bpy.context.scene.sequence_editor.strips_all)

@@ -147,5 +147,5 @@ def test_bad_settings_report_and_change_nothing(footage_scene, tmp_path):
     bpy.context.scene.camera = None
     refused("no camera")
     bpy.context.scene.camera = cam
-    del arm["cyclic_motion_model"]
+    del arm["cyclic_motion_models"]
     refused("holds no cyclic motion model")
