@@ -20,6 +20,7 @@ from .alignment import PHASE_CHANNEL, PHASE_EXTREMUM, align, best_offset
 from .atomic import atomic_write
 from .errors import ModelError, SequenceError
 from .fpca import dissect, fpca
+from .gap_fill import sharpen
 from .joint_period import estimate_periods
 from .period import estimate_period
 from .sequence import MotionSequence
@@ -511,10 +512,11 @@ class CyclicMotionModel:
         """Fill the missing values of the model channels of a sequence.
 
         Each frame gets ``theta(psi_t; c_t)`` plus the sequence's own style
-        curve from :meth:`project`. With ``blend`` the model's error at the
-        observed frames bordering a gap is carried into it (mixed linearly
-        between the two borders, each fading over about an eighth of a cycle), so
-        a fill meets the data without a jump and long gaps follow the model.
+        curve from :meth:`project`. With ``blend`` that prediction is
+        sharpened by the sequence's observed frames (:mod:`.gap_fill`): the
+        residual's conditional mean given the channels observed at the same
+        frame, and what is left carried into each gap from its two bordering
+        observed frames, so a fill meets the data without a jump.
 
         Parameters
         ----------
@@ -531,7 +533,7 @@ class CyclicMotionModel:
         mu, comp = self._component_values(proj["phase"])
         pred = mu + np.einsum("tq,tqm->tm", proj["coeffs"], comp) + proj["style"]
         if blend:
-            pred = pred + _gap_correction(z, pred, proj["period"] / 8.0)
+            pred = sharpen(z, pred, proj["period"])
         filled = np.where(np.isnan(z), pred, z)
         out = sequence.copy()
         index = {c: i for i, c in enumerate(sequence.channels)}
@@ -698,44 +700,3 @@ def _style_curves(resid, valid, basis, ridge=1e-6):
     scale = np.maximum(np.trace(gram, axis1=1, axis2=2), 1.0) * ridge
     coef = np.linalg.solve(gram + scale[:, None, None] * np.eye(nb), rhs[:, :, None])[:, :, 0]
     return basis @ coef.T
-
-
-def _gap_correction(z, pred, tau):
-    """Per-channel residual carried into gaps (see :meth:`CyclicMotionModel.fill`).
-
-    Inside a gap the model's errors at the two bordering observed frames are
-    mixed linearly (as interpolation would) and each decays like a Gaussian
-    ``exp(-(d / tau)**2)`` of the distance d from its border, so short gaps are
-    bridged like linear interpolation of the residual (an exponential decay
-    lost ~3 % RMSE against interpolation on isolated missing frames) while long
-    gaps fall back to the model.
-
-    Parameters
-    ----------
-    z : ndarray, shape (T, m)
-        Data, NaN = missing.
-    pred : ndarray, shape (T, m)
-    tau : float
-        Decay length in frames.
-
-    Returns
-    -------
-    ndarray, shape (T, m)
-        Zero at observed frames.
-    """
-    n_frames = z.shape[0]
-    frame = np.arange(n_frames)
-    ok = ~np.isnan(z)
-    resid = np.where(ok, z - pred, 0.0)
-    prev = np.maximum.accumulate(np.where(ok, frame[:, None], -1), axis=0)
-    nxt = np.minimum.accumulate(np.where(ok, frame[:, None], n_frames)[::-1], axis=0)[::-1]
-    has_p, has_n = prev >= 0, nxt < n_frames
-    cols = np.arange(z.shape[1])[None, :]
-    e_p = np.where(has_p, resid[np.clip(prev, 0, n_frames - 1), cols], 0.0)
-    e_n = np.where(has_n, resid[np.clip(nxt, 0, n_frames - 1), cols], 0.0)
-    d_p = np.where(has_p, frame[:, None] - prev, np.inf)
-    d_n = np.where(has_n, nxt - frame[:, None], np.inf)
-    with np.errstate(invalid="ignore"):
-        lam = np.where(has_p & has_n, d_p / (d_p + d_n), np.where(has_p, 0.0, 1.0))
-    corr = (1 - lam) * e_p * np.exp(-((d_p / tau) ** 2)) + lam * e_n * np.exp(-((d_n / tau) ** 2))
-    return np.where(ok, 0.0, np.nan_to_num(corr))

@@ -1,0 +1,183 @@
+"""The sharper fill: the model's prediction corrected by the observed frames around each gap.
+
+:meth:`CyclicMotionModel.fill <.model.CyclicMotionModel.fill>` predicts every
+frame from the model (per-cycle MAP coefficients, i.e. the conditional of the
+model given the observed part of the same cycle, plus the sequence's own style
+curve). What the model leaves, the residual ``r = z - prediction``, is not
+white: at 120 fps it is smooth in time and strongly shared between channels
+(marker placement moves several joint angles together). Two corrections use
+that, both from the sequence's own observed frames:
+
+1. **Across channels, at the same frame** (:func:`cross_channel_conditional`).
+   The residual vectors of the frames are taken as draws of one Gaussian
+   ``N(0, S)``; ``S`` is estimated from the sequence with its missing entries
+   filled by their conditional mean, alternately (EM-like, ``n_iter`` rounds),
+   shrunk towards its diagonal by ``shrink``. A missing entry gets
+   ``S_mo S_oo^-1 r_o`` from the channels observed at its frame.
+2. **In time, at the gap's ends** (:func:`carry_into_gaps`). What is left at
+   the observed frames of a gapped channel (its residual minus the same
+   conditional computed without it) is interpolated linearly across each gap
+   between the two bordering observed frames; a gap open at the start or end
+   of the sequence fades it over an eighth of a cycle. The fill therefore
+   meets the data at both ends without a jump.
+
+Measured on held-out CMU walks (``benchmarks/bench_fill.py``; one seed, in the
+design): on 1-5-frame gaps linear interpolation was 0.76 deg, the model with
+the earlier residual fade 0.76, a cubic spline through the data or the
+residual 0.90 (the frame-to-frame noise of the capture makes curvature
+unreliable), and the cross-channel conditional 0.37-0.53 depending on
+``shrink`` (0.05-0.5). A first-order vector autoregression of the residual
+with a Kalman smoother (time and channels at once) was worse than 1 + 2 on
+every gap kind (0.34 / 0.75 / 0.75 of linear against 0.31 / 0.53 / 0.51).
+"""
+
+import numpy as np
+
+#: Shrinkage of the residual covariance towards its diagonal.
+SHRINK = 0.1
+#: Alternations of covariance estimate and conditional fill.
+N_ITER = 5
+
+
+def _moving(z, ok):
+    with np.errstate(invalid="ignore"):
+        top = np.max(np.where(ok, z, -np.inf), axis=0)
+        bottom = np.min(np.where(ok, z, np.inf), axis=0)
+    return ok.any(axis=0) & (top - bottom > 1e-9)
+
+
+def _regularised(x, shrink):
+    n, m = x.shape
+    cov = x.T @ x / max(n, 1)
+    d = np.diag(cov).copy()
+    cov = (1.0 - shrink) * cov + shrink * np.diag(d)
+    return cov + 1e-12 * max(float(d.max(initial=0.0)), 1e-12) * np.eye(m)
+
+
+def cross_channel_conditional(resid, observed, shrink=SHRINK, n_iter=N_ITER):
+    """Missing residual entries by their Gaussian conditional mean given the frame's observed ones.
+
+    Parameters
+    ----------
+    resid : ndarray, shape (T, m)
+        Residuals; values at unobserved entries are ignored.
+    observed : ndarray of bool, shape (T, m)
+    shrink : float
+        Weight of the diagonal in the covariance estimate, 0 to 1.
+    n_iter : int
+        Rounds of covariance estimate and conditional fill.
+
+    Returns
+    -------
+    filled : ndarray, shape (T, m)
+        Observed entries unchanged; missing ones the conditional mean (0 at a
+        frame with nothing observed).
+    cov : ndarray, shape (m, m)
+        The final covariance estimate.
+    """
+    x = np.where(observed, resid, 0.0)
+    # one solve per distinct missing pattern, for all its frames at once
+    patterns, inverse = np.unique(observed, axis=0, return_inverse=True)
+    groups = [np.flatnonzero(inverse.ravel() == g) for g in range(len(patterns))]
+    cov = _regularised(x, shrink)
+    for _ in range(max(1, n_iter)):
+        for pattern, rows in zip(patterns, groups):
+            miss = ~pattern
+            if not miss.any():
+                continue
+            if not pattern.any():
+                x[np.ix_(rows, np.flatnonzero(miss))] = 0.0
+                continue
+            gain = np.linalg.solve(cov[np.ix_(pattern, pattern)], cov[np.ix_(pattern, miss)])
+            x[np.ix_(rows, np.flatnonzero(miss))] = x[np.ix_(rows, np.flatnonzero(pattern))] @ gain
+        cov = _regularised(x, shrink)
+    return x, cov
+
+
+def leave_one_out(filled, cov, channels):
+    """The conditional of each of ``channels`` given all the others, at every frame.
+
+    Parameters
+    ----------
+    filled : ndarray, shape (T, m)
+    cov : ndarray, shape (m, m)
+    channels : array_like of int, shape (k,)
+
+    Returns
+    -------
+    ndarray, shape (T, k)
+    """
+    m = cov.shape[0]
+    out = np.zeros((filled.shape[0], len(channels)))
+    for j, a in enumerate(channels):
+        rest = np.arange(m) != a
+        out[:, j] = filled[:, rest] @ np.linalg.solve(cov[np.ix_(rest, rest)], cov[rest, a])
+    return out
+
+
+def carry_into_gaps(z, pred, tau):
+    """The error of ``pred`` at each gap's bordering observed frames, carried into the gap.
+
+    Interpolated linearly between the two borders; on a gap with one border
+    (at the start or end) it fades as ``exp(-(d / tau)**2)`` of the distance d.
+
+    Parameters
+    ----------
+    z : ndarray, shape (T, m)
+        Data, NaN = missing.
+    pred : ndarray, shape (T, m)
+    tau : float
+        Fade length in frames for one-sided gaps.
+
+    Returns
+    -------
+    ndarray, shape (T, m)
+        Zero at observed entries.
+    """
+    n_frames = z.shape[0]
+    frame = np.arange(n_frames)
+    ok = ~np.isnan(z)
+    err = np.where(ok, z - pred, 0.0)
+    prev = np.maximum.accumulate(np.where(ok, frame[:, None], -1), axis=0)
+    nxt = np.minimum.accumulate(np.where(ok, frame[:, None], n_frames)[::-1], axis=0)[::-1]
+    has_p, has_n = prev >= 0, nxt < n_frames
+    cols = np.arange(z.shape[1])[None, :]
+    e_p = np.where(has_p, err[np.clip(prev, 0, n_frames - 1), cols], 0.0)
+    e_n = np.where(has_n, err[np.clip(nxt, 0, n_frames - 1), cols], 0.0)
+    d_p = frame[:, None] - prev
+    d_n = nxt - frame[:, None]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        lam = np.where(has_p & has_n, d_p / np.maximum(d_p + d_n, 1), 0.0)
+        both = (1 - lam) * e_p + lam * e_n
+        one = np.where(has_p, e_p * np.exp(-((d_p / tau) ** 2)), e_n * np.exp(-((d_n / tau) ** 2)))
+    out = np.where(has_p & has_n, both, np.where(has_p | has_n, one, 0.0))
+    return np.where(ok, 0.0, out)
+
+
+def sharpen(z, pred, period, shrink=SHRINK, n_iter=N_ITER):
+    """The model's prediction corrected across channels and at the gap ends (module docstring).
+
+    Parameters
+    ----------
+    z : ndarray, shape (T, m)
+        Data, NaN = missing.
+    pred : ndarray, shape (T, m)
+        The model's prediction at every frame.
+    period : float
+        Cycle length in frames (one-sided gaps fade over an eighth of it).
+
+    Returns
+    -------
+    ndarray, shape (T, m)
+        The corrected prediction (use it at the missing entries).
+    """
+    ok = ~np.isnan(z)
+    cols = np.flatnonzero(_moving(z, ok))
+    out = pred.copy()
+    if cols.size:
+        sub_ok = ok[:, cols]
+        filled, cov = cross_channel_conditional(np.where(ok, z - pred, 0.0)[:, cols], sub_ok, shrink, n_iter)
+        gapped = np.flatnonzero((~sub_ok).any(axis=0))
+        loo = leave_one_out(filled, cov, gapped)
+        out[:, cols[gapped]] += np.where(sub_ok[:, gapped], loo, filled[:, gapped])
+    return out + carry_into_gaps(z, out, period / 8.0)
