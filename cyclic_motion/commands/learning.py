@@ -103,18 +103,32 @@ def _common_channels(seqs, batch):
 
 
 def _estimate_batch(seqs, batch, args):
-    """(sequences, period estimates) of the sequences whose cycle length can be found."""
-    from ..core.period import estimate_period
+    """(sequences, period estimates) of the sequences whose cycle length can be found.
 
+    Short takes (1.15-2 cycles) are read with the joint curve of the files given
+    (:func:`~cyclic_motion.core.joint_period.estimate_periods`). A file that cannot be
+    read at all is refused first, on its own, so that it does not stop the joint estimate;
+    a file too short for its period is refused with the reason.
+    """
+    from ..core.joint_period import estimate_periods
+
+    readable = [s for s in seqs if batch.attempt(s.source, estimate_periods, [_clip(s)], args.min_period,
+                                                 args.max_period, return_errors=True) is not None]
     kept, estimates = [], []
-    for s in seqs:
-        e = batch.attempt(s.source, estimate_period, s.angles, s.fps, args.min_period, args.max_period,
-                          channels=s.channels, name=s.source)
-        if e is not None:
+    results = estimate_periods([_clip(s) for s in readable], args.min_period, args.max_period,
+                               return_errors=True) if readable else []
+    for s, e in zip(readable, results):
+        if isinstance(e, CyclicMotionError):
+            batch.refuse(s.source, e)
+        else:
             kept.append(s)
             estimates.append(e)
     batch.require(len(kept))
     return kept, estimates
+
+
+def _clip(s):
+    return (s.angles, s.fps, s.source, s.channels)
 
 
 def _say(text, to_stderr=False):
@@ -151,7 +165,8 @@ def run_periods(args):
     batch = Batch("periods", args.files)
     seqs, estimates = _estimate_batch(_read_batch(batch), batch, args)
     rows = [{"file": s.source, "period": round(e.period, 4), "stn_peak": round(e.stn_peak, 4),
-             "n_frames": int(s.n_frames), "fps": float(s.fps)} for s, e in zip(seqs, estimates)]
+             "n_frames": int(s.n_frames), "fps": float(s.fps), "method": e.method, "n_cycles": round(e.n_cycles, 3)}
+            for s, e in zip(seqs, estimates)]
     report = {"sequences": rows, "refused": batch.report()}
     outputs = [(args.json, _json_bytes(report))] if args.json else []
     if args.plot:
@@ -197,8 +212,9 @@ def run_learn(args):
         "refused": batch.report(),
         "sequences": [
             {"file": s.source, "period": round(float(p), 4), "offset": round(float(o), 4), "n_cycles": int(k),
-             "missing_fraction": round(float(f), 6)}
-            for s, p, o, k, f in zip(seqs, model.periods_, model.offsets_, model.n_cycles_, model.missing_fraction_)
+             "missing_fraction": round(float(f), 6), "period_method": how}
+            for s, p, o, k, f, how in zip(seqs, model.periods_, model.offsets_, model.n_cycles_,
+                                          model.missing_fraction_, model.period_methods_)
         ],
         "model": {
             "n_components": int(model.n_components_),

@@ -20,6 +20,8 @@ from .alignment import PHASE_CHANNEL, PHASE_EXTREMUM, align, best_offset
 from .atomic import atomic_write
 from .errors import ModelError, SequenceError
 from .fpca import dissect, fpca
+from .gap_fill import sharpen
+from .joint_period import estimate_periods
 from .period import estimate_period
 from .sequence import MotionSequence
 
@@ -163,6 +165,9 @@ class CyclicMotionModel:
         Of the first training sequence.
     stn_curves_ : list of StnCurve or None
         Not saved.
+    period_methods_ : tuple of str
+        How each period was found (``"eq1"``, ``"eq1-short-joint"`` for a
+        clip of fewer than two cycles, ``"given"``); not saved.
     alignment_ : AlignmentResult
         Not saved.
     fpca_ : FPCAResult
@@ -235,18 +240,21 @@ class CyclicMotionModel:
             if len(estimates) != len(seqs):
                 raise SequenceError(f"{len(estimates)} period estimates for {len(seqs)} sequences")
             self.stn_curves_ = [e.curve for e in estimates]
+            self.period_methods_ = tuple(getattr(e, "method", "eq1") for e in estimates)
             periods = np.array([e.period for e in estimates])
         elif periods is None:
-            self.stn_curves_, est = [], []
-            for i, (s, name) in enumerate(zip(seqs, names)):
-                yield 0.4 * i / len(seqs), f"cycle length of {name}"
-                e = estimate_period(s.angles, s.fps, self.min_period, self.max_period, channels=channels, name=name)
-                self.stn_curves_.append(e.curve)
-                est.append(e.period)
-            periods = np.array(est)
+            yield 0.0, f"cycle lengths of {len(seqs)} sequences"
+            # short takes (1.15-2 cycles) are read with the joint curve of all
+            # the clips; a clip below the limit raises ShortSequenceError naming it
+            est = estimate_periods([(s.angles, s.fps, name, channels) for s, name in zip(seqs, names)],
+                                   self.min_period, self.max_period)
+            self.stn_curves_ = [e.curve for e in est]
+            self.period_methods_ = tuple(e.method for e in est)
+            periods = np.array([e.period for e in est])
         else:
             periods = np.asarray(periods, dtype=np.float64)
             self.stn_curves_ = None
+            self.period_methods_ = ("given",) * len(seqs)
             if periods.shape != (len(seqs),) or not np.all(periods >= 2):
                 raise SequenceError(f"periods must be {len(seqs)} values of at least 2 frames, got {periods}")
         phase = _canonical_channel(self.phase_channel, channels, seqs[0].skeleton)
@@ -557,10 +565,11 @@ class CyclicMotionModel:
         """Fill the missing values of the model channels of a sequence.
 
         Each frame gets ``theta(psi_t; c_t)`` plus the sequence's own style
-        curve from :meth:`project`. With ``blend`` the model's error at the
-        observed frames bordering a gap is carried into it (mixed linearly
-        between the two borders, each fading over about an eighth of a cycle), so
-        a fill meets the data without a jump and long gaps follow the model.
+        curve from :meth:`project`. With ``blend`` that prediction is
+        sharpened by the sequence's observed frames (:mod:`.gap_fill`): the
+        residual's conditional mean given the channels observed at the same
+        frame, and what is left carried into each gap from its two bordering
+        observed frames, so a fill meets the data without a jump.
 
         Parameters
         ----------
@@ -577,7 +586,7 @@ class CyclicMotionModel:
         mu, comp = self._component_values(proj["phase"])
         pred = mu + np.einsum("tq,tqm->tm", proj["coeffs"], comp) + proj["style"]
         if blend:
-            pred = pred + _gap_correction(z, pred, proj["period"] / 8.0)
+            pred = sharpen(z, pred, proj["period"])
         filled = np.where(np.isnan(z), pred, z)
         out = sequence.copy()
         index = {c: i for i, c in enumerate(sequence.channels)}
@@ -757,44 +766,3 @@ def _style_curves(resid, valid, basis, ridge=1e-6):
     scale = np.maximum(np.trace(gram, axis1=1, axis2=2), 1.0) * ridge
     coef = np.linalg.solve(gram + scale[:, None, None] * np.eye(nb), rhs[:, :, None])[:, :, 0]
     return basis @ coef.T
-
-
-def _gap_correction(z, pred, tau):
-    """Per-channel residual carried into gaps (see :meth:`CyclicMotionModel.fill`).
-
-    Inside a gap the model's errors at the two bordering observed frames are
-    mixed linearly (as interpolation would) and each decays like a Gaussian
-    ``exp(-(d / tau)**2)`` of the distance d from its border, so short gaps are
-    bridged like linear interpolation of the residual (an exponential decay
-    lost ~3 % RMSE against interpolation on isolated missing frames) while long
-    gaps fall back to the model.
-
-    Parameters
-    ----------
-    z : ndarray, shape (T, m)
-        Data, NaN = missing.
-    pred : ndarray, shape (T, m)
-    tau : float
-        Decay length in frames.
-
-    Returns
-    -------
-    ndarray, shape (T, m)
-        Zero at observed frames.
-    """
-    n_frames = z.shape[0]
-    frame = np.arange(n_frames)
-    ok = ~np.isnan(z)
-    resid = np.where(ok, z - pred, 0.0)
-    prev = np.maximum.accumulate(np.where(ok, frame[:, None], -1), axis=0)
-    nxt = np.minimum.accumulate(np.where(ok, frame[:, None], n_frames)[::-1], axis=0)[::-1]
-    has_p, has_n = prev >= 0, nxt < n_frames
-    cols = np.arange(z.shape[1])[None, :]
-    e_p = np.where(has_p, resid[np.clip(prev, 0, n_frames - 1), cols], 0.0)
-    e_n = np.where(has_n, resid[np.clip(nxt, 0, n_frames - 1), cols], 0.0)
-    d_p = np.where(has_p, frame[:, None] - prev, np.inf)
-    d_n = np.where(has_n, nxt - frame[:, None], np.inf)
-    with np.errstate(invalid="ignore"):
-        lam = np.where(has_p & has_n, d_p / (d_p + d_n), np.where(has_p, 0.0, 1.0))
-    corr = (1 - lam) * e_p * np.exp(-((d_p / tau) ** 2)) + lam * e_n * np.exp(-((d_n / tau) ** 2))
-    return np.where(ok, 0.0, np.nan_to_num(corr))

@@ -16,11 +16,12 @@ WALKS = ("07_01", "07_02", "07_03")
 
 @pytest.fixture(scope="module")
 def library(mocap_dir, tmp_path_factory):
-    """Three CMU walks, a 260-frame walk at 120 fps (fewer than two 138-frame cycles) and a garbage file."""
+    """Three CMU walks, a 130-frame walk at 120 fps (under one 138-frame cycle: too short even as a short take,
+    which needs 1.15 cycles) and a garbage file."""
     d = tmp_path_factory.mktemp("library")
     good = [mocap_dir / f"{n}.bvh" for n in WALKS]
     short = d / "short.bvh"
-    short.write_text(format_bvh(read_bvh(mocap_dir / "07_06.bvh").frames(0, 260)))
+    short.write_text(format_bvh(read_bvh(mocap_dir / "07_06.bvh").frames(0, 130)))
     garbage = d / "garbage.bvh"
     garbage.write_text("HIERARCHY\nROOT Hips\n{\n\tOFFSET 0 0\n")
     return [str(p) for p in good], str(short), str(garbage)
@@ -38,7 +39,7 @@ def test_learn_skips_the_short_and_the_bad_file_and_learns_from_the_rest(library
     out, err = stderr_lines(capsys)
     assert len(err) == 2  # the garbage file refused when read, the short one when its cycles are sought
     assert err[0].startswith(f"cyclic_motion learn: skipped {garbage}") and "OFFSET needs 3 numbers" in err[0]
-    assert err[1].startswith(f"cyclic_motion learn: skipped {short}") and "fewer than two cycles" in err[1]
+    assert err[1].startswith(f"cyclic_motion learn: skipped {short}") and "shorter than 1.15 cycles" in err[1]
     assert len(out) == 1 and out[0].startswith("learnt ") and "of 3 file(s), 2 refused" in out[0]
     rep = json.loads(report.read_text())
     assert [r["file"] for r in rep["sequences"]] == good
@@ -55,7 +56,7 @@ def test_periods_and_info_report_the_rest(library, tmp_path, capsys):
     out_json = tmp_path / "p.json"
     assert main(["periods", short, *good, "--json", str(out_json)]) == 1
     out, err = stderr_lines(capsys)
-    assert len(err) == 1 and short in err[0] and "fewer than two cycles" in err[0]
+    assert len(err) == 1 and short in err[0] and "shorter than 1.15 cycles" in err[0]
     assert len(out) == 1 and "periods of 3 file(s)" in out[0] and "1 refused" in out[0]
     rows = json.loads(out_json.read_text())["sequences"]
     assert [r["file"] for r in rows] == good
@@ -79,7 +80,7 @@ def test_none_usable_is_exit_2_and_writes_nothing(library, tmp_path, capsys):
     # a single bad input: its own error, one line
     assert main(["periods", short]) == 2
     _, err = stderr_lines(capsys)
-    assert len(err) == 1 and "error:" in err[0] and "fewer than two cycles" in err[0]
+    assert len(err) == 1 and "error:" in err[0] and "shorter than 1.15 cycles" in err[0]
 
 
 def test_fill_many_files_into_a_directory(library, tmp_path, capsys):
