@@ -109,7 +109,7 @@ def build_dynamics(problem, options, geometry, model_angles):
         idx = [model.channels_.index(c) for c in geometry.channels]
         return AngleDynamics(model, model_angles, idx, problem.fps, options.noise)
     contact = FootContact(geometry.body, geometry.channels, problem.rotation_order) if options.gait else None
-    return ModelDynamics(model, model_angles, options.noise, contact=contact)
+    return ModelDynamics(model, model_angles, options.noise, contact=contact, scale=options.scale)
 
 
 class Tracker:
@@ -154,7 +154,7 @@ class Tracker:
         self._prev = self._parents = None
         self._seconds = []
         self._records = {k: [] for k in ("angles", "root", "rotation", "joints", "phase", "speed", "spread", "ess",
-                                         "occluded", "limb_axes")}
+                                         "occluded", "limb_axes", "scale", "scale_spread")}
         self._pool = None
 
     # ------------------------------------------------------------------ public
@@ -256,6 +256,8 @@ class Tracker:
             "limb_names": np.array(geo.names, dtype=str),
             "limb_axes": np.array(out["limb_axes"], dtype=np.float64),
             "limb_radii": geo.radii.copy(),
+            "scale": np.array(out["scale"]),
+            "scale_spread": np.array(out["scale_spread"]),
             "seconds_per_frame": float(np.mean(self._seconds)) if self._seconds else 0.0,
             "particles": np.int64(self.options.particles),
             "seed": np.int64(self.options.seed),
@@ -354,9 +356,9 @@ class Tracker:
         """:meth:`_weigh` for the particles ``sl``, written into the arrays of ``out`` at ``sl``."""
         geo = self.geometry
         part = particles.take(sl)
-        pose = geo.pose(self.dynamics.angles(part), part.root, part.rotation)
+        pose = geo.pose(self.dynamics.angles(part), part.root, part.rotation, part.scale)
         out["joints"][..., sl] = geo.joints(pose)
-        m = Measurements(t, pose, geo)
+        m = Measurements(t, pose, geo, part.scale)
         if self._surface_terms:
             m.now = (out["now"][0][..., sl], out["now"][1][..., sl])
             # Resampling leaves the previous samples in place: the kernel reads each particle's parent's column.
@@ -365,7 +367,7 @@ class Tracker:
             m.residual, m.body = geo.surface(out["image"], pose, m.now, self._prev if t > 0 else None, cols,
                                              distance=sil.distance(t) if sil is not None else None,
                                              cap=sil.cap if sil is not None else 0.0,
-                                             stride=sil.stride if sil is not None else 1)
+                                             stride=sil.stride if sil is not None else 1, scale=part.scale)
         if t == 0:
             return
         for term in self.terms:
@@ -386,7 +388,10 @@ class Tracker:
             tracked = est["angles"][None]
             out["phase"].append(np.nan)
             out["speed"].append(np.nan)
-        pose = geo.pose(tracked, est["root"][None], est["rotation"][None])
+        scale = est.get("scale", 1.0)
+        pose = geo.pose(tracked, est["root"][None], est["rotation"][None], np.array([scale]) if scale != 1.0 else None)
+        out["scale"].append(scale)
+        out["scale_spread"].append(est.get("scale_spread", 0.0))
         out["joints"].append(geo.joints(pose)[..., 0].astype(np.float64))
         out["limb_axes"].append(geo.axes(pose)[..., 0])
         out["angles"].append(angles)

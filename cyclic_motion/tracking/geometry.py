@@ -81,6 +81,7 @@ class BodyGeometry:
         self.R = np.asarray(camera.R, dtype=np.float64)
         self.t = np.asarray(camera.t, dtype=np.float64)
         posed = self.kinematics.joints  # the slots of a PoseBatch
+        self.root_slot = posed.index(0)
         self.slots = np.array([posed.index(int(j)) for j in body.joints])
         self.eval_slots = np.array([posed.index(int(j)) for j in self.eval_joints.joints])
         self.axis_local = np.array([[lb.origin, lb.to_bone(np.array([0.0, 0.0, lb.length]))] for lb in body.limbs])
@@ -106,7 +107,7 @@ class BodyGeometry:
         """The body has a head limb (the head row's extreme)."""
         return len(self.rim_limbs) > len(self.feet)
 
-    def pose(self, angles, root_position, root_matrix):
+    def pose(self, angles, root_position, root_matrix, scale=None):
         """Forward kinematics of N poses.
 
         Parameters
@@ -117,13 +118,26 @@ class BodyGeometry:
             File axes, metres.
         root_matrix : ndarray, shape (N, 3, 3)
             Root rotation (file axes).
+        scale : ndarray, shape (N,), optional
+            The body's global scale S: every bone S times the skeleton's,
+            about the root (the person's size against the skeleton's).
 
         Returns
         -------
         PoseBatch
+            With ``scale``, its linear maps are S times rotations.
         """
         # Straight from the matrices: no Euler round trip (and no gimbal lock).
-        return self.kinematics(angles, root_position, root_matrix=root_matrix)
+        pose = self.kinematics(angles, root_position, root_matrix=root_matrix)
+        if scale is not None:
+            s = np.asarray(scale, dtype=pose.linear.dtype)
+            root = pose.origin[self.root_slot].copy()                    # (3, N)
+            lin, org = pose.linear, pose.origin                          # scaled in place
+            np.multiply(lin, s, out=lin)
+            np.subtract(org, root, out=org)
+            np.multiply(org, s, out=org)
+            np.add(org, root, out=org)
+        return pose
 
     def joints(self, pose):
         """World evaluation joints, shape (15, 3, N)."""
@@ -174,7 +188,7 @@ class BodyGeometry:
         low -= self.up_offset
         return low, row, top
 
-    def surface(self, image, pose, now, prev=None, cols=None, distance=None, cap=0.0, stride=1):
+    def surface(self, image, pose, now, prev=None, cols=None, distance=None, cap=0.0, stride=1, scale=None):
         """The surface samples of ``pose`` in ``image``: :func:`~.kernels.surface_samples`.
 
         Parameters
@@ -191,6 +205,8 @@ class BodyGeometry:
             Distance to the foreground: the kernel also sums the silhouette's
             body side (every ``stride``-th point's distance, capped at ``cap``)
             in the same pass over the points.
+        scale : ndarray, shape (n,), optional
+            The poses' scales (:meth:`pose`), for the facing test.
 
         Returns
         -------
@@ -209,7 +225,8 @@ class BodyGeometry:
                         image, *now, *(prev if prev is not None else none3),
                         np.arange(n) if cols is None else cols, sq_sum, counts,
                         np.zeros((0, 0), np.float32) if distance is None else distance, np.float32(cap),
-                        int(stride), body)
+                        int(stride), body,
+                        np.zeros(0, np.float32) if scale is None else (1.0 / np.square(scale)).astype(np.float32))
         mse = sq_sum / np.maximum(counts, 1)
         return (mse, counts), body
 

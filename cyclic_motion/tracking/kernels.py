@@ -103,7 +103,7 @@ def rim_extremes(linear, origin, slots, points, KR, Kt, up, low, row, top):
 @_jit
 def surface_samples(linear, origin, slots, lp, ln, KR, Kt, centre, image, values, visible,
                     prev_values, prev_visible, cols, sq_sum, counts,
-                    dist, cap, stride, body):
+                    dist, cap, stride, body, inv_s2):
     """Place, test, project and sample every limb's surface points of a block of particles.
 
     Parameters
@@ -147,12 +147,17 @@ def surface_samples(linear, origin, slots, lp, ln, KR, Kt, centre, image, values
         Every ``stride``-th point of a limb counts for the body side.
     body : ndarray, shape (n,), float64
         Written: sum of the squared truncated distances of the counted points.
+    inv_s2 : ndarray, shape (n,), float32
+        ``1 / S^2`` of each pose scaled by S about its root (its linear maps are
+        S times a rotation; the facing test divides by it), or shape (0,) for
+        unscaled poses.
     """
     L, S = lp.shape[0], lp.shape[1]
     n = linear.shape[-1]
     has_image = image.shape[0] > 0
     compare = prev_values.shape[-1] > 0
     has_dist = dist.shape[0] > 0
+    scaled = inv_s2.shape[0] > 0
     h, w = image.shape
     M = np.empty((12, n), np.float32)      # rows: K A (column-major 3 x 3), then K o + K t
     B = np.empty((3, n), np.float32)       # A^T (o - c)
@@ -172,6 +177,8 @@ def surface_samples(linear, origin, slots, lp, ln, KR, Kt, centre, image, values
                 B[c, i] = linear[k, 0, c, i] * (origin[k, 0, i] - centre[0]) \
                     + linear[k, 1, c, i] * (origin[k, 1, i] - centre[1]) \
                     + linear[k, 2, c, i] * (origin[k, 2, i] - centre[2])
+                if scaled:
+                    B[c, i] *= inv_s2[i]
         for s in range(S):
             px, py, pz = lp[limb, s, 0], lp[limb, s, 1], lp[limb, s, 2]
             nx, ny, nz, nw = ln[limb, s, 0], ln[limb, s, 1], ln[limb, s, 2], ln[limb, s, 3]

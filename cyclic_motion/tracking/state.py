@@ -65,9 +65,11 @@ class NoiseLevels:
         The heading's is the smallest: with foot contact the root travels the
         way the body faces, and in a side view a heading error turns travel
         into depth, which the image hardly measures.
-    init_coeff, init_phase, init_speed, init_root, init_rotation : float
+    scale_step : float
+        Relative step per frame of the body's scale S (with ``scale``).
+    init_coeff, init_phase, init_speed, init_root, init_rotation, init_scale : float
         Initial-state spread: prior sigmas, cycles, fraction of the speed,
-        metres per axis, radians per axis.
+        metres per axis, radians per axis, fraction of the scale.
     """
 
     coeff_step: float = 0.1
@@ -77,11 +79,13 @@ class NoiseLevels:
     gait_root_step: float = 0.012
     speed_reversion: float = 0.02
     rotation_step: tuple = (0.01, 0.004, 0.01)
+    scale_step: float = 0.002
     init_coeff: float = 0.25
     init_phase: float = 0.03
     init_speed: float = 0.05
     init_root: float = 0.03
     init_rotation: float = 0.03
+    init_scale: float = 0.05
 
 
 @dataclass
@@ -96,6 +100,8 @@ class Particles:
     phase, speed : ndarray, shape (N,), optional
     angles : ndarray, shape (N, m_s), optional
         The no-model baseline's state instead of (c, psi, rho).
+    scale : ndarray, shape (N,), optional
+        The body's global scale S (the person's size over the skeleton's), with ``scale``.
     tracked : ndarray, shape (N, m_s), float32, optional
         Cache, not state: the tracked-channel angles of (c, psi), as
         :class:`~cyclic_motion.tracking.pose_batch.ModelAngles` returns them.
@@ -117,6 +123,7 @@ class Particles:
     phase: np.ndarray = None
     speed: np.ndarray = None
     angles: np.ndarray = None
+    scale: np.ndarray = None
     tracked: np.ndarray = None
     feet: np.ndarray = None
 
@@ -250,13 +257,19 @@ class ModelDynamics:
         The root moves by what keeps the stance foot planted
         (:class:`~cyclic_motion.core.foot_contact.FootContact`); without it
         by the paper's free random walk.
+    scale : bool
+        The body's global scale S is part of the state: started at
+        ``1 + init_scale eps``, ``S' = S (1 + scale_step eps)``. A person is
+        rarely the skeleton's size; with the floor known the feet's image row
+        gives the distance and the body's image height then its size.
     """
 
-    def __init__(self, model, angles, noise, contact=None):
+    def __init__(self, model, angles, noise, contact=None, scale=False):
         self.model = model
         self.angles_of = angles
         self.noise = noise
         self.contact = contact
+        self.scaled = bool(scale)
         self.sigma = np.asarray(model.sigma_, dtype=np.float64)
         self.speed0 = None
 
@@ -274,7 +287,8 @@ class ModelDynamics:
             rotation=small_rotations(rng, n, nz.init_rotation) @ start.rotation,
             coeffs=start.coeffs + nz.init_coeff * self.sigma * rng.standard_normal((n, q)),
             phase=(start.phase + nz.init_phase * rng.standard_normal(n)) % 1.0,
-            speed=start.speed * (1.0 + nz.init_speed * rng.standard_normal(n)))
+            speed=start.speed * (1.0 + nz.init_speed * rng.standard_normal(n)),
+            scale=1.0 + nz.init_scale * rng.standard_normal(n) if self.scaled else None)
         return self._cached(p)
 
     def first_poses(self, start):
@@ -311,11 +325,17 @@ class ModelDynamics:
         rotation = small_rotations(rng, n, nz.rotation_step) @ p.rotation
         # The root is still p's: with foot contact the new root depends on the new feet, which do not depend on it.
         new = self._cached(Particles(root=p.root, rotation=rotation, coeffs=coeffs, phase=phase, speed=speed))
+        scale = None
+        if self.scaled:
+            scale = p.scale * (1.0 + nz.scale_step * rng.standard_normal(n))
         if self.contact is not None:
-            root = p.root + self.planted(p, new) + nz.gait_root_step * rng.standard_normal((n, 3))
+            step = self.planted(p, new)
+            if scale is not None:
+                step = step * scale[:, None]      # a bigger body's stance foot carries it farther
+            root = p.root + step + nz.gait_root_step * rng.standard_normal((n, 3))
         else:
             root = p.root + nz.root_step * rng.standard_normal((n, 3))
-        return replace(new, root=root)
+        return replace(new, root=root, scale=scale)
 
     def planted(self, p0, p1):
         """Root displacement from particles ``p0`` to ``p1`` that keeps the stance foot in place.
@@ -353,11 +373,17 @@ class ModelDynamics:
         Returns
         -------
         dict
-            ``coeffs`` (q,), ``phase``, ``speed``, ``root`` (3,), ``rotation`` (3, 3).
+            ``coeffs`` (q,), ``phase``, ``speed``, ``root`` (3,), ``rotation`` (3, 3),
+            ``scale`` and ``scale_spread`` (weighted sd; 1 and 0 without the scale).
         """
         z = (w * np.exp(2j * np.pi * p.phase)).sum()
-        return {"coeffs": w @ p.coeffs, "phase": float(np.angle(z) / (2 * np.pi) % 1.0),
-                "speed": float(w @ p.speed), "root": w @ p.root, "rotation": mean_rotation(p.rotation, w)}
+        est = {"coeffs": w @ p.coeffs, "phase": float(np.angle(z) / (2 * np.pi) % 1.0),
+               "speed": float(w @ p.speed), "root": w @ p.root, "rotation": mean_rotation(p.rotation, w),
+               "scale": 1.0, "scale_spread": 0.0}
+        if p.scale is not None:
+            est["scale"] = float(w @ p.scale)
+            est["scale_spread"] = float(np.sqrt(max(w @ (p.scale - est["scale"]) ** 2, 0.0)))
+        return est
 
 
 class AngleDynamics:

@@ -138,3 +138,36 @@ def test_small_point_groups_are_placed_like_large_ones():
             if args[0] is not None:
                 want = np.einsum("ij,lsjn->lsin", R, want) + (0 if args[1] is None else t[:, None])
             np.testing.assert_allclose(got, want, atol=1e-5)
+
+
+def test_a_scaled_body_is_the_skeleton_scaled_about_its_root(problem, truth):
+    # geometry.pose with S: joints relative to the root are S times the skeleton's; the kernel's facing
+    # test (its A^T o shortcut divided by S^2) agrees with n . (p - c) on the scaled points.
+    from cyclic_motion.tracking.engine import Tracker
+    from tests.tracking.conftest import truth_state
+
+    tracker = Tracker(problem, TrackerOptions(particles=8, scale=True))
+    geo = tracker.geometry
+    angles, root, rot = truth_state(tracker, truth, 4, np.zeros((3, 3)))
+    scale = np.array([0.9, 1.0, 1.1])
+    plain = geo.joints(geo.pose(angles.astype(np.float32), root, rot))
+    big = geo.joints(geo.pose(angles.astype(np.float32), root, rot, scale))
+    np.testing.assert_allclose(big - big[:1], scale * (plain - plain[:1]), atol=2e-5)
+    np.testing.assert_allclose(big[0], plain[0], atol=1e-6)      # the pelvis (root) stays
+    pose = geo.pose(angles.astype(np.float32), root, rot, scale)
+    L, S = geo.n_limbs, geo.n_points
+    now = (np.empty((L, S, 3), np.float32), np.empty((L, S, 3), bool))
+    geo.surface(problem.frames[4], pose, now, scale=scale)
+    # Reference: camera-coordinate points and unit normals of the scaled pose, facing where n . p < 0.
+    lin = pose.linear.astype(np.float64)[geo.slots]                          # (L, 3, 3, n)
+    pts = np.einsum("lsk,lrkn->lsrn", geo.body.local_points, lin) + pose.origin[geo.slots][:, None]
+    nrm = np.einsum("lsk,lrkn->lsrn", geo.body.local_normals, lin / scale)
+    cam_p = np.einsum("ij,lsjn->lsin", geo.R, pts) + geo.t[:, None]
+    cam_n = np.einsum("ij,lsjn->lsin", geo.R, nrm)
+    facing = (cam_p * cam_n).sum(axis=2) < 0
+    inside = now[1] | ~facing                      # visible implies facing
+    assert inside.all()
+    u, v, z = project(problem.camera.K, cam_p)
+    h, w = problem.frames.shape[1:]
+    on_image = (u >= 0) & (v >= 0) & (u < w - 1) & (v < h - 1) & (z > 1e-3)
+    assert np.mean(now[1] != (facing & on_image)) < 2e-3

@@ -22,7 +22,8 @@ def _run(points, normals, image, prev=None, cols=None, dist=None, cap=2.0, strid
     surface_samples(linear, origin, np.array([0]), lp, ln, np.eye(3, dtype=np.float32), np.zeros(3, np.float32),
                     np.zeros(3, np.float32), image, values, visible, pv, pb,
                     np.arange(n) if cols is None else np.asarray(cols), sq, cnt,
-                    np.zeros((0, 0), np.float32) if dist is None else dist, np.float32(cap), stride, body)
+                    np.zeros((0, 0), np.float32) if dist is None else dist, np.float32(cap), stride, body,
+                    np.zeros(0, np.float32))
     return values, visible, sq, cnt, body
 
 

@@ -22,6 +22,8 @@ class Measurements:
     pose : PoseBatch
         The block's n poses.
     geometry : BodyGeometry
+    scale : ndarray, shape (n,), optional
+        The poses' scales (the body's size in the state).
 
     Attributes
     ----------
@@ -37,8 +39,8 @@ class Measurements:
         Limbs that counted as occluded (set by the appearance term).
     """
 
-    def __init__(self, t, pose, geometry):
-        self.t, self.pose, self.geometry = t, pose, geometry
+    def __init__(self, t, pose, geometry, scale=None):
+        self.t, self.pose, self.geometry, self.scale = t, pose, geometry, scale
         self.now = self.residual = self.body = self.occluded = None
 
     @functools.cached_property

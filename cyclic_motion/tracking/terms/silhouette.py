@@ -76,7 +76,7 @@ class SilhouetteTerm(Term):
         return self.foreground.distance(t)
 
     def __call__(self, m):
-        return self.combine(m.t, m.body, self.body_count, m.axes, m.geometry.radii, m.axes_uvz)
+        return self.combine(m.t, m.body, self.body_count, m.axes, m.geometry.radii, m.axes_uvz, m.scale)
 
     def of_points(self, t, points, axes, radii, projected=None, projected_axes=None):
         """Log-density per particle from whole-array geometry (the reference the engine's pass is tested against).
@@ -128,7 +128,7 @@ class SilhouetteTerm(Term):
         off *= off
         return off.sum(axis=0)
 
-    def combine(self, t, body_sum, body_count, axes, radii, projected_axes=None):
+    def combine(self, t, body_sum, body_count, axes, radii, projected_axes=None, scale=None):
         """The term from the body side (summed over ``body_count`` points) and the outline side.
 
         Parameters
@@ -139,6 +139,8 @@ class SilhouetteTerm(Term):
         axes : ndarray, shape (L, 2, 3, N)
         radii : ndarray, shape (L, 2)
         projected_axes : tuple of ndarray, shape (L, 2, N) each, optional
+        scale : ndarray, shape (N,), optional
+            The bodies' scales: their limbs' radii are S times ``radii``.
 
         Returns
         -------
@@ -151,6 +153,8 @@ class SilhouetteTerm(Term):
         s2 = np.float32(2.0 * self.sigma_px**2)
         patch = np.float32(self.sigma_px**2)
         au, av, az = project(self.K, axes) if projected_axes is None else projected_axes   # (L, 2, N)
+        if scale is not None:
+            az = az / np.asarray(scale, np.float32)      # the kernel reads depth only for the radii: r S / z
         uncovered = outline_distances(m.samples, au, av, az, np.asarray(radii, np.float32), np.float32(self.K[0, 0]),
                                       cap)
         body_side = body_sum * (m.area / patch / body_count)
