@@ -1,6 +1,6 @@
 """Time the ``render`` command: 90 frames of 07_03.bvh (the longest shipped walk) at 320x240 with Workbench (mp4).
 
-Run: ``.venv/bin/python benchmarks/bench_render.py [--frames 90 --resolution 320x240]``.
+Run: ``.venv/bin/python benchmarks/bench_render.py [--frames 90 --resolution 320x240 --body casual --shadows]``.
 Prints the wall-clock time of the whole command and of the rendering and encoding alone.
 """
 
@@ -21,6 +21,8 @@ def main():
     ap.add_argument("--resolution", default="320x240")
     ap.add_argument("--engine", default="workbench")
     ap.add_argument("--mocap", default=str(ROOT / "sample_scenes" / "mocap" / "07_03.bvh"))
+    ap.add_argument("--body", default="cylinders", help="cylinders, casual or dress")
+    ap.add_argument("--shadows", action="store_true")
     a = ap.parse_args()
     import bpy
 
@@ -31,9 +33,11 @@ def main():
         bpy.ops.wm.read_factory_settings(use_empty=True)
         t = time.perf_counter()
         info = render_footage(a.mocap, os.path.join(tmp, "out"), FootageOptions(
-            resolution=(w, h), frames=a.frames, engine=a.engine), scene=bpy.context.scene, log=lambda m: None)
+            resolution=(w, h), frames=a.frames, engine=a.engine, body=a.body, shadows=a.shadows),
+            scene=bpy.context.scene, log=lambda m: None)
         total = time.perf_counter() - t
-    print(f"bench_render: {info['frames']} frames {w}x{h} {a.engine}: total {total:.1f} s "
+    print(f"bench_render: {info['frames']} frames {w}x{h} {a.engine} body {a.body}"
+          f"{' with shadows' if a.shadows else ''}: total {total:.1f} s "
           f"(render + encode {info['seconds_render']:.1f} s, {info['frames'] / info['seconds_render']:.1f} frames/s) "
           f"on {os.cpu_count()} cores, bpy {bpy.app.version_string}", flush=True)
 

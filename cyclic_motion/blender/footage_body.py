@@ -33,7 +33,7 @@ def _tree_mesh(tree):
             data[k].radius = (float(r), float(r))
         data[0].use_root = True
         sub = obj.modifiers.new("subdivision", "SUBSURF")
-        sub.levels = sub.render_levels = 2
+        sub.levels = sub.render_levels = 1
         dg = bpy.context.evaluated_depsgraph_get()
         mesh = bpy.data.meshes.new_from_object(obj.evaluated_get(dg))
     finally:

@@ -140,8 +140,9 @@ OUTFITS = {
 
 def outfit(name):
     """The outfit of a body name; CyclicMotionError for a name not in :data:`BODIES` or for "cylinders"."""
+    check_body(name)
     if name not in OUTFITS:
-        raise CyclicMotionError(f"body must be one of {', '.join(BODIES)}, got {name!r}")
+        raise CyclicMotionError(f"body {name!r} is the body model, not an outfit")
     return OUTFITS[name]
 
 

@@ -242,11 +242,11 @@ def test_blender_command_line_handler_renders(empty_scene, tmp_path):
 
 
 def _rendered(empty_scene, tmp_path, name, **kw):
-    """Render two frames of 02_01 side-on; returns (truth, frames, background frames, scene objects by role)."""
-    from cyclic_motion.blender.footage import footage_job
-
+    """Render two frames of 02_01 (side-on by default); returns truth, frames, background-only frames, the
+    body's silhouettes and the Head bone's tail (world) per frame."""
     out = tmp_path / name
-    opts = FootageOptions(resolution=(160, 120), frames=2, start=40, format="png", seed=1, azimuth=90, distance=5.0,
+    opts = FootageOptions(resolution=(160, 120), frames=2, start=40, format="png", seed=1, azimuth=kw.pop("azimuth", 90),
+                          distance=5.0,
                           **kw)
     render_footage(WALK, str(out), opts, scene=empty_scene.scene, **QUIET)
     truth = read_truth(out)
@@ -259,53 +259,68 @@ def _rendered(empty_scene, tmp_path, name, **kw):
     scene.render.filepath = str(tmp_path / f"{name}_bg" / "frame_")
     bpy.ops.render.render(animation=True, scene=scene.name)
     bgs = [cv2.imread(str(tmp_path / f"{name}_bg" / f"frame_{k + 1:04d}.png")).astype(int) for k in range(2)]
+    # The body's exact silhouette: the body alone on a transparent film, its alpha.
+    for obj in scene.objects:
+        obj.hide_render = obj.type == "MESH" and obj not in body
+    scene.render.film_transparent = True
+    scene.render.image_settings.color_mode = "RGBA"
+    scene.render.filepath = str(tmp_path / f"{name}_mask" / "frame_")
+    bpy.ops.render.render(animation=True, scene=scene.name)
+    masks = [cv2.imread(str(tmp_path / f"{name}_mask" / f"frame_{k + 1:04d}.png"), cv2.IMREAD_UNCHANGED)[..., 3] > 127
+             for k in range(2)]
     tips = []
     for k in range(2):  # the Head bone's tail: the End Site, where the cylinder body's head ends
         scene.frame_set(scene.frame_start + k)
         pb = arm.pose.bones["Head"]
         tips.append(np.array(arm.matrix_world @ pb.tail))
-    return truth, imgs, bgs, np.array(tips)
+    return truth, imgs, bgs, masks, np.array(tips)
 
 
-def _silhouette_measures(truth, imgs, bgs, tips):
-    """Foreground above the head's End Site (m), foreground area (m²) between knee and ankle rows and between
-    pelvis and knee rows, per frame."""
+def _silhouette_measures(truth, masks, tips):
+    """Per frame: foreground above the head's End Site (m), and foreground the tracker's cylinders at the
+    true pose do not cover, between the pelvis and the ankles (m²)."""
     cam = PinholeCamera.from_arrays(truth)
     names = list(truth["joint_names"])
-    above, legs, thighs = [], [], []
+    dense, _ = body_from_truth(truth, 3000)[0]
+    above, extra = [], []
     for k in range(2):
-        fg = np.abs(imgs[k] - bgs[k]).max(axis=2) > 12
+        fg = masks[k]
         (u, v), depth = cam.project(tips[k][None])[0][0], cam.project(tips[k][None])[1][0]
         m_per_px = depth / cam.K[1, 1]
         rows = np.nonzero(fg[:, max(0, int(u) - 8):int(u) + 9].any(axis=1))[0]
         above.append((v - rows.min()) * m_per_px)
+        # The cylinders' silhouette, from their dense surface samples.
+        duv = np.rint(cam.project(dense[k].reshape(-1, 3))[0]).astype(int)
+        ok = (duv[:, 0] >= 0) & (duv[:, 0] < fg.shape[1]) & (duv[:, 1] >= 0) & (duv[:, 1] < fg.shape[0])
+        cyl = np.zeros(fg.shape, np.uint8)
+        cyl[duv[ok, 1], duv[ok, 0]] = 1
+        cyl = cyl > 0
         uv, _ = cam.project(truth["joints"][k])
-        knee = min(uv[names.index(n), 1] for n in ("left_knee", "right_knee"))
-        ankle = max(uv[names.index(n), 1] for n in ("left_ankle", "right_ankle"))
-        legs.append(fg[int(round(knee)):int(round(ankle)) + 1].sum() * m_per_px ** 2)
-        pelvis = uv[names.index("pelvis"), 1]
-        thighs.append(fg[int(round(pelvis)):int(round(knee))].sum() * m_per_px ** 2)
-    return np.array(above), np.array(legs), np.array(thighs)
+        top = int(round(uv[names.index("pelvis"), 1]))
+        bottom = int(round(max(uv[names.index(n), 1] for n in ("left_ankle", "right_ankle"))))
+        extra.append((fg & ~cyl)[top:bottom + 1].sum() * m_per_px ** 2)
+    return np.array(above), np.array(extra)
 
 
 def test_clothed_bodies_show_hair_and_loose_clothes_the_cylinders_lack(empty_scene, tmp_path):
     measures = {}
     for body in ("cylinders", "casual", "dress"):
-        truth, imgs, bgs, tips = _rendered(empty_scene, tmp_path, body, body=body)
+        truth, _, _, masks, tips = _rendered(empty_scene, tmp_path, body, body=body, azimuth=45)
         assert str(truth["body"]) == body
-        measures[body] = _silhouette_measures(truth, imgs, bgs, tips)
+        measures[body] = _silhouette_measures(truth, masks, tips)
         bpy.ops.wm.read_factory_settings(use_empty=True)
         empty_scene = bpy.context
-    above, legs, thighs = measures["cylinders"]
-    print({b: [np.round(m * 100, 1), np.round(g * 1e4), np.round(t * 1e4)] for b, (m, g, t) in measures.items()})
-    # The cylinders end at the head's End Site (their cap's rim stands 1-2 px above it).
-    assert np.all(above < 0.03)
+    print({b: [np.round(m * 100, 1), np.round(e * 1e4)] for b, (m, e) in measures.items()})
+    above, extra = measures["cylinders"]
+    # The cylinders end at the head's End Site (their cap's rim stands 1-2 px above it) and their
+    # silhouette is the body model's.
+    assert np.all(above < 0.03) and np.all(extra < 0.001)
     for body in ("casual", "dress"):
-        assert np.all(measures[body][0] > above + 0.03), f"{body}: no hair above the head"
-    # Wide trouser legs: more foreground between knees and ankles than the cylinders' shins (measured
-    # 1.23-1.32x in the side view, where the legs overlap); the skirt: more between pelvis and knees.
-    assert np.all(measures["casual"][1] > 1.2 * legs)
-    assert np.all(measures["dress"][2] > 1.2 * thighs)
+        a, e = measures[body]
+        assert np.all(a > above + 0.03), f"{body}: no hair above the head"
+        # Wide trousers, a skirt: foreground around the legs that the body model does not explain
+        # (measured 160-200 cm² for casual, 340-410 for the dress, none for the cylinders).
+        assert np.all(e > 0.01), f"{body}: {e * 1e4} cm² outside the cylinders around the legs"
 
 
 def test_clothed_body_deforms_with_the_armature_and_stands_on_the_floor(empty_scene, tmp_path):
