@@ -364,7 +364,6 @@ def _lighting(scene, plan, options, sun):
     sh.shadow_intensity = 0.6
     scene.display.shadow_focus = 0.1
     # Cycles: the sun casts shadows or not.
-    sun.visible_shadow = True
     if hasattr(sun.data, "use_shadow"):
         sun.data.use_shadow = bool(options.shadows)
     cyc = getattr(sun.data, "cycles", None)

@@ -412,9 +412,13 @@ def test_shadows_and_a_side_light_darken_the_floor_beside_the_walker(empty_scene
         body = np.abs(flat[1][k] - flat[2][k]).max(axis=2) > 12
         body = cv2.dilate(body.astype(np.uint8), np.ones((3, 3), np.uint8)) > 0
         # Off the body, pixels darker with the body there than without it: its shadow.
-        shaded = [((r[2][k].sum(axis=2) - r[1][k].sum(axis=2) > 30) & ~body).sum() for r in (flat, lit)]
+        dark = [(r[2][k].sum(axis=2) - r[1][k].sum(axis=2) > 30) & ~body for r in (flat, lit)]
+        shaded = [d.sum() for d in dark]
         print(f"frame {k}: {shaded} pixels off the body darkened without / with shadows")
         assert shaded[0] < 5 and shaded[1] > 40
+        # The light comes from the camera's right (azimuth 80): the shadow falls to the body's left.
+        cols = np.nonzero(body)[1]
+        assert np.median(np.nonzero(dark[1])[1]) < np.median(cols)
 
 
 @pytest.mark.parametrize("kw, match", [({"scale": 1.15}, "scale must be in"), ({"scale": 0.85}, "scale must be in"),
