@@ -2,10 +2,9 @@
 
 The outfit's skin tree (:mod:`cyclic_motion.core.outfits`) becomes one closed
 mesh through Blender's Skin and Subdivision modifiers, applied; the armature
-deforms it with automatic (bone heat) weights. Hair and skirt are separate
-meshes with weights of their own (rigid on the head; the pelvis blending into
-the thighs), as heat weighting finds no solution for a part that encloses
-others. Every part gets a cylindrical UV around its nearest tree edge and a
+deforms it with automatic (bone heat) weights, kept to each vertex's own limb.
+Hair and skirt are separate meshes with weights of their own (rigid on the
+head; the pelvis blending into the thighs, which the skirt follows in part). Every part gets a cylindrical UV around its nearest tree edge and a
 texture per region, so Workbench shows it in TEXTURE colour.
 """
 

@@ -357,8 +357,8 @@ def _lighting(scene, plan, options, sun):
     sh.use_world_space_lighting = True
     yaw = STUDIO_LIGHT_YAW - np.arctan2(d[1], d[0])
     sh.studiolight_rotate_z = float((yaw + np.pi) % (2 * np.pi) - np.pi)
-    # The shadow pass takes its direction with Y and Z swapped and X, Z negated
-    # (workbench_shadow.cc): store d as (x, z, -y) for shadows cast along -d.
+    # The shadow pass reads this vector with its axes permuted: for shadows cast along -d it
+    # must hold (x, z, -y) (measured on a sphere seen from above; a test checks the side).
     scene.display.light_direction = (float(d[0]), float(d[2]), float(-d[1]))
     sh.show_shadows = bool(options.shadows)
     sh.shadow_intensity = 0.6
