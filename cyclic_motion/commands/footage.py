@@ -86,5 +86,6 @@ def run_render(args):
     print(f"wrote {info['out']}: {info['frames']} frames, rendered in {info['seconds_render']:.1f} s "
           f"(total {info['seconds_total']:.1f} s); camera azimuth {info['azimuth']:g} deg, "
           f"distance {info['distance']:.2f} m, walker >= {100 * info['min_height_fraction']:.0f} % of the height, "
-          f"floor levelled by {info['tilt_deg']:.2f} deg, at z = {info['floor']:.3f} m")
+          f"floor levelled by {info['tilt_deg']:.2f} deg, at z = {info['floor']:.3f} m; body {options.body} "
+          f"at scale {options.scale:g}")
     return 0
