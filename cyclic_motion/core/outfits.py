@@ -124,7 +124,7 @@ OUTFITS = {
     # Long-sleeved loose shirt, wide trousers, sneakers, short full hair.
     "casual": Outfit(
         "casual",
-        _trunk("top") + _arm(0.036, 0.034, 0.036, "top", "top") + _leg(0.062, 0.056, 0.064, "bottom"),
+        _trunk("top") + _arm(0.04, 0.042, 0.046, "top", "top") + _leg(0.062, 0.056, 0.064, "bottom"),
         hair=(((0.62, -0.012, 0.012), (0.064, 0.058, 0.066)),),
         skirt=None,
         regions={"top": "shirt", "bottom": "trousers", "skin": "skin", "shoes": "shoes", "hair": "hair"}),

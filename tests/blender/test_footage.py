@@ -319,7 +319,7 @@ def test_clothed_bodies_show_hair_and_loose_clothes_the_cylinders_lack(empty_sce
         a, e = measures[body]
         assert np.all(a > above + 0.03), f"{body}: no hair above the head"
         # Wide trousers, a skirt: foreground around the legs that the body model does not explain
-        # (measured 160-200 cm² for casual, 340-410 for the dress, none for the cylinders).
+        # (measured 180-210 cm² for casual, 340-410 for the dress, none for the cylinders).
         assert np.all(e > 0.01), f"{body}: {e * 1e4} cm² outside the cylinders around the legs"
 
 
