@@ -79,7 +79,7 @@ class _TrackPanel:
         col.prop(s, "particles")
         col.prop(s, "seed")
         terms = layout.column(heading="Terms", align=True)
-        for name in ("ground", "gait", "silhouette", "feet_row", "head_row"):
+        for name in ("ground", "gait", "silhouette", "feet_row", "head_row", "scale"):
             terms.prop(s, name)
         more = layout.column(align=True)
         for name in ("baseline", "temper", "n_points", "threads"):

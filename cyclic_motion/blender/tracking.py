@@ -7,6 +7,7 @@ filter one frame per step, bake the posterior mean onto a new action with the
 per-frame spread as an F-curve, and add the overlay movie above the strip.
 """
 
+import dataclasses
 import os
 import tempfile
 
@@ -73,14 +74,26 @@ def init_arrays(context, armature, camera_obj, frame):
     cam = pinhole_from_blender(scene, camera_obj)
     C = BVH_TO_BLENDER
     M = np.array(armature.matrix_world)
-    Rw = C.T @ M[:3, :3] @ C  # the object's rotation in file axes
+    Rw = C.T @ _rotation_of(M) @ C  # the object's rotation in file axes
     order = pose.rotation_order
     root = (M[:3, :3] @ (C @ pose.root_position[0]) + M[:3, 3]) @ C
     rot = matrix_to_euler(Rw @ euler_to_matrix(pose.root_rotation[0], order), order)
+    # A scaled armature object (e.g. a size the tracker found) is a person of that size: its skeleton too.
+    size = float(np.cbrt(abs(np.linalg.det(M[:3, :3]))))
+    skeleton = pose.skeleton
+    if abs(size - 1.0) > 1e-6:
+        skeleton = dataclasses.replace(skeleton, offsets=skeleton.offsets * size,
+                                       end_offsets=skeleton.end_offsets * size)
     arrays = {"angles": pose.angles[0], "channels": np.array(pose.channels, dtype=str), "root_position": root,
               "root_rotation": rot, "rotation_order": np.array(order), "fps": np.float64(scene_fps(scene)),
-              **cam.to_arrays(), **pose.skeleton.to_arrays()}
+              **cam.to_arrays(), **skeleton.to_arrays()}
     return arrays
+
+
+def _rotation_of(M):
+    """The rotation of an object's 4 x 4 world matrix (its scale divided out of the columns)."""
+    A = np.asarray(M, dtype=np.float64)[:3, :3]
+    return A / np.linalg.norm(A, axis=0)
 
 
 def _world_to_armature(armature, root, rotation, order):
@@ -88,7 +101,7 @@ def _world_to_armature(armature, root, rotation, order):
     C = BVH_TO_BLENDER
     M = np.array(armature.matrix_world)
     Minv = np.linalg.inv(M)
-    Rw = C.T @ M[:3, :3] @ C
+    Rw = C.T @ _rotation_of(M) @ C
     local_root = ((root @ C.T) @ Minv[:3, :3].T + Minv[:3, 3]) @ C
     local_rot = matrix_to_euler(Rw.T @ euler_to_matrix(rotation, order), order)
     return local_root, local_rot
@@ -157,6 +170,12 @@ def bake_result(context, state, result, partial):
     """
     arm, problem, strip = state["armature"], state["problem"], state["strip"]
     order = problem.rotation_order
+    scale = np.asarray(result.get("scale", [1.0]), dtype=np.float64)
+    if scale.size and np.all(np.isfinite(scale)) and abs(np.median(scale) - 1.0) > 1e-6:
+        # The person's size, estimated by the tracker: the armature shows it, so that the baked walk
+        # overlays the footage (its bones are the skeleton's; the object carries the scale).
+        arm.scale = tuple(float(np.median(scale)) * v for v in arm.scale)
+        context.view_layer.update()
     root, rot = _world_to_armature(arm, result["root_position"], result["root_rotation"], order)
     seq = MotionSequence(result["angles"], tuple(str(c) for c in result["channels"]), scene_fps(context.scene),
                          root_position=root, root_rotation=rot, rotation_order=order, skeleton=problem.skeleton,
@@ -171,6 +190,7 @@ def bake_result(context, state, result, partial):
     write_curves(channelbag_of(arm), f'["{SPREAD_PROP}"]', frames, np.asarray(result["spread"])[:, None],
                  group="Confidence")
     action["cyclic_motion_tracking"] = {"particles": int(result["particles"]), "seed": int(result["seed"]),
+                                        "scale": float(np.median(scale)) if scale.size else 1.0,
                                         "seconds_per_frame": float(result["seconds_per_frame"]),
                                         "frames": int(len(result["spread"])), "partial": bool(partial)}
     return action

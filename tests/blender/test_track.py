@@ -129,6 +129,26 @@ def test_track_settings_are_the_tracker_options(footage_scene):
         s.silhouette, s.baseline = keep
 
 
+def test_the_estimated_size_scales_the_armature(footage_scene):
+    # With the scale in the state, the armature object shows the person's size (the median estimate),
+    # and the baked root, in the scaled object's space, lands where the tracker put it.
+    arm, strip = footage_scene
+    s = bpy.context.scene.cyclic_motion_track
+    s.scale, s.overlay = True, False
+    state = {}
+    for _ in track_steps(bpy.context, s, state):
+        pass
+    result = state["tracker"].result()
+    size = float(np.median(result["scale"]))
+    assert 0.95 < size < 1.05 and size != 1.0               # the sample walker is the skeleton's size
+    assert tuple(arm.scale) == pytest.approx((size,) * 3)
+    assert arm.animation_data.action["cyclic_motion_tracking"]["scale"] == pytest.approx(size)
+    bpy.context.scene.frame_set(strip_start(strip) + 5)
+    hips = arm.matrix_world @ arm.pose.bones["Hips"].head
+    from cyclic_motion.core.retarget import BVH_TO_BLENDER
+    np.testing.assert_allclose(np.array(hips), BVH_TO_BLENDER @ result["root_position"][5], atol=2e-3)
+
+
 def test_undo_removes_the_tracked_action(footage_scene):
     arm, _ = footage_scene
     bpy.context.scene.cyclic_motion_track.overlay = False
