@@ -97,7 +97,7 @@ class TrackerOptions:
     silhouette: bool = _opt(True, "two-sided silhouette from a median background")
     feet_row: bool = _opt(True, "with --silhouette: the feet's lowest image row on the foreground's lower edge")
     head_row: bool = _opt(True, "with --silhouette: the head's highest image row on the foreground's upper edge")
-    scale: bool = _opt(False, "estimate the body's global scale (the person's size against the skeleton's)")
+    scale: bool = _opt(True, "estimate the body's global scale (the person's size against the skeleton's)")
     threads: int = _opt(lambda: min(2, os.cpu_count() or 1),
                         "threads weighing the particles (default: up to 2; no effect on the result)")
     sigma_slope: float = 1.0

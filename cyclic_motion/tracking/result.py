@@ -11,6 +11,8 @@ command and the Blender operator produce. Its arrays (F frames, L limbs):
 * ``phase`` (F,) cycles (NaN for no-model), ``speed`` (F,) cycles per frame;
 * ``spread`` (F,) weighted RMS distance (m) of the particles' joints from
   their mean, ``ess`` (F,) effective sample size fraction before resampling;
+* ``scale`` (F,) the body's estimated size over the skeleton's (1 without
+  ``options.scale``), ``scale_spread`` (F,) its weighted sd;
 * ``occluded`` (F, L) weighted fraction of particles counting each limb
   occluded, ``limb_names``, ``limb_axes`` (F, L, 2, 3) of the estimate in
   camera coordinates, ``limb_radii`` (L, 2);

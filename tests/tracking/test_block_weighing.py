@@ -15,7 +15,9 @@ def test_blocks_weigh_as_the_whole_array_terms(problem):
     # block weighing (points placed with K folded in, ground heights from them,
     # samples written into the frame's buffers) equals eq. (5) + silhouette +
     # ground evaluated on all particles at once from camera coordinates.
-    tracker = Tracker(problem, TrackerOptions(particles=600, seed=3, block=256, threads=1))
+    # Unscaled bodies: the numpy reference (place_facing) takes the bones' maps to be rotations; the scaled
+    # body's facing test has its own test below.
+    tracker = Tracker(problem, TrackerOptions(particles=600, seed=3, block=256, threads=1, scale=False))
     for _ in range(3):
         tracker.step()
     prev, parents = tracker.previous_samples

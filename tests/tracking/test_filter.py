@@ -140,7 +140,7 @@ def test_without_gait_the_root_takes_the_papers_random_walk(problem):
     from cyclic_motion.tracking.state import NoiseLevels
 
     still = NoiseLevels(coeff_step=0.0, phase_step=0.0, speed_step=0.0, gait_root_step=0.0,
-                        rotation_step=(0.0, 0.0, 0.0))
+                        rotation_step=(0.0, 0.0, 0.0), scale_step=0.0)
     n = 2000
     free = Tracker(problem, TrackerOptions(particles=n, gait=False)).dynamics
     assert free.contact is None
@@ -153,7 +153,9 @@ def test_without_gait_the_root_takes_the_papers_random_walk(problem):
     p = planted.init(problem.start, 64, rng)
     q = planted.propagate(p, rng)
     step = planted.planted(p, q)
-    np.testing.assert_allclose(q.root - p.root, step, atol=1e-12)
+    # A body S times the skeleton's size is carried S times as far by its planted foot.
+    assert p.scale.std() > 0.02 and np.array_equal(q.scale, p.scale)
+    np.testing.assert_allclose(q.root - p.root, p.scale[:, None] * step, atol=1e-12)
     assert np.all(np.linalg.norm(step, axis=1) > 0.005) and np.all(step[:, 1] == 0)
 
 
