@@ -78,18 +78,20 @@ def cross_channel_conditional(resid, observed, shrink=SHRINK, n_iter=N_ITER):
     x = np.where(observed, resid, 0.0)
     # one solve per distinct missing pattern, for all its frames at once
     patterns, inverse = np.unique(observed, axis=0, return_inverse=True)
-    groups = [np.flatnonzero(inverse.ravel() == g) for g in range(len(patterns))]
+    inverse = inverse.ravel()
+    groups = []
+    for g, pattern in enumerate(patterns):
+        if not pattern.all():
+            rows = np.flatnonzero(inverse == g)[:, None]
+            groups.append((rows, np.flatnonzero(pattern), np.flatnonzero(~pattern)))
     cov = _regularised(x, shrink)
     for _ in range(max(1, n_iter)):
-        for pattern, rows in zip(patterns, groups):
-            miss = ~pattern
-            if not miss.any():
+        for rows, obs, miss in groups:
+            if obs.size == 0:
+                x[rows, miss] = 0.0
                 continue
-            if not pattern.any():
-                x[np.ix_(rows, np.flatnonzero(miss))] = 0.0
-                continue
-            gain = np.linalg.solve(cov[np.ix_(pattern, pattern)], cov[np.ix_(pattern, miss)])
-            x[np.ix_(rows, np.flatnonzero(miss))] = x[np.ix_(rows, np.flatnonzero(pattern))] @ gain
+            gain = np.linalg.solve(cov[obs[:, None], obs], cov[obs[:, None], miss])
+            x[rows, miss] = x[rows, obs] @ gain
         cov = _regularised(x, shrink)
     return x, cov
 
