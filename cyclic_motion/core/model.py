@@ -31,6 +31,8 @@ SCHEMA_VERSION = 1
 BASIS = "orthonormal-real-fourier:1,sqrt2cos,sqrt2sin"
 #: Fourier coefficients per channel of a projected sequence's own style curve.
 STYLE_FOURIER = 9
+#: Projections of :meth:`CyclicMotionModel.fill`, each seeing the previous fill (see there).
+FILL_ROUNDS = 3
 #: Cycles with at least this observed fraction define the prior sigma.
 PRIOR_MIN_OBSERVED = 0.5
 
@@ -508,7 +510,7 @@ class CyclicMotionModel:
         return {"period": float(period), "offset": float(offset), "phase": phase, "cycle_coeffs": coeffs,
                 "coeffs": per_frame, "style": bias, "period_estimated": estimated}
 
-    def fill(self, sequence, blend=True):
+    def fill(self, sequence, blend=True, rounds=FILL_ROUNDS):
         """Fill the missing values of the model channels of a sequence.
 
         Each frame gets ``theta(psi_t; c_t)`` plus the sequence's own style
@@ -516,29 +518,38 @@ class CyclicMotionModel:
         sharpened by the sequence's observed frames (:mod:`.gap_fill`): the
         residual's conditional mean given the channels observed at the same
         frame, and what is left carried into each gap from its two bordering
-        observed frames, so a fill meets the data without a jump.
+        observed frames, so a fill meets the data without a jump. The fill
+        is then projected again and re-sharpened, ``rounds`` times in all
+        (each projection sees the previous fill where data are missing, the
+        way the FPCA's own imputation alternates).
 
         Parameters
         ----------
         sequence : MotionSequence
         blend : bool
+        rounds : int
+            Projections (at least 1).
 
         Returns
         -------
         MotionSequence
             A copy; observed values are unchanged.
         """
-        proj = self.project(sequence)
         z = self._select(sequence)
-        mu, comp = self._component_values(proj["phase"])
-        pred = mu + np.einsum("tq,tqm->tm", proj["coeffs"], comp) + proj["style"]
-        if blend:
-            pred = sharpen(z, pred, proj["period"])
-        filled = np.where(np.isnan(z), pred, z)
+        missing = np.isnan(z)
         out = sequence.copy()
         index = {c: i for i, c in enumerate(sequence.channels)}
-        out.angles[:, [index[c] for c in self.channels_]] = filled
-        n = int(np.isnan(z).sum())
+        cols = [index[c] for c in self.channels_]
+        current = sequence
+        for _ in range(max(1, int(rounds))):
+            proj = self.project(current)
+            mu, comp = self._component_values(proj["phase"])
+            pred = mu + np.einsum("tq,tqm->tm", proj["coeffs"], comp) + proj["style"]
+            if blend:
+                pred = sharpen(z, pred, proj["period"])
+            out.angles[:, cols] = np.where(missing, pred, z)
+            current = out
+        n = int(missing.sum())
         out.notes = list(sequence.notes) + [f"filled {n} missing values from the cyclic motion model"]
         return out
 

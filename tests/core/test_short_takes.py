@@ -125,3 +125,21 @@ def test_clip_of_one_cycle_folding_at_half_of_it_is_refused():
     assert abs(est[0].period - period) < 1.0
     assert isinstance(est[1], ShortSequenceError) and "one.bvh" in str(est[1])
     assert "1/2 of the other clips' cycle" in str(est[1])
+
+
+def test_learn_command_on_the_shipped_runs_writes_model_report_and_figure(tmp_path):
+    from cyclic_motion.cli import main
+
+    runs = [os.path.join(MOCAP, f"{n}.bvh") for n in ("09_01", "09_02", "09_05")]
+    out, report, plots = tmp_path / "run.npz", tmp_path / "r.json", tmp_path / "plots"
+    assert main(["learn", *runs, "--out", str(out), "--json", str(report), "--plot-dir", str(plots)]) == 0
+    import json
+
+    rows = json.loads(report.read_text())["sequences"]
+    assert [r["file"] for r in rows] == runs and {r["period_method"] for r in rows} == {"eq1-short-joint"}
+    for r in rows:
+        seq = read_sequence(r["file"])
+        assert abs(r["period"] - knee_event_period(seq.angles, seq.channels, seq.fps)) <= 3.0
+    model = CyclicMotionModel.load(out)
+    assert model.converged_ and 0.65 < model.period_seconds_ < 0.83  # a run: 0.7-0.8 s per cycle
+    assert (plots / "stn.png").read_bytes()[:4] == b"\x89PNG" and (plots / "aligned.png").exists()
