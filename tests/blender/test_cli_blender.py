@@ -67,4 +67,8 @@ def test_headless_eigenwalk_commands(tmp_path, mocap_dir):
     assert run.returncode == 2 and "no missing keys" in run.stderr
     run = _cli("blend-bake", tmp_path / "walks.blend", "--armature", "07_02", "--out", tmp_path / "bad.blend", cwd=repo)
     assert run.returncode == 2 and "holds no model" in run.stderr
+    # blend-learn stored the model as "walk"; asking for another name names what the armature holds
+    run = _cli("blend-bake", tmp_path / "learnt.blend", "--armature", "07_01", "--model", "run",
+               "--out", tmp_path / "bad.blend", cwd=repo)
+    assert run.returncode == 2 and "holds no model 'run'" in run.stderr and "['walk']" in run.stderr
     assert not (tmp_path / "bad.blend").exists()
