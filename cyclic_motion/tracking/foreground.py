@@ -18,6 +18,13 @@ import functools
 import cv2
 import numpy as np
 
+#: A cast shadow is the background darkened by a factor in this range, its colour kept (the
+#: brightness-and-chromaticity test of Prati, Mikic, Trivedi and Cucchiara, PAMI 2003, which
+#: OpenCV's MOG2 uses with ``detectShadows``): such pixels are not foreground.
+SHADOW_DARKENING = (0.5, 0.9)
+#: ... and the colour distortion ``|I - a B| / (a |B|)`` of a shadow pixel is at most this.
+SHADOW_DISTORTION = 0.05
+
 #: Foreground components kept beside the largest: at least this many pixels and this fraction of it.
 MIN_COMPONENT_PX = 20
 MIN_COMPONENT_FRACTION = 0.02
@@ -62,9 +69,14 @@ class ForegroundModel:
         Its :meth:`~.frames.FrameSource.background_sample` and colour frames.
     n_fg : int
         Outline samples per frame.
+    shadows : bool
+        Take pixels that are the background darkened, its colour kept, for
+        cast shadows rather than foreground (colour frames only). A walker's
+        shadow on the floor otherwise widens the foreground the silhouette and
+        the feet row read.
     """
 
-    def __init__(self, frames, n_fg=32):
+    def __init__(self, frames, n_fg=32, shadows=True):
         self.frames = frames
         sample = frames.background_sample()
         self.background = np.median(sample, axis=0).astype(np.float32)
@@ -73,7 +85,9 @@ class ForegroundModel:
         diffs = [self._difference(f) for f in sample[:: max(1, len(sample) // 20)]]
         mad = float(np.median(np.stack(diffs)))
         self.threshold = max(4.0 * 1.4826 * mad, 0.04)
-        self._at = functools.lru_cache(maxsize=4)(lambda t: self._foreground(self._difference(self.frames.colour(t))))
+        # Grey footage has no colour to tell a shadow from a dark walker by.
+        self.shadows = bool(shadows) and float(np.ptp(self.background, axis=2).max()) > 0
+        self._at = functools.lru_cache(maxsize=4)(self._of_frame)
 
     def __len__(self):
         return len(self.frames)
@@ -82,6 +96,20 @@ class ForegroundModel:
         """The :class:`Foreground` of frame ``t``, or None without any."""
         return self._at(int(t))
 
+    def _of_frame(self, t):
+        frame = self.frames.colour(t)
+        return self._foreground(self._difference(frame), self.shadow(frame) if self.shadows else None)
+
+    def shadow(self, frame):
+        """Pixels of a colour frame (H, W, 3) that are the background in shadow, bool (H, W)."""
+        I = frame.astype(np.float32)
+        B = self.background
+        bb = np.maximum((B * B).sum(axis=2), 1.0)
+        a = (I * B).sum(axis=2) / bb                         # I's brightness along B's colour
+        distortion = np.sqrt(((I - a[..., None] * B) ** 2).sum(axis=2) / bb) / np.maximum(a, 1e-3)
+        lo, hi = SHADOW_DARKENING
+        return (a >= lo) & (a <= hi) & (distortion <= SHADOW_DISTORTION)
+
     def _difference(self, frame):
         """|I - B| in [0, 1], the largest over colour channels."""
         d = np.abs(frame.astype(np.float32) - self.background)
@@ -89,9 +117,12 @@ class ForegroundModel:
             d = d.max(axis=2)
         return d / 255.0 if np.asarray(frame).dtype == np.uint8 else d
 
-    def _foreground(self, diff):
-        """The :class:`Foreground` of one frame's difference image, or None without any."""
-        m = (diff > self.threshold).astype(np.uint8)
+    def _foreground(self, diff, shadow=None):
+        """The :class:`Foreground` of one frame's difference image (less its shadow), or None without any."""
+        m = diff > self.threshold
+        if shadow is not None:
+            m &= ~shadow
+        m = m.astype(np.uint8)
         k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))
         m = cv2.morphologyEx(cv2.morphologyEx(m, cv2.MORPH_OPEN, k), cv2.MORPH_CLOSE, k)
         n, labels, stats, _ = cv2.connectedComponentsWithStats(m)

@@ -43,16 +43,16 @@ def term_names(options):
 class _Shared:
     """What several terms build on, made once (the clip's foreground)."""
 
-    def __init__(self, problem):
-        self.problem = problem
+    def __init__(self, problem, options):
+        self.problem, self.options = problem, options
 
     @functools.lru_cache(maxsize=None)
     def foreground(self):
-        return ForegroundModel(self.problem.frames)
+        return ForegroundModel(self.problem.frames, shadows=self.options.shadows)
 
 
 def build_terms(problem, options, geometry):
     """The terms ``options`` turns on, built for ``problem``: a tuple of :class:`Term`."""
-    shared = _Shared(problem)
+    shared = _Shared(problem, options)
     names = term_names(options)
     return tuple(cls.build(problem, options, geometry, shared) for cls in TERMS if cls.name in names)
