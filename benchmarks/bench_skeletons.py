@@ -8,6 +8,7 @@ whole command-line pipeline runs on them as a user would: ``learn`` on the subje
 root-relative MPJPE (mm), medians over the seeds, and the ratio to prior-only::
 
     python benchmarks/bench_skeletons.py --layouts cmu lr --seeds 0 1 2 --work /tmp/skeletons
+    python benchmarks/bench_skeletons.py --render-seed 47 --azimuth 135 --distance 6.85 --work /tmp/skeletons_a
 """
 
 import argparse
@@ -48,13 +49,13 @@ def files(layout, work):
     return [out[n] for n in TRAIN], out[HELD_OUT]
 
 
-def run_layout(layout, seeds, work, particles):
+def run_layout(layout, seeds, work, particles, render_args=()):
     base = work / layout
     base.mkdir(parents=True, exist_ok=True)
     train, held = files(layout, work)
     model = base / "model.npz"
     print(cli("learn", *train, "--out", model).strip())
-    print(cli("render", held, "--out", base / "footage", "--overwrite").strip().splitlines()[-1])
+    print(cli("render", held, "--out", base / "footage", "--overwrite", *render_args).strip().splitlines()[-1])
     rows = {"tracker": [], "prior-only": []}
     for seed in seeds:
         for label, extra in (("tracker", []), ("prior-only", ["--baseline", "prior-only"])):
@@ -73,17 +74,26 @@ def main(argv=None):
     ap.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
     ap.add_argument("--particles", type=int, default=10000)
     ap.add_argument("--work", type=pathlib.Path, required=True, help="directory for the files made")
+    ap.add_argument("--render-seed", type=int, help="render's --seed (default: render's)")
+    ap.add_argument("--azimuth", type=float, help="render's --azimuth (default: render's)")
+    ap.add_argument("--distance", type=float, help="render's --distance (default: render's)")
     args = ap.parse_args(argv)
+    render_args = []
+    for flag, value in (("--seed", args.render_seed), ("--azimuth", args.azimuth), ("--distance", args.distance)):
+        if value is not None:
+            render_args += [flag, value]
     results = {}
     for layout in args.layouts:
-        results[layout] = run_layout(layout, args.seeds, args.work, args.particles)
-    print(f"\nMPJPE absolute / root-relative (mm), median of seeds {args.seeds}, N = {args.particles}")
+        results[layout] = run_layout(layout, args.seeds, args.work, args.particles, render_args)
+    print(f"\nMPJPE absolute / root-relative (mm), median of seeds {args.seeds}, N = {args.particles}, "
+          f"render {' '.join(map(str, render_args)) or 'defaults'}")
     print("| skeleton | tracker | prior-only | absolute ratio |\n|---|---|---|---|")
     for layout, rows in results.items():
         med = {k: [statistics.median(v[i] for v in rows[k]) for i in (0, 1)] for k in rows}
+        ratios = [t[0] / p[0] for t, p in zip(rows["tracker"], rows["prior-only"])]
         print(f"| {layout} | {med['tracker'][0]:.1f} / {med['tracker'][1]:.1f} | "
               f"{med['prior-only'][0]:.1f} / {med['prior-only'][1]:.1f} | "
-              f"{med['tracker'][0] / med['prior-only'][0]:.2f} |")
+              f"{med['tracker'][0] / med['prior-only'][0]:.2f} (per seed {', '.join(f'{r:.2f}' for r in ratios)}) |")
     (args.work / "results.json").write_text(json.dumps(results, indent=2) + "\n")
 
 
