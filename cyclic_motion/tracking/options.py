@@ -67,6 +67,8 @@ class TrackerOptions:
         With ``silhouette``: :mod:`~cyclic_motion.tracking.terms.rows`.
     shadows : bool
         Cast shadows are not foreground (:class:`~cyclic_motion.tracking.foreground.ForegroundModel`).
+        Off by default: on footage without shadows the test takes some of the walker for shadow
+        (2.5-4 % of its foreground on the cylinders) and costs 5-25 mm; with shadows it saves 30-60.
     scale : bool
         The body's global scale S in the state (:class:`~cyclic_motion.tracking.state.ModelDynamics`):
         the person's size against the skeleton's, which the feet and head rows
@@ -100,7 +102,8 @@ class TrackerOptions:
     feet_row: bool = _opt(True, "with --silhouette: the feet's lowest image row on the foreground's lower edge")
     head_row: bool = _opt(True, "with --silhouette: the head's highest image row on the foreground's upper edge")
     scale: bool = _opt(True, "estimate the body's global scale (the person's size against the skeleton's)")
-    shadows: bool = _opt(True, "take the background darkened, its colour kept, for cast shadows, not the walker")
+    shadows: bool = _opt(False, "take the background darkened, its colour kept, for cast shadows, not the walker "
+                                "(for footage with cast shadows)")
     threads: int = _opt(lambda: min(2, os.cpu_count() or 1),
                         "threads weighing the particles (default: up to 2; no effect on the result)")
     sigma_slope: float = 1.0
