@@ -36,16 +36,6 @@ def forward_direction(skeleton):
     return v / n if n > 1e-9 else np.array([0.0, 0.0, 1.0])
 
 
-def leg_length(skeleton):
-    """Hip-to-ankle length along the bones (m), for scaling the stride; NaN if unknown."""
-    total = 0.0
-    for name in ("LeftLeg", "LeftFoot"):
-        if name not in skeleton.names:
-            return float("nan")
-        total += float(np.linalg.norm(skeleton.offsets[skeleton.index(name)]))
-    return total
-
-
 #: Metres: a foot higher than this above the other foot's lowest point is in swing.
 STANCE_CLEARANCE = 0.03
 
