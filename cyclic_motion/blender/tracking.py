@@ -22,7 +22,7 @@ from ..tracking.engine import Tracker
 from ..tracking.options import TrackerOptions
 from ..tracking.problem import load_problem
 from .action_io import current_pose
-from .actions import bone_path, channelbag_of, write_curves
+from .actions import channelbag_of, write_curves
 from .camera_io import pinhole_from_blender
 from .mocap_import import key_sequence, scene_fps
 from .model_store import load_model

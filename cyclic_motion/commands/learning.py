@@ -12,7 +12,7 @@ import time
 import numpy as np
 
 from ..core.atomic import atomic_write
-from ..core.errors import CyclicMotionError, ModelError, SequenceError
+from ..core.errors import CyclicMotionError, ModelError
 from .batch import Batch
 
 

@@ -11,6 +11,8 @@ import functools
 
 import numpy as np
 
+from ..likelihood import project
+
 
 class Measurements:
     """What the terms read of one block of particles at frame ``t`` (computed once, shared).
@@ -56,8 +58,6 @@ class Measurements:
     @functools.cached_property
     def axes_uvz(self):
         """Pixels and depths of :attr:`axes`, each (L, 2, n)."""
-        from ..likelihood import project
-
         return project(self.geometry.camera.K, self.axes)
 
 
