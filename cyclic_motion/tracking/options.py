@@ -80,6 +80,11 @@ class TrackerOptions:
         frames in the CMU walks (sd).
     silhouette_px, feet_row_px, head_row_px : float
         Pixel scales at 640 pixels width (scaled with the width).
+    hair : float
+        The head row's allowance for hair: the foreground's top may lie up to
+        this fraction of the body's image height above the head at no cost
+        (:class:`~cyclic_motion.tracking.terms.rows.HeadRowTerm`). 0: the
+        person's outline ends at the body model's head.
     resample_threshold : float
         Resample when ESS < this fraction of N.
     block : int
@@ -111,6 +116,8 @@ class TrackerOptions:
     silhouette_px: float = 6.0
     feet_row_px: float = 2.0
     head_row_px: float = 2.0
+    hair: float = _opt(0.03, "head row: the foreground's top may lie up to this fraction of the body's image height "
+                             "above the head, for hair (default 0.03; 0 for a bald head or a hat-less cylinder body)")
     resample_threshold: float = 0.5
     block: int = 1024
     noise: NoiseLevels = field(default_factory=NoiseLevels)
@@ -127,6 +134,8 @@ class TrackerOptions:
             raise TrackingError(f"unknown baseline {self.baseline!r}; choose from prior-only, no-model")
         if not (self.temper > 0):
             raise TrackingError(f"temper must be positive, got {self.temper}")
+        if not (0.0 <= self.hair <= 0.1):
+            raise TrackingError(f"hair must be between 0 and 0.1 of the body's image height, got {self.hair}")
         if not (0 < self.resample_threshold <= 1):
             raise TrackingError(f"resample_threshold must be in (0, 1], got {self.resample_threshold}")
         return self

@@ -12,8 +12,15 @@
 
 Both are N(0, sigma pixels) and not tempered: one number per frame, not a
 product over correlated points. They take the foreground's edges to be the
-walker's.
+walker's. Hair is foreground above the body model's head, as much as 3 % of
+the body's image height on the rendered people, and read as head it makes the
+body that much too tall (S 3-4 % high): so the head row is flat over an
+allowance (``hair``, a fraction of the body's own image height) below the
+foreground's top, and Gaussian outside it. Above the foreground's top there is
+no allowance: nothing of the person lies above its outline.
 """
+
+import numpy as np
 
 from ...core.errors import TrackingError
 from .base import Term, on_edge
@@ -24,14 +31,14 @@ class _RowTerm(Term):
 
     requires = ("silhouette",)
 
-    def __init__(self, foreground, sigma_px):
+    def __init__(self, foreground, sigma_px, options=None):
         self.foreground = foreground
         self.sigma_px = float(sigma_px)
 
     @classmethod
     def build(cls, problem, options, geometry, shared):
         width = problem.camera.resolution[0]
-        return cls(shared.foreground(), getattr(options, cls.option + "_px") * width / 640.0)
+        return cls(shared.foreground(), getattr(options, cls.option + "_px") * width / 640.0, options)
 
     def begin_frame(self, t):
         self.foreground[t]
@@ -51,6 +58,10 @@ class HeadRowTerm(_RowTerm):
 
     name = option = "head_row"
 
+    def __init__(self, foreground, sigma_px, options=None):
+        super().__init__(foreground, sigma_px)
+        self.hair = 0.0 if options is None else float(options.hair)
+
     @classmethod
     def build(cls, problem, options, geometry, shared):
         if not geometry.has_head:
@@ -58,4 +69,11 @@ class HeadRowTerm(_RowTerm):
         return super().build(problem, options, geometry, shared)
 
     def __call__(self, m):
-        return on_edge(m.extremes[2], self.foreground.top(m.t), self.sigma_px)
+        edge = self.foreground.top(m.t)
+        if edge is None:
+            return 0.0
+        _, feet, head = m.extremes
+        # Rows grow downwards: below the edge by at most the allowance is the hair's, and free.
+        allowance = self.hair * np.maximum(np.asarray(feet) - head, 0.0)
+        below = np.asarray(head) - edge
+        return on_edge(below - np.clip(below, 0.0, allowance), 0.0, self.sigma_px)
