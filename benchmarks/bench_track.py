@@ -20,6 +20,15 @@ subprocess per run, as a user would:
 
 Results are appended to ``--json`` as they come (a stopped benchmark keeps
 what it measured) and printed as a Markdown table at the end.
+
+``--matrix`` runs the people matrix instead (``benchmarks/people_matrix.py``):
+bodies × scales × headings × shadows rendered from held-out walks, each tracked
+with the defaults and scored against the person's joints beside prior-only,
+no-model, the model floor and the mismatch floor:
+
+    .venv/bin/python benchmarks/bench_track.py --matrix --mocap A.bvh,B.bvh --clips DIR \
+        --model MODEL.npz [--bodies cylinders,casual,dress] [--scales 0.9,1.0,1.1]
+        [--headings 30,120,210,300] [--design full|half] [--frames 60] [--seeds 3] [--json OUT]
 """
 
 import argparse
@@ -33,6 +42,9 @@ import numpy as np
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+import people_matrix  # noqa: E402
 
 #: (label, extra track arguments).
 #: The defaults (ground, the root moved by the planted foot, silhouette, feet and head rows, temper 0.1)
@@ -206,8 +218,18 @@ def _print(data):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--footage", required=True)
+    ap.add_argument("--footage")
     ap.add_argument("--model", required=True)
+    matrix = ap.add_argument_group("the people matrix (--matrix)")
+    matrix.add_argument("--matrix", action="store_true", help="render and track bodies x scales x headings x shadows")
+    matrix.add_argument("--mocap", help="held-out walks (comma-separated BVH files), used in turn")
+    matrix.add_argument("--clips", help="directory of the rendered clips (reused when present)")
+    matrix.add_argument("--bodies", default=",".join(people_matrix.BODIES))
+    matrix.add_argument("--scales", default=",".join(str(s) for s in people_matrix.SCALES))
+    matrix.add_argument("--headings", default=",".join(str(h) for h in people_matrix.HEADINGS))
+    matrix.add_argument("--design", choices=("full", "half"), default="full")
+    matrix.add_argument("--frames", type=int, default=60, help="frames per clip")
+    matrix.add_argument("--baseline-seeds", type=int, help="seeds of prior-only and no-model (default --seeds)")
     ap.add_argument("--seeds", type=int, default=5)
     ap.add_argument("--particles", type=int, default=10000)
     ap.add_argument("--speed", default="1000,10000,100000", help="particle counts of the speed runs ('' for none)")
@@ -219,6 +241,27 @@ def main(argv=None):
     ap.add_argument("--table", nargs="+", metavar="JSON",
                     help="only print the tables of saved results (later files' rows win)")
     args = ap.parse_args(argv)
+    if args.matrix and args.table:
+        with open(args.table[0]) as fh:
+            people_matrix.print_matrix(json.load(fh))
+        return 0
+    if args.matrix:
+        if not (args.mocap and args.clips):
+            ap.error("--matrix needs --mocap and --clips")
+        args.argv = list(argv if argv is not None else sys.argv[1:])
+        args.baseline_seeds = args.seeds if args.baseline_seeds is None else args.baseline_seeds
+        work = tempfile.mkdtemp(prefix="bench_matrix_")
+
+        def track(footage, model, out, particles, seed, extra):
+            _track(footage, model, out, particles, seed, extra)
+
+        data = people_matrix.run_matrix(args, ROOT, work, track, _evaluate, _save)
+        data["commit"] = _commit(ROOT)
+        _save(args.json, data)
+        people_matrix.print_matrix(data)
+        return 0
+    if args.footage is None and not args.table:
+        ap.error("--footage is needed (or --matrix, or --table)")
     if args.table:
         merged = {"speed": [], "accuracy": {}}
         for path in args.table:
