@@ -243,7 +243,9 @@ def main(argv=None):
     args = ap.parse_args(argv)
     if args.matrix and args.table:
         with open(args.table[0]) as fh:
-            people_matrix.print_matrix(json.load(fh))
+            data = json.load(fh)
+        people_matrix.complete_clips(data, args.clips)
+        people_matrix.print_matrix(data)
         return 0
     if args.matrix:
         if not (args.mocap and args.clips):

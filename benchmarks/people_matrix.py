@@ -81,6 +81,25 @@ def render_cell(cell, mocap, clips, frames, root):
     return out
 
 
+def effective_scale(truth):
+    """The one global scale that best maps the nominal skeleton onto the person's (jittered proportions).
+
+    Least squares over the 15 evaluation joints' rest positions about the
+    root; it equals ``subject_scale`` without proportion jitter.
+    """
+    from cyclic_motion.core.joints import evaluation_joints
+    from cyclic_motion.core.skeleton import Skeleton
+
+    nominal = Skeleton.from_arrays(truth)
+    person = Skeleton.from_arrays(truth, prefix="subject_skeleton_")
+    if person is None:
+        return float(truth.get("subject_scale", 1.0))
+    joints = evaluation_joints(nominal).joints
+    a = nominal.rest_positions()[joints] - nominal.rest_positions()[0]
+    b = person.rest_positions()[joints] - person.rest_positions()[0]
+    return float(np.sum(a * b) / np.sum(a * a))
+
+
 def floors(footage, model_path):
     """The clip's model floor and mismatch floor (absolute and pelvis-relative, mm)."""
     from cyclic_motion.core.evaluation import evaluate
@@ -138,7 +157,8 @@ def run_matrix(args, root, work, track, evaluate, save):
         footage = render_cell(cell, mocap, args.clips, args.frames, root)
         truth = read_truth(footage)
         clip = {**cell, "name": name, "mocap": os.path.basename(mocap),
-                "true_scale": float(truth.get("subject_scale", 1.0)), "floors": floors(footage, args.model)}
+                "true_scale": float(truth.get("subject_scale", 1.0)), "effective_scale": effective_scale(truth),
+                "floors": floors(footage, args.model)}
         clip["tracker"] = _runs("tracker", [], args.seeds, footage, args.model, args.particles, work, track, evaluate)
         if cell["shadows"]:
             clip["tracker --shadows"] = _runs("shadows", ["--shadows"], args.seeds, footage, args.model,
@@ -150,6 +170,16 @@ def run_matrix(args, root, work, track, evaluate, save):
         data["clips"].append(clip)
         save(args.json, data)
     return data
+
+
+def complete_clips(data, clips):
+    """Add what older result files lack (the effective scale) from the clips in ``clips``, when there."""
+    from cyclic_motion.core.truth import read_truth
+
+    for clip in data["clips"]:
+        path = os.path.join(clips or "", clip["name"])
+        if "effective_scale" not in clip and clips and os.path.exists(os.path.join(path, "truth.npz")):
+            clip["effective_scale"] = effective_scale(read_truth(path))
 
 
 def _mean(rows, key):
@@ -164,17 +194,21 @@ def verdict(clip, label="tracker"):
     floor = max(clip["floors"]["model"]["rel"], clip["floors"]["mismatch"]["rel"])
     closed = (prel - rel) / (prel - floor) if prel > floor else float("nan")
     scale_err = scale / clip["true_scale"] - 1.0
+    eff = clip.get("effective_scale", clip["true_scale"])
+    eff_err = scale / eff - 1.0
     return {"abs": ab, "rel": rel, "scale": scale, "scale_err": scale_err, "prior_abs": pab, "prior_rel": prel,
             "nomodel_abs": _mean(clip["no-model"], "abs"), "nomodel_rel": _mean(clip["no-model"], "rel"),
             "floor_model": clip["floors"]["model"]["rel"], "floor_mismatch": clip["floors"]["mismatch"]["rel"],
             "closed": closed,
-            "ok_abs": ab <= 120.0 and ab <= 0.5 * pab, "ok_rel": closed >= 0.4, "ok_scale": abs(scale_err) <= 0.03}
+            "effective_scale": eff, "eff_err": eff_err,
+            "ok_abs": ab <= 120.0 and ab <= 0.5 * pab, "ok_rel": closed >= 0.4, "ok_scale": abs(scale_err) <= 0.03,
+            "ok_eff": abs(eff_err) <= 0.03}
 
 
 def print_matrix(data):
     print(f"\nN = {data['particles']}, {data['seeds']} seeds ({data['baseline_seeds']} for the baselines), "
           f"{data['frames']} frames; mm, means over seeds\n")
-    print("| clip | tracker abs / rel | S est / true | prior-only abs / rel | no-model abs / rel | "
+    print("| clip | tracker abs / rel | S est / true (effective) | prior-only abs / rel | no-model abs / rel | "
           "floors model / mismatch | gap closed | targets |")
     print("|---|---|---|---|---|---|---|---|")
     tally = {}
@@ -183,19 +217,21 @@ def print_matrix(data):
             if label not in clip:
                 continue
             v = verdict(clip, label)
-            marks = "".join(("a" if v["ok_abs"] else "-", "r" if v["ok_rel"] else "-", "s" if v["ok_scale"] else "-"))
+            marks = "".join(("a" if v["ok_abs"] else "-", "r" if v["ok_rel"] else "-", "s" if v["ok_scale"] else "-",
+                             "e" if v["ok_eff"] else "-"))
             name = clip["name"] + (" --shadows" if label != "tracker" else "")
-            print(f"| {name} | {v['abs']:.0f} / {v['rel']:.1f} | {v['scale']:.3f} / {clip['true_scale']:.2f} | "
+            print(f"| {name} | {v['abs']:.0f} / {v['rel']:.1f} | {v['scale']:.3f} / {clip['true_scale']:.2f} "
+                  f"({v['effective_scale']:.3f}) | "
                   f"{v['prior_abs']:.0f} / {v['prior_rel']:.1f} | {v['nomodel_abs']:.0f} / {v['nomodel_rel']:.1f} | "
                   f"{v['floor_model']:.1f} / {v['floor_mismatch']:.1f} | {100 * v['closed']:.0f} % | {marks} |")
             if clip["body"] != "cylinders" and (label != "tracker" or not clip["shadows"]):
                 # Per clip, the run a user makes: --shadows on shadowed footage, the defaults otherwise.
-                for key in ("ok_abs", "ok_rel", "ok_scale"):
+                for key in ("ok_abs", "ok_rel", "ok_scale", "ok_eff"):
                     tally.setdefault(key, []).append(v[key])
             elif clip["body"] == "cylinders" and label == "tracker":
                 tally.setdefault("cyl_abs", []).append(v["abs"] <= 90.0)
     names = {"ok_abs": "absolute ≤ 120 mm and ≤ 0.5× prior-only", "ok_rel": "pelvis-relative gap closed ≥ 40 %",
-             "ok_scale": "scale within 3 %", "cyl_abs": "cylinders absolute ≤ 90 mm"}
-    print("\nletters: a absolute, r pelvis-relative, s scale target met")
+             "ok_scale": "scale within 3 % of S", "ok_eff": "scale within 3 % of the effective scale", "cyl_abs": "cylinders absolute ≤ 90 mm"}
+    print("\nletters: a absolute, r pelvis-relative, s scale (of S), e scale (of the effective scale) target met")
     for key, oks in tally.items():
         print(f"{names[key]}: {sum(oks)} of {len(oks)} clips")
