@@ -34,6 +34,7 @@ from threadpoolctl import ThreadpoolController
 from ..core.errors import TrackingError
 from ..core.joints import JOINT_NAMES
 from ..core.rotations import matrix_to_euler
+from .foreground import focus_box
 from .geometry import BodyGeometry, check_frames
 from .options import TrackerOptions
 from ..core.foot_contact import FootContact
@@ -143,6 +144,9 @@ class Tracker:
         self.model_angles = ModelAngles(problem.model, self.channels)
         self.dynamics = build_dynamics(problem, options, self.geometry, self.model_angles)
         self.terms = build_terms(problem, options, self.geometry)
+        # The terms' one foreground (terms/__init__._Shared), focused on the walker after each frame.
+        self._foreground = next((t.foreground for t in self.terms if getattr(t, "foreground", None) is not None),
+                                None) if options.focus else None
         self._surface_terms = any(term.needs_surface for term in self.terms)
         self._silhouette = self.term("silhouette")
         self.frame = 0
@@ -400,3 +404,7 @@ class Tracker:
         out["spread"].append(spread)
         out["ess"].append(ess)
         out["occluded"].append(occ)
+        if self._foreground is not None:
+            pixels, depth = self.problem.camera.project(out["joints"][-1])
+            if np.all(depth > 0):
+                self._foreground.focus(focus_box(pixels))

@@ -9,6 +9,15 @@ The foreground is ``|I - B| > threshold`` (threshold: 4 robust standard
 deviations of ``|I - B|`` over the clip, at least 0.04), opened and closed,
 restricted to its large connected components (the head often separates from
 the torso at the neck; specks of noise do not survive).
+
+Real footage holds more than the walker: another person, a swaying branch.
+Read as the walker's, they move the foreground's upper edge to another
+person's head, and the head row makes the body that tall. So the tracker
+*focuses* the foreground (:meth:`ForegroundModel.focus`): after each frame it
+gives the box of its estimate, and the frames made after that keep only the
+components whose centroid lies in the box widened by :data:`FOCUS_MARGIN`
+of its height (a walker moves a few pixels a frame; the head's top, the soles
+and the hands lie outside the joints' box).
 """
 
 from typing import NamedTuple
@@ -28,6 +37,21 @@ SHADOW_DISTORTION = 0.05
 #: Foreground components kept beside the largest: at least this many pixels and this fraction of it.
 MIN_COMPONENT_PX = 20
 MIN_COMPONENT_FRACTION = 0.02
+
+
+#: The focus box is the estimate's joints' box widened by these fractions of its height (across, up/down).
+FOCUS_MARGIN = (0.5, 0.3)
+#: ... and by this many pixels.
+FOCUS_PAD_PX = 8.0
+
+
+def focus_box(pixels):
+    """The focus box (u0, v0, u1, v1) about image points (n, 2) of the walker's joints."""
+    u0, v0 = np.min(pixels, axis=0)
+    u1, v1 = np.max(pixels, axis=0)
+    h = v1 - v0
+    du, dv = FOCUS_MARGIN[0] * h + FOCUS_PAD_PX, FOCUS_MARGIN[1] * h + FOCUS_PAD_PX
+    return (float(u0 - du), float(v0 - dv), float(u1 + du), float(v1 + dv))
 
 
 class Foreground(NamedTuple):
@@ -87,10 +111,15 @@ class ForegroundModel:
         self.threshold = max(4.0 * 1.4826 * mad, 0.04)
         # Grey footage has no colour to tell a shadow from a dark walker by.
         self.shadows = bool(shadows) and float(np.ptp(self.background, axis=2).max()) > 0
+        self.box = None
         self._at = functools.lru_cache(maxsize=4)(self._of_frame)
 
     def __len__(self):
         return len(self.frames)
+
+    def focus(self, box):
+        """Keep, in the frames made from now on, the components centred in ``box`` (u0, v0, u1, v1); None: all."""
+        self.box = None if box is None else tuple(float(b) for b in box)
 
     def __getitem__(self, t):
         """The :class:`Foreground` of frame ``t``, or None without any."""
@@ -125,10 +154,16 @@ class ForegroundModel:
         m = m.astype(np.uint8)
         k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))
         m = cv2.morphologyEx(cv2.morphologyEx(m, cv2.MORPH_OPEN, k), cv2.MORPH_CLOSE, k)
-        n, labels, stats, _ = cv2.connectedComponentsWithStats(m)
+        n, labels, stats, centroids = cv2.connectedComponentsWithStats(m)
         if n <= 1:
             return None
         area = stats[1:, cv2.CC_STAT_AREA]
+        if self.box is not None:
+            u0, v0, u1, v1 = self.box
+            cu, cv = centroids[1:, 0], centroids[1:, 1]
+            area = np.where((cu >= u0) & (cu <= u1) & (cv >= v0) & (cv <= v1), area, 0)
+            if not area.any():
+                return None
         keep = 1 + np.nonzero(area >= max(MIN_COMPONENT_PX, MIN_COMPONENT_FRACTION * area.max()))[0]
         fg = np.isin(labels, keep)
         dist = cv2.distanceTransform((~fg).astype(np.uint8), cv2.DIST_L2, 3)

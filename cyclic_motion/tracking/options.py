@@ -65,6 +65,10 @@ class TrackerOptions:
         :class:`~cyclic_motion.tracking.terms.silhouette.SilhouetteTerm`.
     feet_row, head_row : bool
         With ``silhouette``: :mod:`~cyclic_motion.tracking.terms.rows`.
+    focus : bool
+        After each frame the foreground keeps only the components about the
+        estimate (:meth:`~cyclic_motion.tracking.foreground.ForegroundModel.focus`):
+        another person or moving clutter is not the walker.
     shadows : bool
         Cast shadows are not foreground (:class:`~cyclic_motion.tracking.foreground.ForegroundModel`).
         Off by default: on footage without shadows the test takes some of the walker for shadow
@@ -107,6 +111,8 @@ class TrackerOptions:
     feet_row: bool = _opt(True, "with --silhouette: the feet's lowest image row on the foreground's lower edge")
     head_row: bool = _opt(True, "with --silhouette: the head's highest image row on the foreground's upper edge")
     scale: bool = _opt(True, "estimate the body's global scale (the person's size against the skeleton's)")
+    focus: bool = _opt(True, "keep only the foreground about the walker's last estimate (others in the picture, "
+                             "moving clutter)")
     shadows: bool = _opt(False, "take the background darkened, its colour kept, for cast shadows, not the walker "
                                 "(for footage with cast shadows)")
     threads: int = _opt(lambda: min(2, os.cpu_count() or 1),

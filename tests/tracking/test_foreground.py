@@ -48,3 +48,30 @@ def test_grey_footage_keeps_its_darker_pixels():
     frames, _, shadow = _clip(colour=False)
     fg = ForegroundModel(FrameSource(frames), shadows=True)
     assert not fg.shadows and fg.mask(10)[shadow[10]].mean() > 0.9
+
+
+def test_the_focus_keeps_the_walker_and_drops_another_person():
+    # A second, taller person stands still-ish (arms waving) far from the walker: unfocused, the
+    # foreground's upper edge is that person's head; focused on the walker's box it is the walker's.
+    rng = np.random.default_rng(1)
+    H, W, n = 60, 120, 30
+    bg = rng.integers(60, 200, (H, W, 3)).astype(np.uint8)
+    frames = []
+    for t in range(n):
+        f = bg.copy()
+        x = 70 + t
+        f[20:50, x:x + 6] = (30, 200, 90)                     # the walker, rows 20-49
+        f[4:40, 10:16] = (200, 40, 40)                        # the other person, rows 4-39
+        f[4 + t % 3:8 + t % 3, 16:22] = (200, 40, 40)         # waving an arm
+        frames.append(f)
+    frames = np.stack(frames)
+    # The median background would hold the still person; the real background is the empty scene.
+    fg = ForegroundModel(FrameSource(np.concatenate([np.repeat(bg[None], 40, axis=0), frames])))
+    t = 40 + 12
+    assert fg.top(t) == 3.5                                   # the other person's head
+    fg2 = ForegroundModel(FrameSource(np.concatenate([np.repeat(bg[None], 40, axis=0), frames])))
+    fg2.focus((70.0, 15.0, 95.0, 55.0))                       # about the walker
+    assert fg2.top(t) == 19.5 and fg2.bottom(t) == 49.5
+    assert not fg2.mask(t)[:, :30].any() and fg2.mask(t)[21:49, 83:87].all()
+    fg2.focus((0.0, 0.0, 5.0, 5.0))                           # nothing there: no foreground
+    assert fg2[t + 1] is None
