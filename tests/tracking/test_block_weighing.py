@@ -64,7 +64,13 @@ def test_blocks_weigh_as_the_whole_array_terms(problem):
     feet_row = -0.5 * ((v.max(axis=(0, 1)) - fg.bottom(t)) / tracker.term("feet_row").sigma_px) ** 2
     head_limb = geo.body.names.index("head")
     head = place_points(pose, geo.slots[[head_limb]], geo.body.rings(head_limb)[None], geo.R, geo.t)
-    head_row = -0.5 * ((project(K, head)[1].min(axis=(0, 1)) - fg.top(t)) / tracker.term("head_row").sigma_px) ** 2
+    # The head may lie below the foreground's top by the hair allowance (a fraction of the body's
+    # image height, feet row to head row) at no cost.
+    top = project(K, head)[1].min(axis=(0, 1))
+    below = top - fg.top(t)
+    allowance = tracker.options.hair * (v.max(axis=(0, 1)) - top)
+    excess = np.where(below < 0, below, np.maximum(below - allowance, 0.0))
+    head_row = -0.5 * (excess / tracker.term("head_row").sigma_px) ** 2
     assert np.ptp(head_row) > 1.0
     ground = tracker.term("ground").log_density(geo.heights(feet).min(axis=(0, 1)))
     np.testing.assert_allclose(lg, ground + feet_row + head_row, rtol=1e-3, atol=1e-3)
