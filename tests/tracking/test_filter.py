@@ -21,8 +21,13 @@ from cyclic_motion.tracking.options import TrackerOptions
 N = 500
 
 
+#: The sample footage is the tracker's own cylinder body, which has no hair: hair 0, as for a bald
+#: walker (the allowance costs 16-35 mm on it at N = 500-2000; docs/TUNING_LOG.md).
+BALD = {"hair": 0.0}
+
+
 def _run(problem, **kw):
-    tracker = Tracker(problem, TrackerOptions(particles=N, **kw))
+    tracker = Tracker(problem, TrackerOptions(particles=N, **{**BALD, **kw}))
     progress = list(tracker.run())
     assert all(isinstance(p, Progress) for p in progress) and len(progress) == len(problem.frames)
     return tracker.result()
@@ -160,7 +165,7 @@ def test_without_gait_the_root_takes_the_papers_random_walk(problem):
 
 
 def test_steps_give_a_partial_result_that_matches_the_full_run(problem, tracked):
-    tracker = Tracker(problem, TrackerOptions(particles=N, seed=0))
+    tracker = Tracker(problem, TrackerOptions(particles=N, seed=0, **BALD))
     with pytest.raises(TrackingError, match="no frame"):
         tracker.result()
     for _ in range(7):
