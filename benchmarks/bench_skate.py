@@ -20,7 +20,12 @@ Rows:
   (:func:`~cyclic_motion.core.foot_lock.contact_slip_speed`, what the lock removes).
 
 Stride/leg: root travel per cycle over thigh + shin length, against the training walks'
-range. Target: stance toe speed <= 1.5x the training walks' median at every setting.
+range (per walk, and per whole cycle: the model's sigma is a spread over cycles). The
+stride check beside it: each whole training cycle's captured stride against the model's
+root travel at that cycle's own coefficients (its FPCA scores), and the captured strides
+regressed on the first three scores, read at +-2 sigma (what the captures themselves say
+the stride is at each slider setting). Target: stance toe speed <= 1.5x the training walks'
+median at every setting.
 """
 
 import argparse
@@ -34,8 +39,10 @@ sys.path.insert(0, str(ROOT))
 
 from cyclic_motion.core.eigenwalk import repeat_cycle  # noqa: E402
 from cyclic_motion.core.foot_lock import contact_slip_speed, leg_lengths, scale_legs  # noqa: E402
+from cyclic_motion.core.fpca import dissect  # noqa: E402
 from cyclic_motion.core.mocap_io import read_sequence  # noqa: E402
 from cyclic_motion.core.model import CyclicMotionModel  # noqa: E402
+from cyclic_motion.core.root_travel import model_travel  # noqa: E402
 from cyclic_motion.core.skate import foot_skate  # noqa: E402
 
 SETTINGS = [("c = 0", [], 1.0)] + [
@@ -55,6 +62,30 @@ def training_rows(walks, model):
         rows.append((seq.source, foot_skate(seq).speed, stride_ratio(rp[-1] - rp[0], (len(rp) - 1) / period,
                                                                      seq.skeleton)))
     return rows
+
+
+def cycle_strides(walks, model):
+    """Per kept training cycle: captured stride/leg (NaN for a cycle cut by the clip's ends), the
+    model's at the cycle's own scores, and the scores in sigma units, shape (K, 2 + q).
+
+    The cycles are cut as ``fit`` cut them (same periods, offsets and keep rule), so row k is
+    the k-th row of the FPCA design.
+    """
+    rows = []
+    for seq, period, offset in zip(walks, model.periods_, model.offsets_):
+        cut = dissect(seq.angles, period, offset, model.n_samples, max_gap=int(round(model.max_gap * seq.fps)))
+        keep = (~np.isnan(cut)).mean(axis=(1, 2)) >= model.min_cycle_observed
+        t, rp = np.arange(seq.n_frames), seq.root_position
+        for k in np.arange(-1, len(keep) - 1)[keep]:
+            a, b = offset + k * period, offset + (k + 1) * period
+            ends = np.array([[np.interp(x, t, rp[:, i]) for i in (0, 2)] for x in (a, b)]) if a >= 0 and \
+                b <= t[-1] else np.full((2, 2), np.nan)
+            rows.append([np.hypot(*(ends[1] - ends[0])) / np.mean(leg_lengths(seq.skeleton))])
+    scores = model.fpca_.scores
+    assert len(rows) == len(scores), "cycles cut differently from fit"
+    for row, c in zip(rows, scores):
+        row.append(stride_ratio(model_travel(model, c).per_cycle, 1.0, model.skeleton_))
+    return np.column_stack([np.array(rows), scores / model.sigma_])
 
 
 def synth_rows(model, fps, cycles):
@@ -134,15 +165,25 @@ def main():
     ratios = np.array([r[2] for r in train])
     target = 1.5 * np.median(speeds)
     print(f"training walks ({len(walks)}, subject 07): stance toe speed median {np.median(speeds):.0f} mm/s, "
-          f"range {speeds.min():.0f}-{speeds.max():.0f}; stride/leg {ratios.min():.2f}-{ratios.max():.2f}")
+          f"range {speeds.min():.0f}-{speeds.max():.0f}; stride/leg {ratios.min():.3f}-{ratios.max():.3f}")
     for name, v, r in train:
         print(f"  {name:<10} {v * 1000:6.0f} mm/s  stride/leg {r:.2f}")
+    cyc = cycle_strides(walks, model)
+    whole = cyc[np.isfinite(cyc[:, 0])]
+    diff = whole[:, 1] - whole[:, 0]
+    print(f"  whole training cycles ({len(whole)}): stride/leg {whole[:, 0].min():.3f}-{whole[:, 0].max():.3f}; "
+          f"the model at each cycle's own scores minus its captured stride: median {np.median(diff):+.3f} "
+          f"({diff.min():+.3f} to {diff.max():+.3f})")
+    X = np.column_stack([np.ones(len(whole)), whole[:, 2:5]])
+    beta = np.linalg.lstsq(X, whole[:, 0], rcond=None)[0]
+    print("  captured stride/leg regressed on the first three scores, at +-2 sigma: "
+          + ", ".join(f"c{k + 1} {beta[0] + 2 * beta[k + 1]:.2f}/{beta[0] - 2 * beta[k + 1]:.2f}" for k in range(3)))
     print(f"target: <= {target:.0f} mm/s (1.5x the median)\n")
     print(f"synth, {args.cycles} cycles at {args.fps:g} fps     toe speed  (root at learnt stride)  stride/leg")
     worst = 0.0
     for name, v, old, r in synth_rows(model, args.fps, args.cycles):
         worst = max(worst, v * 1000)
-        print(f"  {name:<28} {v * 1000:6.0f} mm/s   ({old * 1000:4.0f})              {r:.2f}")
+        print(f"  {name:<28} {v * 1000:6.0f} mm/s   ({old * 1000:4.0f})              {r:.3f}")
     if not args.no_blender:
         print(f"\nBake (scene {args.fps:g} fps) and Retarget onto other legs: toe speed / planted contact "
               "point's slip, mm/s (stride/leg)")

@@ -23,6 +23,7 @@ from .fpca import dissect, fpca
 from .gap_fill import sharpen
 from .joint_period import estimate_periods
 from .period import estimate_period
+from .root_travel import mean_tilt
 from .sequence import MotionSequence
 
 #: Version of the saved form (NPZ keys and ``to_dict``); bumped on incompatible change.
@@ -163,6 +164,10 @@ class CyclicMotionModel:
         Of the functional PCA.
     period_seconds_, stride_length_, root_height_ : float
         Mean cadence, forward root travel per cycle (m), root height (m); NaN if unknown.
+    root_tilt_ : ndarray, shape (3, 3)
+        The training walks' mean root orientation without its heading (the
+        pelvis's pitch and roll, :func:`~.root_travel.mean_tilt`); the
+        synthesised root keeps it. Identity for models saved without it.
     skeleton_ : Skeleton or None
         Of the first training sequence.
     stn_curves_ : list of StnCurve or None
@@ -306,6 +311,7 @@ class CyclicMotionModel:
         self.root_height_ = float(np.nanmean(stats[:, 1])) if np.isfinite(stats[:, 1]).any() else float("nan")
         self.rotation_order_ = seqs[0].rotation_order
         self.skeleton_ = seqs[0].skeleton
+        self.root_tilt_ = mean_tilt(seqs)
         yield 1.0, f"learnt {self.n_components_} components from {int(self.n_cycles_.sum())} cycles"
 
     @staticmethod
@@ -416,8 +422,9 @@ class CyclicMotionModel:
         From the planted foot (:mod:`.root_travel`, the tracker's foot contact)
         on the training skeleton: the horizontal travel keeps the stance foot
         in place, the height puts the feet's lowest point on the floor, and the
-        root is turned about the vertical so that the walker faces where it
-        goes (:meth:`~.root_travel.CycleTravel.heading`). Without a skeleton,
+        root, tilted as in the training walks (``root_tilt_``), is turned about
+        the vertical so that the walker faces where it goes
+        (:meth:`~.root_travel.CycleTravel.heading`). Without a skeleton,
         the learnt stride along +Z at the learnt root height (the feet then
         slide wherever the sliders change the stride).
 
@@ -434,10 +441,10 @@ class CyclicMotionModel:
         position : ndarray, shape (P, 3)
             File axes (Y up): X and Z zero at phase 0, Y the root's height.
         rotation : ndarray, shape (P, 3)
-            Root Euler angles in ``rotation_order_`` (a constant yaw).
+            Root Euler angles in ``rotation_order_`` (constant: the tilt turned to the heading).
         """
         from .foot_contact import forward_direction
-        from .rotations import axis_rotation
+        from .rotations import axis_rotation, matrix_to_euler
         from .root_travel import model_travel
 
         phase = np.asarray(phase, dtype=np.float64).ravel()
@@ -453,7 +460,7 @@ class CyclicMotionModel:
         # the whole body turns, so its travel turns with it (the contact rule is rotation invariant)
         position = (travel.at(start_phase + phase) - travel.at([start_phase])) @ axis_rotation("Y", yaw).T
         position[:, 1] = travel.height_at(start_phase + phase)
-        rotation[:, self.rotation_order_.index("Y")] = yaw
+        rotation[:] = matrix_to_euler(axis_rotation("Y", yaw) @ self.root_tilt_, self.rotation_order_)
         return position, rotation
 
     # ------------------------------------------------------------- project
@@ -641,6 +648,7 @@ class CyclicMotionModel:
             "stride_length": float(self.stride_length_),
             "root_height": float(self.root_height_),
             "rotation_order": str(self.rotation_order_),
+            "root_tilt": self.root_tilt_.tolist(),
             "params": json.dumps(self.get_params()),
         }
         if self.skeleton_ is not None:
@@ -684,12 +692,15 @@ class CyclicMotionModel:
             model.stride_length_ = float(np.asarray(d["stride_length"]))
             model.root_height_ = float(np.asarray(d["root_height"]))
             model.rotation_order_ = str(np.asarray(d["rotation_order"]))
+            # models saved before the tilt was learnt stand the pelvis upright, as they did
+            model.root_tilt_ = np.asarray(d["root_tilt"] if "root_tilt" in d else np.eye(3), dtype=np.float64)
         except (KeyError, TypeError, ValueError) as exc:
             raise ModelError(f"model data is incomplete or malformed ({exc.__class__.__name__}: {exc})") from None
         m, q = len(model.channels_), model.sigma_.size
         nf = model.mean_coef_.shape[-1] if model.mean_coef_.ndim == 2 else -1
         if (model.mean_coef_.shape != (m, nf) or model.components_coef_.shape != (q, m, nf)
-                or model.singular_values_.shape != (q,) or model.fps_.shape != model.periods_.shape):
+                or model.singular_values_.shape != (q,) or model.fps_.shape != model.periods_.shape
+                or model.root_tilt_.shape != (3, 3)):
             raise ModelError("model arrays have inconsistent shapes")
         model.n_components_ = q
         model.n_fourier = nf

@@ -16,6 +16,15 @@ the stride, and any phase (any frame rate, any cycle length) is read off the
 same curve. The walk's angles are periodic, so the travel over a cycle is one
 constant vector: a cycle's last key is its first plus that offset, which a
 Cycles modifier repeats without a jump.
+
+The model's angles are relative to the pelvis, and the captures carry the
+pelvis tilted (subject 07: 5.6-7.4 degrees, mostly forward). A synthesised
+root that is only turned to its heading stands the pelvis upright, which
+leans the whole walker back by that much and shortens the stride the legs
+carry it by 5-8 % (the subject-07 walks' own angles: 1.41-2.00 leg lengths
+per cycle upright against 1.50-2.12 with their mean tilt, and 1.54-2.07 in the
+captures). So the root keeps the training walks' mean tilt
+(:func:`mean_tilt`), turned to the walk's heading.
 """
 
 from dataclasses import dataclass
@@ -23,9 +32,12 @@ from functools import lru_cache
 
 import numpy as np
 
+from scipy.spatial.transform import Rotation
+
 from . import fourier
 from .body import BodyModel
-from .foot_contact import FOOT_SPECS, FootContact
+from .foot_contact import FOOT_SPECS, FootContact, forward_direction
+from .rotations import axis_rotation, euler_to_matrix
 
 #: Phase steps per cycle the travel is integrated on (about a 120 fps frame each).
 STEPS = 256
@@ -88,8 +100,7 @@ class CycleTravel:
         forward : ndarray, shape (3,)
             Horizontal, file axes.
         """
-        d = self.per_cycle
-        return float(np.arctan2(d[2] * forward[0] - d[0] * forward[2], d[0] * forward[0] + d[2] * forward[2]))
+        return yaw_between(self.per_cycle, forward)
 
     def height_at(self, phase):
         """Root heights at any phases, shape (P,) (the cycle's height curve is periodic)."""
@@ -106,7 +117,54 @@ def _contact(skeleton, channels, rotation_order):
     return FootContact(BodyModel(skeleton, specs=FOOT_SPECS), channels, rotation_order)
 
 
-def cycle_travel(angles_at, skeleton, channels, rotation_order="ZYX", steps=STEPS):
+def yaw_between(a, b):
+    """Yaw (radians about +Y) that turns the horizontal part of ``a`` onto that of ``b``.
+
+    Parameters
+    ----------
+    a, b : ndarray, shape (3,)
+        File axes (Y up).
+    """
+    return float(np.arctan2(a[2] * b[0] - a[0] * b[2], a[0] * b[0] + a[2] * b[2]))
+
+
+def mean_tilt(sequences):
+    """The training walks' mean root orientation with its heading taken out.
+
+    Each walk's mean root rotation (scipy's chordal mean over its frames) is
+    turned back by its heading (the yaw that carries the skeleton's rest
+    forward direction onto where the rotated toes point); what remains, the
+    pelvis's pitch and roll, is averaged over the walks, weighted by frames.
+
+    Parameters
+    ----------
+    sequences : sequence of MotionSequence
+        With root rotations (radians, their ``rotation_order``) and skeletons;
+        sequences without either, or frames with NaN, are left out.
+
+    Returns
+    -------
+    ndarray, shape (3, 3)
+        Identity when no sequence has a root rotation.
+    """
+    tilts, weights = [], []
+    for s in sequences:
+        if s.root_rotation is None or s.skeleton is None:
+            continue
+        rr = s.root_rotation[np.isfinite(s.root_rotation).all(axis=1)]
+        if not len(rr):
+            continue
+        R = Rotation.from_matrix(euler_to_matrix(rr, s.rotation_order)).mean().as_matrix()
+        forward = forward_direction(s.skeleton)
+        yaw = yaw_between(forward, R @ forward)
+        tilts.append(axis_rotation("Y", -yaw) @ R)
+        weights.append(len(rr))
+    if not tilts:
+        return np.eye(3)
+    return Rotation.from_matrix(np.array(tilts)).mean(weights=np.array(weights, dtype=np.float64)).as_matrix()
+
+
+def cycle_travel(angles_at, skeleton, channels, rotation_order="ZYX", steps=STEPS, tilt=None):
     """Integrate the planted foot's root displacement over one cycle.
 
     Parameters
@@ -118,10 +176,13 @@ def cycle_travel(angles_at, skeleton, channels, rotation_order="ZYX", steps=STEP
     channels : sequence of str, length m
     rotation_order : str
     steps : int
+    tilt : ndarray, shape (3, 3), optional
+        The root's constant orientation (:func:`mean_tilt`); default upright.
 
     Returns
     -------
     CycleTravel
+        Travel in the axes of the tilted, not yet turned, root.
 
     Raises
     ------
@@ -132,9 +193,9 @@ def cycle_travel(angles_at, skeleton, channels, rotation_order="ZYX", steps=STEP
     grid = np.arange(steps + 1) / steps
     angles = np.asarray(angles_at(grid), dtype=np.float64)
     angles[-1] = angles[0]  # exactly periodic: the cycle closes on the same pose
-    eye = np.broadcast_to(np.eye(3), (steps + 1, 3, 3))
-    pts = contact.points(angles, eye)
-    foot, step = contact.stance(pts[..., :-1], pts[..., 1:], eye[1:])
+    R = np.broadcast_to(np.eye(3) if tilt is None else np.asarray(tilt, dtype=np.float64), (steps + 1, 3, 3))
+    pts = contact.points(angles, R)
+    foot, step = contact.stance(pts[..., :-1], pts[..., 1:], R[1:])
     travel = np.vstack([np.zeros((1, 3)), np.cumsum(step, axis=0)])
     return CycleTravel(grid, travel, -pts[:, 1, :].astype(np.float64).min(axis=0), foot)
 
@@ -157,4 +218,4 @@ def model_travel(model, coeffs, steps=STEPS):
     # (model.evaluate mixes the components at every phase, 10x slower at 257 phases).
     coef = model.mean_coef_ + np.einsum("q,qmf->mf", np.asarray(coeffs, dtype=np.float64), model.components_coef_)
     return cycle_travel(lambda p: fourier.basis(p, coef.shape[1]) @ coef.T, model.skeleton_, model.channels_,
-                        model.rotation_order_, steps)
+                        model.rotation_order_, steps, model.root_tilt_)

@@ -158,8 +158,11 @@ def test_save_load_and_dict_round_trip(synthetic, tmp_path):
     psi = np.linspace(0, 1, 13)
     np.testing.assert_allclose(loaded.evaluate(psi, [0.1, 0.2]), model.evaluate(psi, [0.1, 0.2]))
     np.testing.assert_array_equal(loaded.sigma_, model.sigma_)
+    np.testing.assert_array_equal(loaded.root_tilt_, model.root_tilt_)
     assert loaded.channels_ == model.channels_ and loaded.sources_ == model.sources_
     d = model.to_dict()
+    old = {k: v for k, v in d.items() if k != "root_tilt"}   # saved before the tilt was learnt
+    np.testing.assert_array_equal(CyclicMotionModel.from_dict(old).root_tilt_, np.eye(3))
     text = json.dumps(d)  # plain lists/floats/strings only
     again = CyclicMotionModel.from_dict(json.loads(text))
     np.testing.assert_allclose(again.evaluate(psi), model.evaluate(psi))

@@ -63,7 +63,7 @@ def test_planted_foot_contact_point_stays_put(model07):
     contact = FootContact(BodyModel(model07.skeleton_), model07.channels_, model07.rotation_order_)
     angles = model07.evaluate(travel.grid, c)
     angles[-1] = angles[0]
-    pts = contact.points(angles, np.broadcast_to(np.eye(3), (129, 3, 3))).astype(np.float64)   # (2S, 3, 129)
+    pts = contact.points(angles, np.broadcast_to(model07.root_tilt_, (129, 3, 3))).astype(np.float64)   # (2S, 3, 129)
     world = pts + travel.travel.T[None]
     S = pts.shape[0] // 2
     for k in range(128):
@@ -104,3 +104,63 @@ def test_tracker_uses_the_shared_contact():
 
     assert engine.FootContact is foot_contact.FootContact
     assert geometry.place_points is kinematics.place_points
+
+
+def test_mean_tilt_recovers_a_known_pelvis_tilt(walks07):
+    """Walks turned to other headings and tilted by a known pitch give back that pitch alone."""
+    from cyclic_motion.core.rotations import axis_rotation, matrix_to_euler
+    from cyclic_motion.core.root_travel import mean_tilt
+
+    tilt = axis_rotation("X", np.radians(8.0)) @ axis_rotation("Z", np.radians(-3.0))
+    made = []
+    for k, seq in enumerate(walks07[:3]):
+        s = seq.copy()
+        # each frame: a heading of its own walk, the known tilt, and a small sway that averages out
+        sway = np.radians(4.0) * np.sin(2 * np.pi * np.arange(s.n_frames) / 60.0)
+        R = axis_rotation("Y", 0.7 * k) @ tilt @ axis_rotation("Y", sway)
+        s.root_rotation = matrix_to_euler(R, s.rotation_order)
+        made.append(s)
+    got = mean_tilt(made)
+    # the tilt is known up to a yaw (the heading is measured, not given): compare what it does to "up"
+    # and to the forward direction's height
+    up = np.array([0.0, 1.0, 0.0])
+    np.testing.assert_allclose(got @ up, tilt @ up, atol=2e-3)
+    f = forward_direction(walks07[0].skeleton)
+    assert abs((got @ f)[1] - (tilt @ f)[1]) < 2e-3
+    assert np.allclose(mean_tilt([]), np.eye(3))
+
+
+def test_synthesised_stride_equals_the_captured_stride_of_each_training_cycle(model07, walks07):
+    """At a training cycle's own coefficients the planted foot carries the root as far as the capture did.
+
+    Standing the pelvis upright (the tilt left out) made every cycle 5-11 % shorter than its capture.
+    """
+    from cyclic_motion.core.foot_lock import leg_lengths
+    from cyclic_motion.core.fpca import dissect
+
+    scores = iter(model07.fpca_.scores)
+    diffs, upright = [], []
+    for seq, period, offset in zip(walks07, model07.periods_, model07.offsets_):
+        cut = dissect(seq.angles, period, offset, model07.n_samples, max_gap=3)
+        keep = (~np.isnan(cut)).mean(axis=(1, 2)) >= model07.min_cycle_observed
+        leg = np.mean(leg_lengths(seq.skeleton))
+        for k in np.arange(-1, len(keep) - 1)[keep]:
+            c = next(scores)
+            a, b = offset + k * period, offset + (k + 1) * period
+            if a < 0 or b > seq.n_frames - 1:
+                continue
+            t = np.arange(seq.n_frames)
+            ends = [np.array([np.interp(x, t, seq.root_position[:, i]) for i in (0, 2)]) for x in (a, b)]
+            captured = np.hypot(*(ends[1] - ends[0])) / leg
+            d = model_travel(model07, c, steps=128).per_cycle
+            diffs.append(np.hypot(d[0], d[2]) / leg / captured - 1.0)
+            flat = model07.root_tilt_
+            try:
+                model07.root_tilt_ = np.eye(3)
+                d = model_travel(model07, c, steps=128).per_cycle
+            finally:
+                model07.root_tilt_ = flat
+            upright.append(np.hypot(d[0], d[2]) / leg / captured - 1.0)
+    assert len(diffs) >= 8
+    assert np.max(np.abs(diffs)) < 0.04 and abs(np.median(diffs)) < 0.01, diffs
+    assert np.max(upright) < -0.04, upright
