@@ -2,6 +2,7 @@
 
 import numpy as np
 
+from ..core.bvh import trim_calibration
 from ..core.errors import CyclicMotionError, SequenceError
 from ..core.model import CyclicMotionModel
 from . import plot_images
@@ -59,6 +60,8 @@ def learn_steps(context, settings, target):
     # Reading takes a fifth of the bar, fitting (the model's own progress) most of the rest.
     for i, (arm, action) in enumerate(pairs):
         seq, _ = action_to_sequence(arm, keys_fps(action, context.scene), action=action)
+        # an action from Blender's own BVH importer keeps the file's calibration T-pose
+        seq = trim_calibration(seq)
         seq.source = action.name
         sequences.append(seq)
         yield 0.2 * (i + 1) / len(pairs), f"read {action.name}"

@@ -299,6 +299,43 @@ def calibration_frames(data, rotation_cols, factor=8.0, floor_deg=2.0):
     return start, stop, interior
 
 
+def trim_calibration(sequence):
+    """A motion without the calibration frames at its ends (:func:`calibration_frames`).
+
+    For motion that did not come through :func:`parse_bvh`, e.g. an action made
+    by Blender's own BVH importer, which keys the T-pose CMU records before the
+    walk as frame 1: left in, that one pose shortens the learnt stride by 4 %.
+    A frame with every value missing counts as the all-zero frame a BVH file
+    has there; other missing values count as the channel's median, so a gap
+    at an end is not a jump.
+
+    Parameters
+    ----------
+    sequence : MotionSequence
+        Angles in radians.
+
+    Returns
+    -------
+    MotionSequence
+        ``sequence`` itself when nothing is trimmed, else the kept frames with a note.
+    """
+    deg = np.degrees(sequence.angles)
+    gap = np.isnan(deg)
+    if gap.any():
+        seen = ~gap.all(axis=0)
+        median = np.zeros(deg.shape[1])
+        median[seen] = np.nanmedian(deg[:, seen], axis=0)
+        deg = np.where(gap, median, deg)
+        deg[gap.all(axis=1)] = 0.0
+    start, stop, _ = calibration_frames(deg, np.arange(deg.shape[1]))
+    if start == 0 and stop == sequence.n_frames:
+        return sequence
+    out = sequence.frames(start, stop)
+    out.notes = list(sequence.notes) + [f"trimmed {start} calibration frame(s) at the start and "
+                                        f"{sequence.n_frames - stop} at the end"]
+    return out
+
+
 def snap_fps(fps, rel=1e-4):
     """The frame rate a rounded ``Frame Time`` stands for.
 

@@ -164,7 +164,11 @@ def scale_legs(skeleton, factor, bone_map=None):
     legs = legs_of(skeleton, bone_map)
     scaled = set()
     for leg in legs:
-        scaled.update(int(j) for j in leg[1:])  # the shin's and foot's offsets are the thigh's and shin's bones
+        # every offset from the thigh down to the foot (a Rigify thigh and shin are two segments each)
+        j = int(leg[2])
+        while j != int(leg[0]) and j >= 0:
+            scaled.add(j)
+            j = int(skeleton.parents[j])
         stack = [int(leg[2])]
         while stack:
             j = stack.pop()
@@ -182,13 +186,17 @@ LEG_TOLERANCE = 0.01
 
 
 def leg_lengths(skeleton, bone_map=None):
-    """Thigh plus shin length of each leg (m): ndarray (2,), NaN for a skeleton without legs."""
+    """Thigh plus shin length of each leg (m): ndarray (2,), NaN for a skeleton without legs.
+
+    Hip to knee plus knee to ankle at rest, so that a limb split into twist segments (Rigify's
+    DEF-thigh.L, DEF-thigh.L.001) measures as one.
+    """
     try:
         legs = legs_of(skeleton, bone_map)
     except CyclicMotionError:
         return np.full(2, np.nan)
-    off = np.linalg.norm(skeleton.offsets, axis=1)
-    return off[legs[:, 1]] + off[legs[:, 2]]
+    P = skeleton.rest_positions()
+    return np.linalg.norm(P[legs[:, 1]] - P[legs[:, 0]], axis=1) + np.linalg.norm(P[legs[:, 2]] - P[legs[:, 1]], axis=1)
 
 
 def lockable(skeleton, bone_map=None):

@@ -217,3 +217,15 @@ def test_line_number_points_at_the_bad_line(tmp_path):
     with pytest.raises(MocapFormatError) as info:
         read_bvh(path)
     assert info.value.line == bad_line + 1
+
+
+def test_calibration_trimmed_off_a_motion_read_untrimmed(mocap_dir):
+    """A motion that kept its calibration frames (as Blender's importer keys them) loses the same frames."""
+    from cyclic_motion.core.bvh import trim_calibration
+
+    trimmed, raw = read_bvh(mocap_dir / "07_12.bvh"), read_bvh(mocap_dir / "07_12.bvh", trim=False)
+    again = trim_calibration(raw)   # a T-pose, then a frame of zeros (missing)
+    assert again.n_frames == trimmed.n_frames == raw.n_frames - 2 and any("calibration" in n for n in again.notes)
+    np.testing.assert_array_equal(again.angles, trimmed.angles)
+    seq131 = read_bvh(mocap_dir / "131_01.bvh")
+    assert trim_calibration(seq131) is seq131

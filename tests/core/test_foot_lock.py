@@ -93,3 +93,26 @@ def test_lock_refuses_incomplete_motion(model07):
     cycle.angles[5, 3] = np.nan
     with pytest.raises(SequenceError, match="complete motion"):
         lock_feet(cycle, cyclic=True)
+
+
+def test_legs_split_into_twist_segments_measure_and_scale_as_one(model07):
+    """Rigify's deform legs: the thigh in two segments (a joint between hip and knee) is one thigh."""
+    from dataclasses import replace
+
+    skel = model07.skeleton_
+    j = skel.index("LeftUpLeg")
+    knee = skel.index("LeftLeg")
+    half = skel.offsets[knee] / 2
+    names = skel.names[: j + 1] + ("LeftUpLeg.001",) + skel.names[j + 1:]
+    shift = lambda p: p + (p > j) if p >= 0 else p  # noqa: E731
+    parents = np.array([shift(p) for p in skel.parents[: j + 1]] + [j] + [shift(p) for p in skel.parents[j + 1:]])
+    parents[knee + 1] = j + 1
+    offsets = np.insert(skel.offsets, j + 1, half, axis=0)
+    offsets[knee + 1] = half
+    split = replace(skel, names=names, parents=parents, offsets=offsets,
+                    orders=skel.orders[: j + 1] + ("",) + skel.orders[j + 1:],
+                    end_offsets=np.insert(skel.end_offsets, j + 1, np.nan, axis=0))
+    np.testing.assert_allclose(split.rest_positions()[split.index("LeftFoot")], skel.rest_positions()[skel.index("LeftFoot")])
+    np.testing.assert_allclose(leg_lengths(split), leg_lengths(skel), rtol=1e-12)
+    np.testing.assert_allclose(leg_lengths(scale_legs(split, 1.15)), 1.15 * leg_lengths(skel), rtol=1e-12)
+    assert not legs_differ(split, skel)
