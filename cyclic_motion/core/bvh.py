@@ -30,6 +30,10 @@ _TYPICAL_REACH_M = 1.0
 
 #: A position channel that varies by no more than this over the take (file units) is constant.
 _STATIC_TOL = 1e-5
+#: How far a non-root joint's position channels may move it from their median, as a fraction
+#: of its bone (of the median bone for a zero-length one), before the file is refused: the
+#: median stands in for them (skeletons here have fixed bones), within this of Blender's heads.
+STRETCH_LIMIT = 0.05
 
 _POSITION = {"Xposition": "X", "Yposition": "Y", "Zposition": "Z"}
 _ROTATION = {"Xrotation": "X", "Yrotation": "Y", "Zrotation": "Z"}
@@ -496,8 +500,11 @@ def parse_bvh(text, path="<string>", scale=None, trim=True):
     body (a static ``joint_Root`` above ``Hips``) is folded into the body's
     root, so root motion is the hips' motion (:func:`_hoist_helper_roots`).
     Position channels of other joints that are constant over the take become
-    the bone's offset, which is exact; varying ones (stretching bones) are
-    taken at their median, with a note, since skeletons here have fixed bones.
+    the bone's offset, which is exact. Skeletons here have fixed bones, so
+    varying ones (jitter, a slightly stretching bone) are taken at their
+    median, with a note, as long as they stay within :data:`STRETCH_LIMIT` of
+    the bone's length; a joint moved further (a bone that really changes
+    length, which ``import_anim.bvh`` would key frame by frame) is refused.
 
     Parameters
     ----------
@@ -553,7 +560,7 @@ def parse_bvh(text, path="<string>", scale=None, trim=True):
     root = body[0]
     index = {id(j): n for n, j in enumerate(body)}
     offsets = np.array([j.offset for j in body], dtype=np.float64)
-    varying = []
+    varying, moved = [], {}
     for n in range(1, len(body)):
         if positions[n]:
             values = _positions(data, positions[n])
@@ -562,6 +569,19 @@ def parse_bvh(text, path="<string>", scale=None, trim=True):
             spread = _spread(values)
             if spread > _STATIC_TOL:
                 varying.append(f"{body[n].name} ({spread:.3g})")
+                moved[n] = np.linalg.norm(values - offsets[n], axis=1)
+    if moved:
+        lengths = np.linalg.norm(offsets[1:], axis=1)
+        typical = float(np.median(lengths[lengths > 0])) if (lengths > 0).any() else 1.0
+        for n, dev in moved.items():
+            worst = int(np.nanargmax(dev))
+            bone = max(float(np.linalg.norm(offsets[n])), typical)
+            if dev[worst] > STRETCH_LIMIT * bone:
+                raise MocapFormatError(
+                    f"joint {body[n].name!r}: its position channels move it {dev[worst]:.3g} file units from "
+                    f"their median at frame {start + worst} ({100 * dev[worst] / bone:.0f} % of its bone); bones "
+                    "that change length are not supported (the skeleton's bones are fixed; Blender's own "
+                    "importer, File > Import > Motion Capture (.bvh), keys such translations)", path, body[n].line)
     if varying:
         notes.append(f"position channels vary over the take (range in file units): {', '.join(varying[:5])}"
                      f"{' ...' if len(varying) > 5 else ''}; their median is taken as the bone's offset")

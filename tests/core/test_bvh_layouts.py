@@ -92,3 +92,19 @@ def test_varying_position_channels_are_reported(cmu):
 def test_cmu_files_keep_their_unit(mocap_dir):
     for path in sorted(mocap_dir.glob("*.bvh")):
         assert read_bvh(path).skeleton.unit_scale == UNITS["cmu"], path.name
+
+
+def test_a_bone_that_changes_length_is_refused_naming_joint_frame_and_line(cmu):
+    """Blender's importer would key the shin's head sliding 10 cm; fixed bones cannot: a clear error."""
+    from cyclic_motion.core.errors import MocapFormatError
+
+    path, _ = cmu
+    text = convert(path, "lr", "cm")
+    head, rows = _frame_rows(text)
+    names = [ln.split()[1] for ln in head.splitlines() if ln.strip().startswith(("ROOT", "JOINT"))]
+    k = names.index("LowerLeg_L")
+    rows[:, 6 * k + 1] += np.linspace(0.0, 20.0, len(rows))  # 20 cm over the take: 10 cm from the median
+    with pytest.raises(MocapFormatError, match=r"'LowerLeg_L'.*frame (0|316) .*not supported.*Import > Motion Capture") as e:
+        parse_bvh(_join(head, rows), path="stretch.bvh", trim=False)
+    line = next(i + 1 for i, ln in enumerate(head.splitlines()) if ln.strip() == "JOINT LowerLeg_L")
+    assert e.value.path == "stretch.bvh" and e.value.line == line

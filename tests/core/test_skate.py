@@ -133,7 +133,7 @@ def test_mean_tilt_recovers_a_known_pelvis_tilt(walks07):
 def test_synthesised_stride_equals_the_captured_stride_of_each_training_cycle(model07, walks07):
     """At a training cycle's own coefficients the planted foot carries the root as far as the capture did.
 
-    Standing the pelvis upright (the tilt left out) made every cycle 5-11 % shorter than its capture.
+    Standing the pelvis upright (the tilt left out) made every cycle 5-12 % shorter than its capture.
     """
     from cyclic_motion.core.foot_lock import leg_lengths
     from cyclic_motion.core.fpca import dissect
