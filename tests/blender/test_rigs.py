@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 
 from cyclic_motion.blender.action_io import action_to_sequence, keys_fps
+from cyclic_motion.blender.actions import channelbag_of, pose_curves
 from cyclic_motion.blender.model_store import load_model, store_model
 from cyclic_motion.core.bvh import read_bvh
 from cyclic_motion.core.eigenwalk import repeat_cycle
@@ -36,11 +37,12 @@ from bvh_layouts import convert  # noqa: E402
 WALKS = ("07_01", "07_02", "07_03")
 HELD_OUT = "02_01"
 FRAMES, PARTICLES, SEED = 8, 300, 0
+Q = 4  # components: fewer than the default's 5-6 for three walks, so that the FPCA takes seconds
 
 
 @pytest.fixture(scope="module")
 def cmu_model(mocap_dir):
-    return CyclicMotionModel().fit([read_bvh(mocap_dir / f"{w}.bvh") for w in WALKS])
+    return CyclicMotionModel(n_components=Q).fit([read_bvh(mocap_dir / f"{w}.bvh") for w in WALKS])
 
 
 @pytest.fixture(scope="module")
@@ -68,6 +70,7 @@ def _learn_on(holder, armatures):
     for o in bpy.data.objects:
         o.select_set(o in armatures)
     bpy.context.view_layer.objects.active = holder
+    bpy.context.scene.cyclic_motion_learn.components = Q
     assert bpy.ops.cyclic_motion.learn_model() == {"FINISHED"}
     return load_model(holder)
 
@@ -98,7 +101,7 @@ def test_mixamo_armature_learns_and_bakes_as_cmu(empty_scene, mixamo_files, cmu_
         arms.append(bpy.context.view_layer.objects.active)
     assert all(b.name.startswith("mixamorig:") for b in arms[0].pose.bones)
     model = _learn_on(arms[0], arms)
-    assert model.n_components_ >= 2
+    assert model.n_components_ == Q
     # the same motion: the same cycle lengths (frames; Blender's importer keeps the calibration
     # T-pose that our reader trims) and the planted foot's stride
     np.testing.assert_allclose(model.periods_, cmu_model.periods_, rtol=0.01)
@@ -164,21 +167,38 @@ def _retarget(source, target):
     return target.animation_data.action
 
 
-def test_rigify_armature_learns_and_bakes_as_cmu(empty_scene, mocap_dir, cmu_model, train_skate):
-    sources = []
-    for w in WALKS:
-        assert bpy.ops.cyclic_motion.import_mocap(filepath=str(mocap_dir / f"{w}.bvh")) == {"FINISHED"}
-        sources.append(bpy.context.view_layer.objects.active)
+@pytest.fixture(scope="module")
+def rigify_learnt(tmp_path_factory, mocap_dir, cmu_model):
+    """The walks imported, retargeted onto Rigify armatures and learnt (Learn Model on their
+    actions): the saved .blend (model on Rigify0) and the model."""
+    bpy.ops.wm.read_factory_settings(use_empty=True)
     rigs = []
-    for k, src in enumerate(sources):
-        rig = _build_rigify(bpy.context, cmu_model.skeleton_, f"Rigify{k}")
-        _retarget(src, rig)
-        rigs.append(rig)
+    for k, w in enumerate(WALKS):
+        assert bpy.ops.cyclic_motion.import_mocap(filepath=str(mocap_dir / f"{w}.bvh")) == {"FINISHED"}
+        src = bpy.context.view_layer.objects.active
+        rigs.append(_build_rigify(bpy.context, cmu_model.skeleton_, f"Rigify{k}"))
+        _retarget(src, rigs[-1])
     assert {b.name for b in rigs[0].pose.bones} >= {"DEF-thigh.L.001", "DEF-spine.006"}
     model = _learn_on(rigs[0], rigs)
+    path = tmp_path_factory.mktemp("rigify") / "learnt.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(path))
+    return path, model
+
+
+def test_rigify_armature_learns_and_bakes_as_cmu(rigify_learnt, cmu_model, train_skate):
+    path, model = rigify_learnt
     np.testing.assert_allclose(model.periods_, cmu_model.periods_, atol=0.5)
     assert _stride(model) == pytest.approx(_stride(cmu_model), rel=0.03)
-    _bake_and_check(rigs[0], model, cmu_model, train_skate)
+    bpy.ops.wm.open_mainfile(filepath=str(path))
+    # Rigify's legs are two segments each, measured as one: the same legs, so Auto locked nothing
+    rigs = [o for o in bpy.data.objects if o.name.startswith("Rigify")]
+    assert len(rigs) == len(WALKS)
+    for rig in rigs:
+        assert all("GENERATED" not in {kp.type for fc in props.values() for kp in fc.keyframe_points}
+                   for props in pose_curves(channelbag_of(rig)).values()), rig.name
+    holder = bpy.data.objects["Rigify0"]
+    bpy.context.view_layer.objects.active = holder
+    _bake_and_check(holder, model, cmu_model, train_skate)
 
 
 # ------------------------------------------------------------------ footage and tracking
@@ -218,39 +238,30 @@ def _track(directory, model, armature=None):
     return float(np.linalg.norm(ours - truth, axis=2).mean())
 
 
-def test_mixamo_footage_and_tracking(footage, mixamo_files, cmu_model):
-    (cmu_dir, cmu_truth), (mix_dir, mix_truth) = footage["cmu"], footage["mixamo"]
+@pytest.fixture(scope="module")
+def cmu_error(footage, cmu_model):
+    """The tracker's error on the CMU footage with the CMU armature and model (m)."""
+    return _track(footage["cmu"][0], cmu_model)
+
+
+def test_mixamo_footage_and_tracking(footage, mixamo_files, cmu_error):
+    (_, cmu_truth), (mix_dir, mix_truth) = footage["cmu"], footage["mixamo"]
     # the footage's truth is the motion's, whatever the file's layout
     np.testing.assert_allclose(mix_truth["joints"], cmu_truth["joints"], atol=1e-3)
     from cyclic_motion.core.mocap_io import read_sequence
 
-    mix_model = CyclicMotionModel().fit([read_sequence(mixamo_files / f"{w}.bvh") for w in WALKS])
-    err_cmu = _track(cmu_dir, cmu_model)
-    err_mix = _track(mix_dir, mix_model)
+    mix_model = CyclicMotionModel(n_components=Q).fit([read_sequence(mixamo_files / f"{w}.bvh") for w in WALKS])
+    err_cmu, err_mix = cmu_error, _track(mix_dir, mix_model)
     # started from the true pose, a few frames at a few hundred particles: the tracker's own
     # error on CMU's skeleton, and the same on Mixamo's
     assert err_cmu < 0.2, err_cmu   # a sanity bound; the comparison below is the test
     assert err_mix < 1.5 * err_cmu + 0.01, (err_mix, err_cmu)
 
 
-def _rigify_model(mocap_dir, skeleton):
-    """A model learnt on Rigify armatures, the walks retargeted onto them (in a new empty file)."""
-    bpy.ops.wm.read_factory_settings(use_empty=True)
-    rigs = []
-    for k, w in enumerate(WALKS):
-        assert bpy.ops.cyclic_motion.import_mocap(filepath=str(mocap_dir / f"{w}.bvh")) == {"FINISHED"}
-        src = bpy.context.view_layer.objects.active
-        rigs.append(_build_rigify(bpy.context, skeleton, f"Rigify{k}"))
-        _retarget(src, rigs[-1])
-    return _learn_on(rigs[0], rigs)
-
-
-def test_rigify_tracking(footage, mocap_dir, cmu_model):
+def test_rigify_tracking(footage, rigify_learnt, cmu_error):
     """The footage's armature retargeted onto a Rigify rig (its pose over the first frame), tracked
-    with a model learnt on Rigify armatures."""
-    cmu_dir, _ = footage["cmu"]
-    learnt = _rigify_model(mocap_dir, cmu_model.skeleton_)
-    err_cmu = _track(cmu_dir, cmu_model)
+    with the model learnt on Rigify armatures."""
+    _, learnt = rigify_learnt
 
     def rigify(arm):
         seq, _ = action_to_sequence(arm, bpy.context.scene.render.fps)
@@ -259,5 +270,5 @@ def test_rigify_tracking(footage, mocap_dir, cmu_model):
         _retarget(arm, rig)
         return rig
 
-    err_rig = _track(cmu_dir, learnt, rigify)
-    assert err_rig < 1.5 * err_cmu + 0.01, (err_rig, err_cmu)
+    err_rig = _track(footage["cmu"][0], learnt, rigify)
+    assert err_rig < 1.5 * cmu_error + 0.01, (err_rig, cmu_error)
