@@ -37,6 +37,7 @@ from bvh_layouts import convert  # noqa: E402
 WALKS = ("07_01", "07_02", "07_03")
 HELD_OUT = "02_01"
 FRAMES, PARTICLES, SEED = 8, 300, 0
+STRIDE_TOL = 0.015  # relative: one motion on two skeletons
 Q = 4  # components: fewer than the default's 5-6 for three walks, so that the FPCA takes seconds
 
 
@@ -89,7 +90,7 @@ def _bake_and_check(holder, model, cmu_model, train_skate):
     assert skate <= 1.5 * train_skate, (skate, train_skate)
     travel = seq.root_position[-1] - seq.root_position[0]
     stride = np.hypot(travel[0], travel[2]) / np.mean(leg_lengths(seq.skeleton))
-    assert stride == pytest.approx(_stride(cmu_model), rel=0.03)
+    assert stride == pytest.approx(_stride(cmu_model), rel=STRIDE_TOL)
     return seq
 
 
@@ -102,10 +103,11 @@ def test_mixamo_armature_learns_and_bakes_as_cmu(empty_scene, mixamo_files, cmu_
     assert all(b.name.startswith("mixamorig:") for b in arms[0].pose.bones)
     model = _learn_on(arms[0], arms)
     assert model.n_components_ == Q
-    # the same motion: the same cycle lengths (frames; Blender's importer keeps the calibration
-    # T-pose that our reader trims) and the planted foot's stride
+    # the same motion: the same cycle lengths (frames; Blender's importer keys the calibration
+    # T-pose, which Learn trims as our reader does) and the planted foot's stride (Euler angles in
+    # another order average a little differently; with the T-pose left in, 3-4 % off)
     np.testing.assert_allclose(model.periods_, cmu_model.periods_, rtol=0.01)
-    assert _stride(model) == pytest.approx(_stride(cmu_model), rel=0.03)
+    assert _stride(model) == pytest.approx(_stride(cmu_model), rel=STRIDE_TOL)
     _bake_and_check(arms[0], model, cmu_model, train_skate)
 
 
@@ -188,7 +190,7 @@ def rigify_learnt(tmp_path_factory, mocap_dir, cmu_model):
 def test_rigify_armature_learns_and_bakes_as_cmu(rigify_learnt, cmu_model, train_skate):
     path, model = rigify_learnt
     np.testing.assert_allclose(model.periods_, cmu_model.periods_, atol=0.5)
-    assert _stride(model) == pytest.approx(_stride(cmu_model), rel=0.03)
+    assert _stride(model) == pytest.approx(_stride(cmu_model), rel=STRIDE_TOL)
     bpy.ops.wm.open_mainfile(filepath=str(path))
     # Rigify's legs are two segments each, measured as one: the same legs, so Auto locked nothing
     rigs = [o for o in bpy.data.objects if o.name.startswith("Rigify")]
