@@ -32,6 +32,8 @@ from .rotations import euler_near, euler_to_matrix
 LEGS = (("LeftUpLeg", "LeftLeg", "LeftFoot"), ("RightUpLeg", "RightLeg", "RightFoot"))
 #: Corrections below this (metres) change no key.
 MIN_CORRECTION = 1e-4
+#: At most this many passes of the lock (:func:`lock_feet`).
+LOCK_PASSES = 4
 
 
 @dataclass
@@ -281,6 +283,12 @@ def contact_slip_speed(sequence, bone_map=None):
 def lock_feet(sequence, cyclic=False, bone_map=None):
     """Pin the stance feet of a motion with a hip-knee-ankle IK (see the module docstring).
 
+    The corrections depend on which foot is planted, and moving the ankles can move the
+    handover between the feet by a frame, where the foot that now counts as planted is
+    still fading its correction. So the lock is repeated on its own result while the
+    planted foot changes at any frame, at most :data:`LOCK_PASSES` times, and of the
+    results the one whose planted contact point slips least is kept.
+
     Parameters
     ----------
     sequence : MotionSequence
@@ -300,6 +308,28 @@ def lock_feet(sequence, cyclic=False, bone_map=None):
     SequenceError
         Missing skeleton, root, values or leg channels.
     """
+    lock, planted, _ = _lock_pass(sequence, cyclic, bone_map)
+    best, best_slip = lock, np.inf
+    for _ in range(LOCK_PASSES):
+        again, now, slip = _lock_pass(lock.sequence, cyclic, bone_map)
+        if slip < best_slip:
+            best, best_slip = lock, slip
+        if np.array_equal(now, planted):
+            break  # the stance the corrections were made for is the stance they give
+        # where a straight leg cannot reach, another pass can add slip: the best pass is kept
+        lock = FootLock(again.sequence, lock.changed | again.changed, lock.correction + again.correction)
+        planted = now
+    lock = best
+    T = sequence.n_frames
+    lock.sequence.notes = list(sequence.notes) + [f"feet locked: {int(lock.changed.any(axis=1).sum())} of {T} "
+                                                  "frames changed"]
+    return lock
+
+
+def _lock_pass(sequence, cyclic, bone_map):
+    """One pass of :func:`lock_feet` (its parameters): the FootLock, the foot planted at each
+    frame of the motion it was given, bool (T, 2), and that motion's mean planted contact slip
+    (metres per frame)."""
     seq = sequence
     name = seq.source or "sequence"
     skel = seq.skeleton
@@ -364,5 +394,7 @@ def lock_feet(sequence, cyclic=False, bone_map=None):
         corrections = np.concatenate([corrections[n:2 * n], corrections[n:n + 1]])
     result = seq.copy()
     result.angles = out_angles
-    result.notes = list(seq.notes) + [f"feet locked: {int(changed.any(axis=1).sum())} of {T} frames changed"]
-    return FootLock(result, changed, corrections)
+    if cyclic:
+        slips, planted_feet = slips[n:2 * n + 1], planted_feet[n:2 * n + 1]
+    slip = float(np.linalg.norm(slips[1:], axis=2)[planted_feet[1:]].mean()) if planted_feet[1:].any() else 0.0
+    return FootLock(result, changed, corrections), planted_feet, slip

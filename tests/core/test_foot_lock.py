@@ -67,11 +67,9 @@ def test_lock_pins_the_feet_of_a_walk_whose_root_runs_ahead(model07, walks07, fa
     train = np.median([foot_skate(s).speed for s in walks07])
     # 20 % of a 1.3 m/s walk is 0.26 m/s of slide. A root that lags leaves the IK room (the knee
     # bends more): the slide goes. One that runs ahead asks for a foot further back than a
-    # straight leg reaches at the end of the stance: part of it stays. (With the pelvis upright,
-    # before the root kept the captures' tilt, the lagging root's slip went to 0.2 %; tilted, 3-5 %
-    # stays, none of it from an ankle out of reach.)
+    # straight leg reaches at the end of the stance: part of it stays.
     slip_after = contact_slip_speed(repeat_cycle(seq, 4))
-    assert slip_before > 0.25 and slip_after < (0.1 if factor < 1 else 0.5) * slip_before
+    assert slip_before > 0.25 and slip_after < (0.05 if factor < 1 else 0.5) * slip_before
     assert before > 1.5 * train and after < train
     # the cycle closes, only the legs' channels change, the root is untouched
     np.testing.assert_allclose(seq.angles[-1], seq.angles[0], atol=1e-9)
