@@ -6,16 +6,17 @@ import bpy
 import numpy as np
 
 from ..core.bone_maps import correspondence
-from ..core.errors import RetargetError
+from ..core.errors import CyclicMotionError, RetargetError
+from ..core.foot_lock import legs_of
 from ..core.mocap_io import read_sequence
 from ..core.resample import resample
 from ..core.pose_channels import basis_to_channels
 from ..core.retarget import (
     BVH_TO_BLENDER,
-    leg_height,
     missing_mask,
     nan_as_rest,
     retarget,
+    root_scales,
     skeleton_from_rig,
     source_world_pose,
 )
@@ -207,10 +208,11 @@ def pose_channels(seq, obj, rig, names, align_rest=True, scale_root=True, in_pla
     mapping = {rig.names.index(t): skel.index(s) for t, s in names.items()}
     root_scale = 1.0
     if scale_root:
-        src_h = leg_height(rest, skel.parents, tails)
-        tgt_h = leg_height(rig.matrices[:, :3, 3], rig.parents, rig.tails)
-        if src_h > 1e-6 and tgt_h > 1e-6:
-            root_scale = tgt_h / src_h
+        try:
+            legs = legs_of(skel)
+        except CyclicMotionError:
+            legs = None  # no legs to measure: the root scales by the hips' height alone
+        root_scale = root_scales(rig, mapping, rest, skel.parents, tails, legs)
     basis, _ = retarget(rig, mapping, G, P[:, 0], rest, skel.parents, tails, align_rest=align_rest,
                         root_scale=root_scale)
     missing = missing_mask(skel, seq, rig, mapping)

@@ -180,8 +180,8 @@ def retarget(rig, mapping, source_rotations, source_root, source_rest, source_pa
         by default); None and no bone mapped to joint 0 means no translation.
     align_rest : bool
         Compensate different rest directions (A-pose vs T-pose), not only rolls.
-    root_scale : float
-        Multiplies the root translation (target leg length / source leg length).
+    root_scale : float or ndarray, shape (3,)
+        Multiplies the root translation, per armature axis (:func:`root_scales`).
 
     Returns
     -------
@@ -243,6 +243,51 @@ def leg_height(heads, parents, tails=None):
     pts = heads if tails is None else np.vstack([heads, tails])
     root = int(np.nonzero(np.asarray(parents) < 0)[0][0])
     return float(heads[root, 2] - pts[:, 2].min())
+
+
+def root_scales(rig, mapping, source_rest, source_parents, source_tails=None, legs=None):
+    """Multipliers of the root translation onto a rig, per armature axis (Z up): shape (3,).
+
+    Vertically the ratio of :func:`leg_height` (the hips stand as high above the
+    floor as the rig's legs hold them). Horizontally the ratio of the legs' hip
+    to knee to ankle lengths, when both legs' thigh, shin and foot are mapped: the
+    stride the same angles take grows with the legs, not with the height of the
+    pelvis above them (a rig whose legs alone are 15 % longer stands 13 % higher
+    and steps 15 % further). Otherwise the vertical ratio.
+
+    Parameters
+    ----------
+    rig : RigRest
+    mapping : dict of int to int
+        Target bone -> source joint.
+    source_rest : ndarray, shape (J, 3)
+        Armature axes.
+    source_parents : ndarray of int, shape (J,)
+    source_tails : ndarray, shape (J, 3), optional
+    legs : ndarray of int, shape (2, 3), optional
+        Source joints of (thigh, shin, foot), left and right.
+
+    Returns
+    -------
+    ndarray, shape (3,)
+    """
+    src_h = leg_height(source_rest, source_parents, source_tails)
+    tgt_h = leg_height(rig.matrices[:, :3, 3], rig.parents, rig.tails)
+    up = tgt_h / src_h if src_h > 1e-6 and tgt_h > 1e-6 else 1.0
+    across = up
+    bone_of = {j: b for b, j in mapping.items()}
+    if legs is not None and all(int(j) in bone_of for j in np.ravel(legs)):
+        heads = rig.matrices[:, :3, 3]
+
+        def length(points, index):
+            return sum(np.linalg.norm(points[index(leg[k + 1])] - points[index(leg[k])])
+                       for leg in np.asarray(legs) for k in (0, 1))
+
+        src_l = length(source_rest, int)
+        tgt_l = length(heads, lambda j: bone_of[int(j)])
+        if src_l > 1e-6 and tgt_l > 1e-6:
+            across = tgt_l / src_l
+    return np.array([across, across, up])
 
 
 def missing_mask(skeleton, sequence, rig, mapping):
