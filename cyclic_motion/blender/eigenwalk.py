@@ -68,7 +68,7 @@ def bake(context, obj):
     w = obj.cyclic_motion_walk
     start = context.scene.frame_start
     locked = w.root_motion and wants_lock(w.foot_lock, obj, seq.skeleton)  # may refuse: before any key
-    # The root's travel and height scale by the rig's leg height against the model's skeleton.
+    # The root's travel scales by the rig's leg length, its height by its leg height, against the model's skeleton.
     _, action, _, _ = key_sequence(context, seq, obj, f"{obj.name} EigenWalk", frame_start=start,
                                    in_place=False, scale_root=True)
     if locked:

@@ -62,7 +62,7 @@ class CYCLIC_MOTION_OT_import_mocap(bpy.types.Operator, ImportHelper):
     align_rest: BoolProperty(name="Match Rest Directions", default=True,
                              description="Compensate different rest poses (A-pose vs T-pose) as well as rolls")
     scale_root: BoolProperty(name="Scale Root Motion", default=True,
-                             description="Scale the root translation by the ratio of leg heights")
+                             description="Scale the root's height by the ratio of leg heights and its travel by the ratio of leg lengths")
 
     def draw(self, context):
         layout = self.layout
