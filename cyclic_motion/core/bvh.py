@@ -30,6 +30,10 @@ _TYPICAL_REACH_M = 1.0
 
 #: A position channel that varies by no more than this over the take (file units) is constant.
 _STATIC_TOL = 1e-5
+#: How far a non-root joint's position channels may move it from their median, as a fraction
+#: of its bone (of the median bone for a zero-length one), before the file is refused: the
+#: median stands in for them (skeletons here have fixed bones), within this of Blender's heads.
+STRETCH_LIMIT = 0.05
 
 _POSITION = {"Xposition": "X", "Yposition": "Y", "Zposition": "Z"}
 _ROTATION = {"Xrotation": "X", "Yrotation": "Y", "Zrotation": "Z"}
@@ -299,6 +303,43 @@ def calibration_frames(data, rotation_cols, factor=8.0, floor_deg=2.0):
     return start, stop, interior
 
 
+def trim_calibration(sequence):
+    """A motion without the calibration frames at its ends (:func:`calibration_frames`).
+
+    For motion that did not come through :func:`parse_bvh`, e.g. an action made
+    by Blender's own BVH importer, which keys the T-pose CMU records before the
+    walk as frame 1: left in, that one pose shortens the learnt stride by 4 %.
+    A frame with every value missing counts as the all-zero frame a BVH file
+    has there; other missing values count as the channel's median, so a gap
+    at an end is not a jump.
+
+    Parameters
+    ----------
+    sequence : MotionSequence
+        Angles in radians.
+
+    Returns
+    -------
+    MotionSequence
+        ``sequence`` itself when nothing is trimmed, else the kept frames with a note.
+    """
+    deg = np.degrees(sequence.angles)
+    gap = np.isnan(deg)
+    if gap.any():
+        seen = ~gap.all(axis=0)
+        median = np.zeros(deg.shape[1])
+        median[seen] = np.nanmedian(deg[:, seen], axis=0)
+        deg = np.where(gap, median, deg)
+        deg[gap.all(axis=1)] = 0.0
+    start, stop, _ = calibration_frames(deg, np.arange(deg.shape[1]))
+    if start == 0 and stop == sequence.n_frames:
+        return sequence
+    out = sequence.frames(start, stop)
+    out.notes = list(sequence.notes) + [f"trimmed {start} calibration frame(s) at the start and "
+                                        f"{sequence.n_frames - stop} at the end"]
+    return out
+
+
 def snap_fps(fps, rel=1e-4):
     """The frame rate a rounded ``Frame Time`` stands for.
 
@@ -459,8 +500,11 @@ def parse_bvh(text, path="<string>", scale=None, trim=True):
     body (a static ``joint_Root`` above ``Hips``) is folded into the body's
     root, so root motion is the hips' motion (:func:`_hoist_helper_roots`).
     Position channels of other joints that are constant over the take become
-    the bone's offset, which is exact; varying ones (stretching bones) are
-    taken at their median, with a note, since skeletons here have fixed bones.
+    the bone's offset, which is exact. Skeletons here have fixed bones, so
+    varying ones (jitter, a slightly stretching bone) are taken at their
+    median, with a note, as long as they stay within :data:`STRETCH_LIMIT` of
+    the bone's length; a joint moved further (a bone that really changes
+    length, which ``import_anim.bvh`` would key frame by frame) is refused.
 
     Parameters
     ----------
@@ -516,7 +560,7 @@ def parse_bvh(text, path="<string>", scale=None, trim=True):
     root = body[0]
     index = {id(j): n for n, j in enumerate(body)}
     offsets = np.array([j.offset for j in body], dtype=np.float64)
-    varying = []
+    varying, moved = [], {}
     for n in range(1, len(body)):
         if positions[n]:
             values = _positions(data, positions[n])
@@ -525,6 +569,19 @@ def parse_bvh(text, path="<string>", scale=None, trim=True):
             spread = _spread(values)
             if spread > _STATIC_TOL:
                 varying.append(f"{body[n].name} ({spread:.3g})")
+                moved[n] = np.linalg.norm(values - offsets[n], axis=1)
+    if moved:
+        lengths = np.linalg.norm(offsets[1:], axis=1)
+        typical = float(np.median(lengths[lengths > 0])) if (lengths > 0).any() else 1.0
+        for n, dev in moved.items():
+            worst = int(np.nanargmax(dev))
+            bone = max(float(np.linalg.norm(offsets[n])), typical)
+            if dev[worst] > STRETCH_LIMIT * bone:
+                raise MocapFormatError(
+                    f"joint {body[n].name!r}: its position channels move it {dev[worst]:.3g} file units from "
+                    f"their median at frame {start + worst} ({100 * dev[worst] / bone:.0f} % of its bone); bones "
+                    "that change length are not supported (the skeleton's bones are fixed; Blender's own "
+                    "importer, File > Import > Motion Capture (.bvh), keys such translations)", path, body[n].line)
     if varying:
         notes.append(f"position channels vary over the take (range in file units): {', '.join(varying[:5])}"
                      f"{' ...' if len(varying) > 5 else ''}; their median is taken as the bone's offset")
