@@ -38,6 +38,53 @@ def forward_direction(skeleton):
 
 #: Metres: a foot higher than this above the other foot's lowest point is in swing.
 STANCE_CLEARANCE = 0.03
+#: Metres per second squared.
+GRAVITY = 9.81
+#: Take-off: the stance root height must fall away faster than this many g (see :func:`flight_step`).
+TAKE_OFF_G = 2.0
+
+
+def flight_step(airborne, root_y, velocity, stance_before, stance_after, fps, take_off_g=TAKE_OFF_G):
+    """One frame of the flight phase: who is in the air, their root height and vertical speed.
+
+    A runner is either on a foot or falling freely. ``stance_*`` are the root
+    heights that would put the lowest foot on the floor under the pose of the
+    frame before and of this frame. On the ground the root height follows
+    them, so their difference is the root's vertical speed; it takes off when
+    its ballistic continuation (that speed, gravity) would leave the lowest
+    foot above the floor, i.e. when the legs fold away faster than
+    ``take_off_g`` g pulls the body down (a walk's stance root does not fall
+    away faster than g; a runner's toe-off does, by several g). In the air
+    the root height is ballistic from the particle's own height; it lands
+    when its lowest foot would go below the floor.
+
+    Parameters
+    ----------
+    airborne : ndarray of bool, shape (N,)
+        In the air at the frame before.
+    root_y : ndarray, shape (N,)
+        Root heights at the frame before (file axes, Y up).
+    velocity : ndarray, shape (N,)
+        Vertical root speed at the frame before, metres per frame.
+    stance_before, stance_after : ndarray, shape (N,)
+        Root heights that put the lowest foot on the floor, frames before and now.
+    fps : float
+    take_off_g : float
+
+    Returns
+    -------
+    airborne : ndarray of bool, shape (N,)
+    root_y : ndarray, shape (N,)
+        This frame's root height for the particles in the air (NaN for those on the ground).
+    velocity : ndarray, shape (N,)
+        This frame's vertical root speed.
+    """
+    fall = GRAVITY / float(fps) ** 2                                     # metres per frame per frame
+    take_off = ~airborne & (stance_before + velocity - take_off_g * fall > stance_after)
+    v_air = velocity - fall
+    ballistic = root_y + v_air
+    up = (take_off | airborne) & (ballistic > stance_after)
+    return up, np.where(up, ballistic, np.nan), np.where(up, v_air, stance_after - stance_before)
 
 
 class FootContact:
@@ -87,6 +134,17 @@ class FootContact:
         N = len(angles)
         pose = self.kinematics(angles, np.zeros((N, 3)), root_matrix=rotation)   # root at the origin
         return place_points(pose, self.slots, self.local).reshape(-1, 3, N)
+
+    @staticmethod
+    def lowest(points):
+        """Height of the lowest foot sample relative to the root (file axes, Y up), shape (N,).
+
+        Parameters
+        ----------
+        points : ndarray, shape (2 S, 3, N)
+            :meth:`points`.
+        """
+        return points[:, 1].min(axis=0).astype(np.float64)
 
     def displacement(self, before, after, rotation):
         """Horizontal root displacement keeping the contact point fixed, file axes, shape (N, 3).

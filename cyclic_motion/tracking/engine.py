@@ -109,7 +109,9 @@ def build_dynamics(problem, options, geometry, model_angles):
         idx = [model.channels_.index(c) for c in geometry.channels]
         return AngleDynamics(model, model_angles, idx, problem.fps, options.noise)
     contact = FootContact(geometry.body, geometry.channels, problem.rotation_order) if options.gait else None
-    return ModelDynamics(model, model_angles, options.noise, contact=contact, scale=options.scale)
+    # the floor's world Z is the file's Y (BVH: Y up): the flight phase needs it
+    return ModelDynamics(model, model_angles, options.noise, contact=contact, scale=options.scale,
+                         floor=problem.floor, fps=problem.fps)
 
 
 class Tracker:
@@ -358,7 +360,7 @@ class Tracker:
         part = particles.take(sl)
         pose = geo.pose(self.dynamics.angles(part), part.root, part.rotation, part.scale)
         out["joints"][..., sl] = geo.joints(pose)
-        m = Measurements(t, pose, geo, part.scale)
+        m = Measurements(t, pose, geo, part.scale, part.airborne)
         if self._surface_terms:
             m.now = (out["now"][0][..., sl], out["now"][1][..., sl])
             # Resampling leaves the previous samples in place: the kernel reads each particle's parent's column.

@@ -40,6 +40,7 @@ from scipy.spatial.transform import Rotation
 
 from ..core import fourier
 from ..core.errors import TrackingError
+from ..core.foot_contact import flight_step
 
 
 @dataclass(frozen=True)
@@ -107,6 +108,13 @@ class Particles:
         :class:`~cyclic_motion.tracking.pose_batch.ModelAngles` returns them.
         The dynamics fill it where they evaluate the model anyway, so that the
         likelihood does not evaluate it again.
+    velocity : ndarray, shape (N, 3), optional
+        Root velocity, metres per frame (with foot contact and the floor):
+        horizontally the planted foot's displacement averaged over the last
+        frames on the ground, vertically the stance height's (or in the air
+        the ballistic) speed.
+    airborne : ndarray of bool, shape (N,), optional
+        No foot down (the flight phase), with ``velocity``.
     feet : ndarray, shape (N, 2 S, 3), optional
         Cache, not state: :meth:`FootContact.points
         <cyclic_motion.core.foot_contact.FootContact.points>` of these
@@ -124,6 +132,8 @@ class Particles:
     speed: np.ndarray = None
     angles: np.ndarray = None
     scale: np.ndarray = None
+    velocity: np.ndarray = None
+    airborne: np.ndarray = None
     tracked: np.ndarray = None
     feet: np.ndarray = None
 
@@ -262,14 +272,25 @@ class ModelDynamics:
         ``1 + init_scale eps``, ``S' = S (1 + scale_step eps)``. A person is
         rarely the skeleton's size; with the floor known the feet's image row
         gives the distance and the body's image height then its size.
+    floor : float, optional
+        The floor's height in the file's axes (Y; the world's Z): with
+        ``contact`` and ``fps``, the flight phase (module docstring).
+    fps : float, optional
+        Video frames per second (gravity per frame).
     """
 
-    def __init__(self, model, angles, noise, contact=None, scale=False):
+    #: Weight of the newest planted step in the horizontal velocity kept for the flight phase.
+    VELOCITY_BLEND = 0.3
+
+    def __init__(self, model, angles, noise, contact=None, scale=False, floor=None, fps=None):
         self.model = model
         self.angles_of = angles
         self.noise = noise
         self.contact = contact
         self.scaled = bool(scale)
+        self.floor = None if floor is None or not np.isfinite(floor) else float(floor)
+        self.fps = fps
+        self.flight = contact is not None and self.floor is not None and fps is not None and fps > 0
         self.sigma = np.asarray(model.sigma_, dtype=np.float64)
         self.speed0 = None
 
@@ -289,6 +310,9 @@ class ModelDynamics:
             phase=(start.phase + nz.init_phase * rng.standard_normal(n)) % 1.0,
             speed=start.speed * (1.0 + nz.init_speed * rng.standard_normal(n)),
             scale=1.0 + nz.init_scale * rng.standard_normal(n) if self.scaled else None)
+        if self.flight:
+            # the velocity is unknown until the first planted step (NaN; vertical 0: standing on the floor)
+            p = replace(p, velocity=np.full((n, 3), np.nan), airborne=np.zeros(n, dtype=bool))
         return self._cached(p)
 
     def first_poses(self, start):
@@ -328,14 +352,34 @@ class ModelDynamics:
         scale = None
         if self.scaled:
             scale = p.scale * (1.0 + nz.scale_step * rng.standard_normal(n))
-        if self.contact is not None:
-            step = self.planted(p, new)
-            if scale is not None:
-                step = step * scale[:, None]      # a bigger body's stance foot carries it farther
-            root = p.root + step + nz.gait_root_step * rng.standard_normal((n, 3))
-        else:
+        if self.contact is None:
             root = p.root + nz.root_step * rng.standard_normal((n, 3))
-        return replace(new, root=root, scale=scale)
+            return replace(new, root=root, scale=scale)
+        before, after = self.feet(p), self.feet(new)
+        step = self.contact.displacement(before, after, new.rotation)
+        if scale is not None:
+            step = step * scale[:, None]      # a bigger body's stance foot carries it farther
+        root = p.root + step + nz.gait_root_step * rng.standard_normal((n, 3))
+        if not self.flight:
+            return replace(new, root=root, scale=scale)
+        # the flight phase: the root heights that put the lowest foot on the floor, before and now
+        size = np.ones(n) if scale is None else scale
+        stance0 = self.floor - size * self.contact.lowest(before)
+        stance1 = self.floor - size * self.contact.lowest(after)
+        known = np.nan_to_num(p.velocity)
+        airborne, height, vy = flight_step(p.airborne, p.root[:, 1], known[:, 1], stance0, stance1, self.fps)
+        velocity = p.velocity.copy()
+        ground = ~airborne
+        b = self.VELOCITY_BLEND
+        velocity[ground] = np.where(np.isnan(p.velocity[ground]), step[ground],
+                                    (1.0 - b) * p.velocity[ground] + b * step[ground])
+        velocity[:, 1] = vy
+        # in the air: the kept horizontal velocity and the ballistic height (no foot to plant)
+        air = airborne
+        drift = nz.gait_root_step * rng.standard_normal((int(air.sum()), 3))
+        root[air] = p.root[air] + np.column_stack([known[air, 0], np.zeros(air.sum()), known[air, 2]]) + drift
+        root[air, 1] = height[air] + drift[:, 1]
+        return replace(new, root=root, scale=scale, velocity=velocity, airborne=airborne)
 
     def planted(self, p0, p1):
         """Root displacement from particles ``p0`` to ``p1`` that keeps the stance foot in place.

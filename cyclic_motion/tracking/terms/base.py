@@ -26,6 +26,8 @@ class Measurements:
     geometry : BodyGeometry
     scale : ndarray, shape (n,), optional
         The poses' scales (the body's size in the state).
+    airborne : ndarray of bool, shape (n,), optional
+        Poses with no foot down (a runner's flight phase, from the dynamics).
 
     Attributes
     ----------
@@ -41,8 +43,8 @@ class Measurements:
         Limbs that counted as occluded (set by the appearance term).
     """
 
-    def __init__(self, t, pose, geometry, scale=None):
-        self.t, self.pose, self.geometry, self.scale = t, pose, geometry, scale
+    def __init__(self, t, pose, geometry, scale=None, airborne=None):
+        self.t, self.pose, self.geometry, self.scale, self.airborne = t, pose, geometry, scale, airborne
         self.now = self.residual = self.body = self.occluded = None
 
     @functools.cached_property

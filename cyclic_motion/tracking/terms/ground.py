@@ -4,6 +4,8 @@ The feet's lowest rim vertex lies on the floor plane, a Gaussian in its
 world height. The camera looks down on the floor, so sliding the body along
 the viewing ray changes the foot height: with the silhouette's size this is
 what holds the body's distance, which the paper's likelihood hardly measures.
+A runner in the air (the dynamics' flight phase) has no foot on the floor:
+for such a pose only a foot below the floor is penalised.
 """
 
 import numpy as np
@@ -37,9 +39,16 @@ class GroundTerm(Term):
             raise TrackingError(f"{problem.source}: the ground term needs the floor height")
         return cls(problem.floor, options.ground_sigma)
 
-    def log_density(self, low):
-        """Log-density per particle from the lowest foot point's world height ``low`` (n,)."""
-        return -0.5 * ((low - self.floor) / self.sigma) ** 2
+    def log_density(self, low, airborne=None):
+        """Log-density per particle from the lowest foot point's world height ``low`` (n,).
+
+        ``airborne`` (n,) bool: poses in the flight phase, for which the
+        height counts only below the floor.
+        """
+        above = low - self.floor
+        if airborne is not None:
+            above = np.where(airborne, np.minimum(above, 0.0), above)
+        return -0.5 * (above / self.sigma) ** 2
 
     def __call__(self, m):
-        return self.log_density(m.extremes[0])
+        return self.log_density(m.extremes[0], m.airborne)
