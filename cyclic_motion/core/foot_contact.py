@@ -44,19 +44,28 @@ GRAVITY = 9.81
 TAKE_OFF_G = 2.0
 
 
-def flight_step(airborne, root_y, velocity, stance_before, stance_after, fps, take_off_g=TAKE_OFF_G):
+#: Weight of the newest frame in the vertical speed on the ground (an average over the last frames:
+#: the lowest point rolling onto the toes before take-off and switching feet at landing jolts the stance height).
+SPEED_BLEND = 0.5
+
+
+def flight_step(airborne, root_y, velocity, stance_before, stance_after, fps, take_off_g=TAKE_OFF_G,
+                blend=SPEED_BLEND):
     """One frame of the flight phase: who is in the air, their root height and vertical speed.
 
     A runner is either on a foot or falling freely. ``stance_*`` are the root
     heights that would put the lowest foot on the floor under the pose of the
     frame before and of this frame. On the ground the root height follows
-    them, so their difference is the root's vertical speed; it takes off when
+    them, so their difference (averaged over the last frames with weight
+    ``blend`` for the newest) is the root's vertical speed; it takes off when
     its ballistic continuation (that speed, gravity) would leave the lowest
     foot above the floor, i.e. when the legs fold away faster than
     ``take_off_g`` g pulls the body down (a walk's stance root does not fall
     away faster than g; a runner's toe-off does, by several g). In the air
     the root height is ballistic from the particle's own height; it lands
-    when its lowest foot would go below the floor.
+    when its lowest foot would go below the floor, with the speed of its fall
+    (the legs absorb it; a speed taken from the landing's jolt of the stance
+    height would throw it up again).
 
     Parameters
     ----------
@@ -70,6 +79,7 @@ def flight_step(airborne, root_y, velocity, stance_before, stance_after, fps, ta
         Root heights that put the lowest foot on the floor, frames before and now.
     fps : float
     take_off_g : float
+    blend : float
 
     Returns
     -------
@@ -84,7 +94,8 @@ def flight_step(airborne, root_y, velocity, stance_before, stance_after, fps, ta
     v_air = velocity - fall
     ballistic = root_y + v_air
     up = (take_off | airborne) & (ballistic > stance_after)
-    return up, np.where(up, ballistic, np.nan), np.where(up, v_air, stance_after - stance_before)
+    ground = (1.0 - blend) * velocity + blend * (stance_after - stance_before)
+    return up, np.where(up, ballistic, np.nan), np.where(up | airborne, v_air, ground)
 
 
 class FootContact:
