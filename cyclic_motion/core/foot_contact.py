@@ -42,6 +42,8 @@ STANCE_CLEARANCE = 0.03
 GRAVITY = 9.81
 #: Take-off: the stance root height must fall away faster than this many g (see :func:`flight_step`).
 TAKE_OFF_G = 2.0
+#: Take-off: the least upward root speed, m/s (a flight of at least 2 v / g = 30 ms; see :func:`flight_step`).
+TAKE_OFF_SPEED = 0.15
 
 
 #: Weight of the newest frame in the vertical speed on the ground (an average over the last frames:
@@ -50,7 +52,7 @@ SPEED_BLEND = 0.5
 
 
 def flight_step(airborne, root_y, velocity, stance_before, stance_after, fps, take_off_g=TAKE_OFF_G,
-                blend=SPEED_BLEND):
+                blend=SPEED_BLEND, take_off_speed=TAKE_OFF_SPEED):
     """One frame of the flight phase: who is in the air, their root height and vertical speed.
 
     A runner is either on a foot or falling freely. ``stance_*`` are the root
@@ -61,7 +63,10 @@ def flight_step(airborne, root_y, velocity, stance_before, stance_after, fps, ta
     its ballistic continuation (that speed, gravity) would leave the lowest
     foot above the floor, i.e. when the legs fold away faster than
     ``take_off_g`` g pulls the body down (a walk's stance root does not fall
-    away faster than g; a runner's toe-off does, by several g). In the air
+    away faster than g; a runner's toe-off does, by several g), and only while
+    rising faster than ``take_off_speed`` (a runner leaves the ground at
+    0.4-0.6 m/s; a tracked walker's pose, jittered by the prior's noise, can
+    fold for a frame near a foot's change without that speed). In the air
     the root height is ballistic from the particle's own height; it lands
     when its lowest foot would go below the floor, with the speed of its fall
     (the legs absorb it; a speed taken from the landing's jolt of the stance
@@ -80,6 +85,8 @@ def flight_step(airborne, root_y, velocity, stance_before, stance_after, fps, ta
     fps : float
     take_off_g : float
     blend : float
+    take_off_speed : float
+        m/s.
 
     Returns
     -------
@@ -90,7 +97,7 @@ def flight_step(airborne, root_y, velocity, stance_before, stance_after, fps, ta
         This frame's vertical root speed.
     """
     fall = GRAVITY / float(fps) ** 2                                     # metres per frame per frame
-    take_off = ~airborne & (stance_before + velocity - take_off_g * fall > stance_after)
+    take_off = ~airborne & (velocity * fps > take_off_speed) & (stance_before + velocity - take_off_g * fall > stance_after)
     v_air = velocity - fall
     ballistic = root_y + v_air
     up = (take_off | airborne) & (ballistic > stance_after)
