@@ -38,6 +38,71 @@ def forward_direction(skeleton):
 
 #: Metres: a foot higher than this above the other foot's lowest point is in swing.
 STANCE_CLEARANCE = 0.03
+#: Metres per second squared.
+GRAVITY = 9.81
+#: Take-off: the stance root height must fall away faster than this many g (see :func:`flight_step`).
+TAKE_OFF_G = 2.0
+#: Take-off: the least upward root speed, m/s (a flight of at least 2 v / g = 30 ms; see :func:`flight_step`).
+TAKE_OFF_SPEED = 0.15
+
+
+#: Weight of the newest frame in the vertical speed on the ground (an average over the last frames:
+#: the lowest point rolling onto the toes before take-off and switching feet at landing jolts the stance height).
+SPEED_BLEND = 0.5
+
+
+def flight_step(airborne, root_y, velocity, stance_before, stance_after, fps, take_off_g=TAKE_OFF_G,
+                blend=SPEED_BLEND, take_off_speed=TAKE_OFF_SPEED):
+    """One frame of the flight phase: who is in the air, their root height and vertical speed.
+
+    A runner is either on a foot or falling freely. ``stance_*`` are the root
+    heights that would put the lowest foot on the floor under the pose of the
+    frame before and of this frame. On the ground the root height follows
+    them, so their difference (averaged over the last frames with weight
+    ``blend`` for the newest) is the root's vertical speed; it takes off when
+    its ballistic continuation (that speed, gravity) would leave the lowest
+    foot above the floor, i.e. when the legs fold away faster than
+    ``take_off_g`` g pulls the body down (a walk's stance root does not fall
+    away faster than g; a runner's toe-off does, by several g), and only while
+    rising faster than ``take_off_speed`` (a runner leaves the ground at
+    0.4-0.6 m/s; a tracked walker's pose, jittered by the prior's noise, can
+    fold for a frame near a foot's change without that speed). In the air
+    the root height is ballistic from the particle's own height; it lands
+    when its lowest foot would go below the floor, with the speed of its fall
+    (the legs absorb it; a speed taken from the landing's jolt of the stance
+    height would throw it up again).
+
+    Parameters
+    ----------
+    airborne : ndarray of bool, shape (N,)
+        In the air at the frame before.
+    root_y : ndarray, shape (N,)
+        Root heights at the frame before (file axes, Y up).
+    velocity : ndarray, shape (N,)
+        Vertical root speed at the frame before, metres per frame.
+    stance_before, stance_after : ndarray, shape (N,)
+        Root heights that put the lowest foot on the floor, frames before and now.
+    fps : float
+    take_off_g : float
+    blend : float
+    take_off_speed : float
+        m/s.
+
+    Returns
+    -------
+    airborne : ndarray of bool, shape (N,)
+    root_y : ndarray, shape (N,)
+        This frame's root height for the particles in the air (NaN for those on the ground).
+    velocity : ndarray, shape (N,)
+        This frame's vertical root speed.
+    """
+    fall = GRAVITY / float(fps) ** 2                                     # metres per frame per frame
+    take_off = ~airborne & (velocity * fps > take_off_speed) & (stance_before + velocity - take_off_g * fall > stance_after)
+    v_air = velocity - fall
+    ballistic = root_y + v_air
+    up = (take_off | airborne) & (ballistic > stance_after)
+    ground = (1.0 - blend) * velocity + blend * (stance_after - stance_before)
+    return up, np.where(up, ballistic, np.nan), np.where(up | airborne, v_air, ground)
 
 
 class FootContact:
@@ -87,6 +152,17 @@ class FootContact:
         N = len(angles)
         pose = self.kinematics(angles, np.zeros((N, 3)), root_matrix=rotation)   # root at the origin
         return place_points(pose, self.slots, self.local).reshape(-1, 3, N)
+
+    @staticmethod
+    def lowest(points):
+        """Height of the lowest foot sample relative to the root (file axes, Y up), shape (N,).
+
+        Parameters
+        ----------
+        points : ndarray, shape (2 S, 3, N)
+            :meth:`points`.
+        """
+        return points[:, 1].min(axis=0).astype(np.float64)
 
     def displacement(self, before, after, rotation):
         """Horizontal root displacement keeping the contact point fixed, file axes, shape (N, 3).
