@@ -63,16 +63,18 @@ class FootContact:
     channels : sequence of str
         Angle channels of the poses (:func:`tracked_channels`).
     rotation_order : str
+    compiled : callable, optional
+        The compiled chain loop of :class:`~.kinematics.Kinematics` (the tracker's).
     """
 
-    def __init__(self, body, channels, rotation_order="ZYX"):
+    def __init__(self, body, channels, rotation_order="ZYX", compiled=None):
         feet = [i for i, n in enumerate(body.names) if n.endswith("foot")]
         if len(feet) != 2:
             raise TrackingError(f"the body needs two feet to plant, it has {len(feet)}")
         self.forward = forward_direction(body.skeleton)
         joints = body.joints[feet]
         self.kinematics = Kinematics(body.skeleton, channels, rotation_order, joints=set(joints.tolist()),
-                                     axes=np.eye(3))
+                                     axes=np.eye(3), compiled=compiled)
         self.slots = np.array([self.kinematics.joints.index(int(j)) for j in joints])
         self.local = body.local_points[feet]                          # (2, S, 3)
 

@@ -221,6 +221,11 @@ class Kinematics:
         File axes to world axes.
     dtype : numpy dtype
         float32 for speed, float64 for reference comparisons.
+    compiled : callable, optional
+        ``compiled(linear, origin, cos, sin, *self.chain())`` poses the chain
+        in place from :meth:`prepare`'s arrays with the same arithmetic as the
+        numpy loop (the tracker's :func:`cyclic_motion.tracking.kernels.pose_chain`;
+        core itself has no compiler). The numpy loop by default.
 
     Raises
     ------
@@ -229,7 +234,7 @@ class Kinematics:
     """
 
     def __init__(self, skeleton, channels, rotation_order="ZYX", joints=None, axes=BVH_TO_BLENDER,
-                 dtype=np.float32):
+                 dtype=np.float32, compiled=None):
         self.skeleton = skeleton
         self.channels = tuple(channels)
         self.rotation_order = rotation_order
@@ -271,6 +276,8 @@ class Kinematics:
             for q in range(len(axes_seq)):
                 rows.extend(joint_cols[k][q][0] for k in slots)
         self._rows = np.array(rows, dtype=np.intp)
+        self._compiled = compiled
+        self._chain = self.chain() if compiled is not None else None
 
     def __call__(self, angles, root_position=None, root_rotation=None, root_matrix=None):
         """Pose N angle vectors.
@@ -290,16 +297,50 @@ class Kinematics:
         -------
         PoseBatch
         """
+        cos, sin, lin, org = self.prepare(angles, root_position, root_rotation, root_matrix)
+        if self._compiled is not None:
+            self._compiled(lin, org, cos, sin, *self._chain)
+            return PoseBatch(self.joints, lin, org, self.axes)
+        sin = _signed_sines(sin)
+        for lv in self._levels:
+            M = lin[lv.parents]                                 # (G, 3, 3, N)
+            o = org[lv.parents]                                 # (G, 3, N)
+            for c in range(3):  # head = parent's head + parent's linear map @ offset
+                o += M[:, :, c] * lv.offsets[:, c]
+            org[lv.slots] = o
+            G = len(lv.slots)
+            for q, axis in enumerate(lv.axes):
+                r = slice(lv.row + q * G, lv.row + (q + 1) * G)
+                _turn(M, axis, cos[r], sin[r])
+            lin[lv.slots] = M
+        return PoseBatch(self.joints, lin, org, self.axes)
+
+    def prepare(self, angles, root_position=None, root_rotation=None, root_matrix=None):
+        """The root's pose and the channels' cosines and sines: what the chain's turns start from.
+
+        Parameters are those of :meth:`__call__`.
+
+        Returns
+        -------
+        cos, sin : ndarray, shape (R, N)
+            Of the angle of each row of the chain's tables (:meth:`chain`).
+        linear : ndarray, shape (K, 3, 3, N)
+            Slot 0 (the root) filled, the others to be.
+        origin : ndarray, shape (K, 3, N)
+            Slot 0 filled.
+        """
         angles = np.asarray(angles)
         if angles.ndim != 2 or angles.shape[1] != len(self.channels):
             raise SequenceError(f"angles must be (N, {len(self.channels)}), got shape {angles.shape}")
         if root_rotation is not None and root_matrix is not None:
             raise SequenceError("give the root rotation as Euler angles or as matrices, not both")
         N, dt = angles.shape[0], self.dtype
-        A = angles.T[self._rows].astype(dt)
-        # All cosines and sines in two calls: the per-channel turns below are
-        # short N-vector operations whose cost is mostly numpy's call overhead.
-        cos, sin = np.cos(A), _signed_sines(np.sin(A))
+        # Gathered along the rows, then turned N-last: indexing the transposed (strided)
+        # angles directly took 18 ms at N = 10^4, more than the whole chain.
+        A = np.ascontiguousarray(angles[:, self._rows].astype(dt).T)
+        # All cosines and sines in two calls: the per-channel turns are short
+        # N-vector operations whose cost is mostly numpy's call overhead.
+        cos, sin = np.cos(A), np.sin(A)
         K = len(self.joints)
         lin = np.empty((K, 3, 3, N), dtype=dt)
         org = np.empty((K, 3, N), dtype=dt)
@@ -315,18 +356,43 @@ class Kinematics:
                 _turn(lin[0], axis, np.cos(rr[k]), _signed_sines(np.sin(rr[k])))
         rp = self.skeleton.offsets[0][None] if root_position is None else np.asarray(root_position)
         org[0] = np.broadcast_to((rp @ self.axes.T).T.astype(dt), (3, N))
+        return cos, sin, lin, org
+
+    def chain(self):
+        """The joints below the root as a flat program, parents first, for a compiled loop.
+
+        Joint ``g`` is posed as :meth:`__call__` poses it: its head is its
+        parent's head plus the parent's linear map times its offset (the three
+        columns added in order), and its linear map is the parent's turned by
+        each of its channel axes in turn (:func:`_turn`).
+
+        Returns
+        -------
+        slots, parents : ndarray of int, shape (G,)
+            Slot of the joint and of its parent.
+        n_axes : ndarray of int, shape (G,)
+            Its number of channels (0-3).
+        axes : ndarray of int, shape (G, 3)
+            Their axes in composition order, 0, 1, 2 for X, Y, Z.
+        rows : ndarray of int, shape (G, 3)
+            Their rows in :meth:`prepare`'s cosines and sines.
+        offsets : ndarray, shape (G, 3), dtype of the kinematics
+            Rest offsets from the parents (file axes).
+        """
+        slots, parents, n_axes, axes, rows, offsets = [], [], [], [], [], []
         for lv in self._levels:
-            M = lin[lv.parents]                                 # (G, 3, 3, N)
-            o = org[lv.parents]                                 # (G, 3, N)
-            for c in range(3):  # head = parent's head + parent's linear map @ offset
-                o += M[:, :, c] * lv.offsets[:, c]
-            org[lv.slots] = o
             G = len(lv.slots)
-            for q, axis in enumerate(lv.axes):
-                r = slice(lv.row + q * G, lv.row + (q + 1) * G)
-                _turn(M, axis, cos[r], sin[r])
-            lin[lv.slots] = M
-        return PoseBatch(self.joints, lin, org, self.axes)
+            for g in range(G):
+                slots.append(lv.slots[g])
+                parents.append(lv.parents[g])
+                n_axes.append(len(lv.axes))
+                axes.append(["XYZ".index(a) for a in lv.axes] + [0] * (3 - len(lv.axes)))
+                rows.append([lv.row + q * G + g for q in range(len(lv.axes))] + [0] * (3 - len(lv.axes)))
+                offsets.append(lv.offsets[g, :, 0, 0])
+        G = len(slots)
+        return (np.array(slots, np.intp), np.array(parents, np.intp), np.array(n_axes, np.intp),
+                np.array(axes, np.intp).reshape(G, 3), np.array(rows, np.intp).reshape(G, 3),
+                np.array(offsets, self.dtype).reshape(G, 3))
 
     def sequence(self, sequence):
         """Pose every frame of a :class:`~cyclic_motion.core.sequence.MotionSequence`.

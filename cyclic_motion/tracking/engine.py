@@ -35,6 +35,7 @@ from ..core.errors import TrackingError
 from ..core.joints import JOINT_NAMES
 from ..core.rotations import matrix_to_euler
 from .geometry import BodyGeometry, check_frames
+from .kernels import pose_chain
 from .options import TrackerOptions
 from ..core.foot_contact import FootContact
 from .pose_batch import ModelAngles
@@ -108,7 +109,8 @@ def build_dynamics(problem, options, geometry, model_angles):
     if options.baseline == "no-model":
         idx = [model.channels_.index(c) for c in geometry.channels]
         return AngleDynamics(model, model_angles, idx, problem.fps, options.noise)
-    contact = FootContact(geometry.body, geometry.channels, problem.rotation_order) if options.gait else None
+    contact = (FootContact(geometry.body, geometry.channels, problem.rotation_order, compiled=pose_chain)
+               if options.gait else None)
     return ModelDynamics(model, model_angles, options.noise, contact=contact, scale=options.scale)
 
 

@@ -50,6 +50,51 @@ def _bilinear(img, u, v):
 
 
 @_jit
+def pose_chain(linear, origin, cos, sin, slots, parents, n_axes, axes, rows, offsets):
+    """Forward kinematics of the joints below the root, in place (:meth:`.core.kinematics.Kinematics.chain`).
+
+    The numpy loop's arithmetic, operation for operation (the results are
+    bit-identical): a joint's head is its parent's head plus the parent's
+    columns times the offset, added in column order; its linear map is the
+    parent's, each channel turning two columns, ``(m_j, m_k) <- (m_j c + m_k
+    s, m_k c - m_j s)`` for the axis' pair (j, k) = (1, 2), (2, 0), (0, 1).
+    Here every joint is one pass over the particles instead of some twenty
+    numpy calls of a few microseconds per level.
+
+    Parameters
+    ----------
+    linear : ndarray, shape (K, 3, 3, N)
+        Slot 0 given; the chain's slots written.
+    origin : ndarray, shape (K, 3, N)
+        Likewise.
+    cos, sin : ndarray, shape (R, N)
+        Of the channels' angles (:meth:`~.core.kinematics.Kinematics.prepare`).
+    slots, parents, n_axes, axes, rows, offsets
+        The chain (:meth:`~.core.kinematics.Kinematics.chain`).
+    """
+    n = linear.shape[-1]
+    for g in range(slots.shape[0]):
+        k, p = slots[g], parents[g]
+        d0, d1, d2 = offsets[g, 0], offsets[g, 1], offsets[g, 2]
+        for r in range(3):
+            for i in range(n):
+                origin[k, r, i] = origin[p, r, i] + linear[p, r, 0, i] * d0 + linear[p, r, 1, i] * d1 \
+                    + linear[p, r, 2, i] * d2
+            for c in range(3):
+                for i in range(n):
+                    linear[k, r, c, i] = linear[p, r, c, i]
+        for q in range(n_axes[g]):
+            a, row = axes[g, q], rows[g, q]
+            j, m = (1, 2) if a == 0 else (2, 0) if a == 1 else (0, 1)
+            for r in range(3):
+                for i in range(n):
+                    c, s = cos[row, i], sin[row, i]
+                    mj, mk = linear[k, r, j, i], linear[k, r, m, i]
+                    linear[k, r, j, i] = mj * c + mk * s
+                    linear[k, r, m, i] = mk * c - mj * s
+
+
+@_jit
 def _camera_maps(linear, origin, k, KR, Kt, M):
     """Fill M (12, n) with ``K R A`` (column-major 3 x 3) and ``K R o + K t`` of bone slot ``k``'s poses."""
     for i in range(linear.shape[-1]):

@@ -1,0 +1,49 @@
+"""The tracker's compiled forward kinematics is the numpy loop's arithmetic: bit-identical poses."""
+
+import pathlib
+
+import numpy as np
+import pytest
+
+from cyclic_motion.core.body import BodyModel
+from cyclic_motion.core.kinematics import Kinematics
+from cyclic_motion.core.mocap_io import read_sequence
+from cyclic_motion.core.rotations import euler_to_matrix
+from cyclic_motion.tracking.kernels import pose_chain
+
+MOCAP = pathlib.Path(__file__).resolve().parents[2] / "sample_scenes" / "mocap"
+
+
+@pytest.mark.parametrize("root", ["euler", "matrix", "none"])
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_compiled_chain_equals_the_numpy_loop_on_random_poses(root, dtype):
+    walk = read_sequence(MOCAP / "07_01.bvh")
+    rng = np.random.default_rng(3)
+    n = 257                                          # not a multiple of any vector width
+    pick = rng.integers(0, walk.n_frames, n)
+    angles = walk.angles[pick] + 0.5 * rng.standard_normal((n, walk.angles.shape[1]))
+    body = BodyModel(walk.skeleton)
+    kw = {"euler": {"root_rotation": walk.root_rotation[pick]},
+          "matrix": {"root_matrix": euler_to_matrix(walk.root_rotation[pick], walk.rotation_order)},
+          "none": {}}[root]
+    args = dict(joints=body.joints, dtype=dtype)
+    ref = Kinematics(walk.skeleton, walk.channels, walk.rotation_order, **args)(angles, walk.root_position[pick], **kw)
+    got = Kinematics(walk.skeleton, walk.channels, walk.rotation_order, compiled=pose_chain, **args)(
+        angles, walk.root_position[pick], **kw)
+    assert got.joints == ref.joints and got.linear.dtype == dtype
+    np.testing.assert_array_equal(got.linear, ref.linear)
+    np.testing.assert_array_equal(got.origin, ref.origin)
+    # Not a vacuous comparison: the poses differ from particle to particle and from the rest pose.
+    assert np.ptp(got.origin[-1], axis=-1).min() > 0.01
+
+
+def test_the_chain_lists_every_joint_below_the_root_after_its_parent():
+    walk = read_sequence(MOCAP / "07_01.bvh")
+    kin = Kinematics(walk.skeleton, walk.channels, walk.rotation_order)
+    slots, parents, n_axes, axes, rows, offsets = kin.chain()
+    assert sorted(slots.tolist()) == list(range(1, len(kin.joints)))
+    seen = {0}
+    for k, p in zip(slots, parents):
+        assert p in seen
+        seen.add(int(k))
+    assert n_axes.sum() == len(kin._rows) and set(axes.ravel().tolist()) <= {0, 1, 2}
