@@ -50,6 +50,15 @@ def _bilinear(img, u, v):
 
 
 @_jit
+def _bilinear_inside(img, u, v):
+    """:func:`_bilinear` at a point whose four pixels are inside ``img`` (0 <= u < W - 1, 0 <= v < H - 1): no clamps."""
+    x0, y0 = int(u), int(v)
+    fx, fy = u - np.float32(x0), v - np.float32(y0)
+    top = img[y0, x0] + fx * (img[y0, x0 + 1] - img[y0, x0])
+    return top + fy * (img[y0 + 1, x0] + fx * (img[y0 + 1, x0 + 1] - img[y0 + 1, x0]) - top)
+
+
+@_jit
 def pose_chain(linear, origin, cos, sin, slots, parents, n_axes, axes, rows, offsets):
     """Forward kinematics of the joints below the root, in place (:meth:`.core.kinematics.Kinematics.chain`).
 
@@ -129,9 +138,11 @@ def rim_extremes(linear, origin, slots, points, KR, Kt, up, low, row, top):
     """
     n = linear.shape[-1]
     M = np.empty((12, n), np.float32)
-    low[:] = np.inf
-    row[:] = -np.inf
-    top[:] = np.inf
+    # float32 accumulators: the particle loop vectorises (with the float64 outputs in it, it did not).
+    acc = np.empty((3, n), np.float32)
+    acc[0] = np.inf
+    acc[1] = -np.inf
+    acc[2] = np.inf
     for f in range(points.shape[0]):
         _camera_maps(linear, origin, slots[f], KR, Kt, M)
         for q in range(points.shape[1]):
@@ -140,9 +151,12 @@ def rim_extremes(linear, origin, slots, points, KR, Kt, up, low, row, top):
                 X = M[0, i] * px + M[3, i] * py + M[6, i] * pz + M[9, i]
                 Y = M[1, i] * px + M[4, i] * py + M[7, i] * pz + M[10, i]
                 Z = M[2, i] * px + M[5, i] * py + M[8, i] * pz + M[11, i]
-                low[i] = min(low[i], up[0] * X + up[1] * Y + up[2] * Z)
-                row[i] = max(row[i], Y / Z)
-                top[i] = min(top[i], Y / Z)
+                acc[0, i] = min(acc[0, i], up[0] * X + up[1] * Y + up[2] * Z)
+                acc[1, i] = max(acc[1, i], Y / Z)
+                acc[2, i] = min(acc[2, i], Y / Z)
+    low[:] = acc[0]
+    row[:] = acc[1]
+    top[:] = acc[2]
 
 
 @_jit
@@ -249,7 +263,7 @@ def surface_samples(linear, origin, slots, lp, ln, KR, Kt, centre, image, values
                     if not seen:
                         vals[i] = np.float32(0)
                         continue
-                    val = _bilinear(image, u, v)
+                    val = _bilinear_inside(image, u, v)
                     vals[i] = val
                     if compare:
                         j = cols[i]
@@ -378,3 +392,67 @@ def occluded_limbs(axes, au, av, az, fx, fy, cx, cy, radii, hidden_limb, hider, 
             for a in range(T):
                 c += covered[j, a, i]
             out[j, i] = 2 * c > T
+
+
+@_jit
+def _logaddexp(x, y):
+    """numpy's ``logaddexp`` of two float64 scalars (its branches: equal, ordered, NaN)."""
+    if x == y:
+        return x + np.log(2.0)
+    d = x - y
+    if d > 0:
+        return x + np.log1p(np.exp(-d))
+    if d <= 0:
+        return y + np.log1p(np.exp(d))
+    return d
+
+
+@_jit
+def limb_log_likelihood(axes, mse, counts, occluded, sigma0, slope, log_p_occluded, min_points, out):
+    """Eq. (5) per particle from the limbs' residuals (:meth:`.likelihood.ImageLikelihood.log_likelihood`).
+
+    The numpy method's arithmetic in its types (float32 for the geometry and
+    sigma, float64 for the residual's term and the sum), in one pass instead of
+    some twenty array calls per block.
+
+    Parameters
+    ----------
+    axes : ndarray, shape (L, 2, 3, n), float32
+        Limb axis ends, camera coordinates.
+    mse : ndarray, shape (L, n), float64
+    counts : ndarray of int, shape (L, n)
+        Points visible in both frames.
+    occluded : ndarray of bool, shape (L, n)
+        By depth order (:func:`occluded_limbs`); the limbs with fewer than
+        ``min_points`` points are added to it here.
+    sigma0, slope, log_p_occluded : float
+    min_points : int
+    out : ndarray, shape (n,), float64
+        Written: the sum over limbs.
+    """
+    L, n = mse.shape
+    s0, sl = np.float32(sigma0), np.float32(slope)
+    one, half = np.float32(1.0), np.float32(0.5)
+    root2pi = np.float32(np.sqrt(2 * np.pi))
+    out[:] = 0.0
+    for limb in range(L):
+        for i in range(n):
+            d0 = axes[limb, 1, 0, i] - axes[limb, 0, 0, i]
+            d1 = axes[limb, 1, 1, i] - axes[limb, 0, 1, i]
+            d2 = axes[limb, 1, 2, i] - axes[limb, 0, 2, i]
+            m0 = half * (axes[limb, 0, 0, i] + axes[limb, 1, 0, i])
+            m1 = half * (axes[limb, 0, 1, i] + axes[limb, 1, 1, i])
+            m2 = half * (axes[limb, 0, 2, i] + axes[limb, 1, 2, i])
+            norms = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2) * np.sqrt(m0 * m0 + m1 * m1 + m2 * m2)
+            sin = abs(d0 * m0 + d1 * m1 + d2 * m2) / max(norms, np.float32(1e-9))
+            cos_a = np.sqrt(min(max(one - sin * sin, np.float32(0)), one))
+            occ = occluded[limb, i] | (counts[limb, i] < min_points)
+            occluded[limb, i] = occ
+            if occ:
+                out[i] += log_p_occluded
+                continue
+            sigma = s0 * (one + sl * (one - cos_a))
+            seen = np.float64(np.log(cos_a) - np.log(root2pi * sigma)) - mse[limb, i] / np.float64(
+                np.float32(2) * (sigma * sigma))
+            hidden = np.float64(np.log1p(-cos_a) + np.float32(log_p_occluded))
+            out[i] += _logaddexp(seen, hidden)
