@@ -158,6 +158,7 @@ class Tracker:
         self._records = {k: [] for k in ("angles", "root", "rotation", "joints", "phase", "speed", "spread", "ess",
                                          "occluded", "limb_axes", "scale", "scale_spread")}
         self._pool = None
+        self._frame_job = None      # (t, future of _frame_input(t)) made while the dynamics run
 
     # ------------------------------------------------------------------ public
     @property
@@ -193,6 +194,9 @@ class Tracker:
             self._begin()
         tic = time.perf_counter()
         if t > 0:
+            # The frame's decoding and foreground do not depend on the particles: with a second
+            # thread they are made while this one runs the dynamics.
+            self._frame_job = (t, self._pool_executor().submit(self._frame_input, t)) if opt.threads > 1 else None
             self.particles = self.dynamics.propagate(self.particles, self._rng)
         now = self._buffers[t % 2] if self._buffers is not None else None
         ll, lg, occluded, J, _ = self.weigh(self.particles, now)
@@ -276,6 +280,7 @@ class Tracker:
         if self._pool is not None:
             self._pool.shutdown()
             self._pool = None
+        self._frame_job = None
 
     def __enter__(self):
         return self
@@ -295,6 +300,12 @@ class Tracker:
             L, S = self.geometry.n_limbs, self.geometry.n_points
             self._buffers = [(np.empty((L, S, N), np.float32), np.empty((L, S, N), bool)) for _ in range(2)]
 
+    def _pool_executor(self):
+        """The weighing threads (started on first use, shut down by :meth:`close`)."""
+        if self._pool is None:
+            self._pool = ThreadPoolExecutor(self.options.threads)
+        return self._pool
+
     def _map_blocks(self, fn, n):
         """``fn(sl)`` for slices of ``options.block`` covering ``range(n)``, their results in order.
 
@@ -307,8 +318,7 @@ class Tracker:
         blocks = [slice(a, min(a + self.options.block, n)) for a in range(0, n, self.options.block)]
         if self.options.threads <= 1:
             return [fn(sl) for sl in blocks]
-        if self._pool is None:
-            self._pool = ThreadPoolExecutor(self.options.threads)
+        self._pool_executor()
         # BLAS's own threads would compete with the pool's for the same cores
         # (measured at N = 10^4 on 2 cores: 0.17-0.18 s per frame with both, 0.11-0.12 with
         # BLAS on one thread per block, 0.14 on one thread alone).
@@ -340,14 +350,22 @@ class Tracker:
             L, S, N = self.geometry.n_limbs, self.geometry.n_points, self.options.particles
             samples = (np.empty((L, S, N), np.float32), np.empty((L, S, N), bool))
         N, L = self.options.particles, self.geometry.n_limbs
-        # What the blocks share is read here, in one thread (frames decode in order, foregrounds once).
-        image = self.problem.frames[self.frame]
-        for term in self.terms:
-            term.begin_frame(self.frame)
+        job, self._frame_job = self._frame_job, None
+        image = job[1].result() if job is not None and job[0] == self.frame else self._frame_input(self.frame)
         out = {"ll": np.zeros(N), "lg": np.zeros(N), "occluded": np.zeros((L, N), dtype=bool),
                "joints": np.empty((15, 3, N), dtype=np.float32), "now": samples, "image": image}
         self._map_blocks(functools.partial(self._weigh_block, t=self.frame, particles=particles, out=out), N)
         return Weighing(out["ll"], out["lg"], out["occluded"], out["joints"], samples)
+
+    def _frame_input(self, t):
+        """Frame ``t`` and the terms' per-frame reading of it (:meth:`Term.begin_frame`), in one thread.
+
+        What the blocks share is read here once (frames decode in order, foregrounds once).
+        """
+        image = self.problem.frames[t]
+        for term in self.terms:
+            term.begin_frame(t)
+        return image
 
     @property
     def previous_samples(self):
