@@ -35,6 +35,7 @@ from ..core.errors import TrackingError
 from ..core.joints import JOINT_NAMES
 from ..core.rotations import matrix_to_euler
 from .geometry import BodyGeometry, check_frames
+from .halves import SplitContact
 from .kernels import pose_chain
 from .options import TrackerOptions
 from ..core.foot_contact import FootContact
@@ -103,14 +104,21 @@ def systematic_resample(weights, rng):
     return np.searchsorted(cdf, pointers, side="left")
 
 
-def build_dynamics(problem, options, geometry, model_angles):
-    """The prior of ``options``: :class:`ModelDynamics` (foot contact with ``gait``) or, for no-model, :class:`AngleDynamics`."""
+def build_dynamics(problem, options, geometry, model_angles, halves=None):
+    """The prior of ``options``: :class:`ModelDynamics` (foot contact with ``gait``) or, for no-model, :class:`AngleDynamics`.
+
+    ``halves(fn, n)``, if given, runs the foot contact's per-particle work in parallel halves
+    (:class:`~.halves.SplitContact`).
+    """
     model = problem.model
     if options.baseline == "no-model":
         idx = [model.channels_.index(c) for c in geometry.channels]
         return AngleDynamics(model, model_angles, idx, problem.fps, options.noise)
-    contact = (FootContact(geometry.body, geometry.channels, problem.rotation_order, compiled=pose_chain)
-               if options.gait else None)
+    contact = None
+    if options.gait:
+        contact = FootContact(geometry.body, geometry.channels, problem.rotation_order, compiled=pose_chain)
+        if halves is not None:
+            contact = SplitContact(contact, halves)
     return ModelDynamics(model, model_angles, options.noise, contact=contact, scale=options.scale)
 
 
@@ -143,7 +151,8 @@ class Tracker:
                                      problem.rotation_order, options.n_points)
         self.channels = self.geometry.channels
         self.model_angles = ModelAngles(problem.model, self.channels)
-        self.dynamics = build_dynamics(problem, options, self.geometry, self.model_angles)
+        self.dynamics = build_dynamics(problem, options, self.geometry, self.model_angles,
+                                       self._halves if options.threads > 1 else None)
         self.terms = build_terms(problem, options, self.geometry)
         self._surface_terms = any(term.needs_surface for term in self.terms)
         self._silhouette = self.term("silhouette")
@@ -305,6 +314,19 @@ class Tracker:
         if self._pool is None:
             self._pool = ThreadPoolExecutor(self.options.threads)
         return self._pool
+
+    def _halves(self, fn, n):
+        """``[fn(slice)]`` over two halves of ``range(n)``, the second on a weighing thread (N < 2 blocks: one call).
+
+        Outside the blocks (the dynamics): BLAS on one thread per half, as in :meth:`_map_blocks`.
+        """
+        if n < 2 * self.options.block:
+            return [fn(slice(0, n))]
+        h = n // 2
+        with blas_controller().limit(limits=1, user_api="blas"):
+            second = self._pool_executor().submit(fn, slice(h, n))
+            first = fn(slice(0, h))
+            return [first, second.result()]
 
     def _map_blocks(self, fn, n):
         """``fn(sl)`` for slices of ``options.block`` covering ``range(n)``, their results in order.
