@@ -31,7 +31,7 @@ import math
 import cv2
 import numpy as np
 
-from .kernels import limb_log_likelihood, occluded_limbs
+from .kernels import occluded_limbs
 
 #: Points along each limb axis tested for occlusion (fractions of its length).
 OCCLUSION_TESTS = (0.5,)
@@ -290,21 +290,6 @@ class ImageLikelihood:
             hidden_term = np.log1p(-cos_a) + self.log_p_occluded
         per_limb = np.where(occluded, self.log_p_occluded, np.logaddexp(visible_term, hidden_term))
         return per_limb.sum(axis=0), occluded
-
-    def weigh(self, axes, residual, projected_axes=None):
-        """:meth:`log_likelihood` given the residual, compiled (:func:`~.kernels.limb_log_likelihood`): the same arithmetic.
-
-        Returns
-        -------
-        loglik : ndarray, shape (N,)
-        occluded : ndarray of bool, shape (L, N)
-        """
-        mse, n = residual
-        occluded = self.occluded(axes, projected_axes)
-        ll = np.empty(mse.shape[1])
-        limb_log_likelihood(axes, mse, n, occluded, self.sigma0, self.sigma_slope, self.log_p_occluded,
-                            self.min_points, ll)
-        return ll, occluded
 
     @staticmethod
     def residual(now, now_visible, prev, prev_visible):

@@ -63,5 +63,5 @@ class AppearanceTerm(Term):
         self.likelihood = ImageLikelihood(lik.K, lik.size, lik.radii, lik.adjacent, self.sigma0, self.sigma_slope)
 
     def __call__(self, m):
-        ll, m.occluded = self.likelihood.weigh(m.axes, m.residual, m.axes_uvz)
+        ll, m.occluded = self.likelihood.log_likelihood(m.now[0], m.now[1], None, None, m.axes, m.axes_uvz, m.residual)
         return ll
