@@ -171,8 +171,10 @@ def _print_speed(row):
     line = (f"N = {row['particles']}: {row['seconds_per_frame']:.3f} s/frame ({row['fps']:.1f} frames/s), "
             f"peak RSS {row['peak_rss_mb']:.0f} MB, {row['limbs']} limbs x {row['points_per_limb']} points")
     if "ratio" in row:
-        line += (f"; {row['compare']}: {row['compare_seconds_per_frame']:.3f} s/frame, "
-                 f"peak RSS {row['compare_peak_rss_mb']:.0f} MB; ratio {row['ratio']:.2f}")
+        line += (f"; {row['compare']}: {row['compare_seconds_per_frame']:.3f} s/frame "
+                 f"({1.0 / row['compare_seconds_per_frame']:.1f} frames/s), "
+                 f"peak RSS {row['compare_peak_rss_mb']:.0f} MB; ratio {row['ratio']:.2f} "
+                 f"({1.0 / row['ratio']:.2f}x the frames/s)")
     print(line, flush=True)
 
 
