@@ -24,6 +24,10 @@ analysis on a few poses; the tests compare the two.
 points of the rendered limbs, which the surface samples stop short of) for
 the ground term, the feet row and the head row.
 
+:func:`pose_chain` is the forward kinematics of
+:class:`~cyclic_motion.core.kinematics.Kinematics` (its numpy loop's arithmetic, bit for bit),
+one pass per joint instead of some twenty numpy calls per tree level.
+
 :func:`outline_distances` (the silhouette's outline side) and
 :func:`occluded_limbs` (the likelihood's occlusion test) are the only
 implementations of theirs: loops with the particles innermost, which
