@@ -155,9 +155,14 @@ def rim_extremes(linear, origin, slots, points, KR, Kt, up, low, row, top):
                 X = M[0, i] * px + M[3, i] * py + M[6, i] * pz + M[9, i]
                 Y = M[1, i] * px + M[4, i] * py + M[7, i] * pz + M[10, i]
                 Z = M[2, i] * px + M[5, i] * py + M[8, i] * pz + M[11, i]
-                acc[0, i] = min(acc[0, i], up[0] * X + up[1] * Y + up[2] * Z)
-                acc[1, i] = max(acc[1, i], Y / Z)
-                acc[2, i] = min(acc[2, i], Y / Z)
+                hgt = up[0] * X + up[1] * Y + up[2] * Z
+                r = Y / Z
+                a0, a1, a2 = acc[0, i], acc[1, i], acc[2, i]
+                # Python's min and max (the first unless the second is strictly beyond it) written
+                # as selects: with the builtins the loop ran at half the speed.
+                acc[0, i] = hgt if hgt < a0 else a0
+                acc[1, i] = r if r > a1 else a1
+                acc[2, i] = r if r < a2 else a2
     low[:] = acc[0]
     row[:] = acc[1]
     top[:] = acc[2]
