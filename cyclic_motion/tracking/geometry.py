@@ -16,7 +16,7 @@ from ..core.body import BodyModel
 from ..core.errors import TrackingError
 from ..core.joints import evaluation_joints
 from ..core.kinematics import Kinematics
-from .kernels import pose_chain, rim_extremes, surface_samples
+from .kernels import place_small, pose_chain, rim_extremes, surface_samples
 from ..core.kinematics import place_points
 from .pose_batch import SurfacePlacer, place_facing, tracked_channels
 
@@ -139,13 +139,23 @@ class BodyGeometry:
             np.add(org, root, out=org)
         return pose
 
+    def _world(self, pose, slots, local):
+        """:func:`place_points` in world coordinates for small groups, compiled (:func:`~.kernels.place_small`): (G, P, 3, N)."""
+        local = np.asarray(local, dtype=pose.linear.dtype)
+        out = np.empty(local.shape[:2] + (3, pose.n_poses), dtype=pose.linear.dtype)
+        place_small(pose.linear, pose.origin, np.asarray(slots), local, True, out)
+        return out
+
     def joints(self, pose):
         """World evaluation joints, shape (15, 3, N)."""
-        return place_points(pose, self.eval_slots, self.eval_joints.local[:, None, :])[:, 0]
+        return self._world(pose, self.eval_slots, self.eval_joints.local[:, None, :])[:, 0]
 
     def axes(self, pose):
-        """Limb axis ends in camera coordinates, shape (L, 2, 3, N)."""
-        return place_points(pose, self.slots, self.axis_local, self.R, self.t)
+        """Limb axis ends in camera coordinates, shape (L, 2, 3, N) (:func:`place_points`' arithmetic)."""
+        dt = pose.linear.dtype
+        out = np.matmul(np.asarray(self.R, dtype=dt), self._world(pose, self.slots, self.axis_local))
+        out += np.asarray(self.t, dtype=dt)[:, None]
+        return out
 
     def place(self, angles, root, rotation):
         """Camera-coordinate surface geometry of N poses, for analysis and tests (the weighing uses :meth:`surface`).

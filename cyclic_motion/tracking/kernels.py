@@ -402,3 +402,38 @@ def occluded_limbs(axes, au, av, az, fx, fy, cx, cy, radii, hidden_limb, hider, 
                 c += covered[j, a, i]
             out[j, i] = 2 * c > T
 
+
+
+@_jit
+def place_small(linear, origin, slots, local, translate, out):
+    """Points fixed in bones, world coordinates: :func:`~cyclic_motion.core.kinematics.place_points` for a few points per group.
+
+    Its numpy arithmetic (the three columns times the offsets added in order,
+    then the origin), bit for bit, without its temporaries.
+
+    Parameters
+    ----------
+    linear : ndarray, shape (K, 3, 3, n)
+    origin : ndarray, shape (K, 3, n)
+    slots : ndarray of int, shape (G,)
+    local : ndarray, shape (G, P, 3)
+        Offsets in the joints' rest frames, the dtype of ``linear``.
+    translate : bool
+        Add the origins (points; False for directions).
+    out : ndarray, shape (G, P, 3, n)
+        Written.
+    """
+    n = linear.shape[-1]
+    for g in range(slots.shape[0]):
+        k = slots[g]
+        for q in range(local.shape[1]):
+            l0, l1, l2 = local[g, q, 0], local[g, q, 1], local[g, q, 2]
+            for r in range(3):
+                if translate:
+                    for i in range(n):
+                        out[g, q, r, i] = linear[k, r, 0, i] * l0 + linear[k, r, 1, i] * l1 \
+                            + linear[k, r, 2, i] * l2 + origin[k, r, i]
+                else:
+                    for i in range(n):
+                        out[g, q, r, i] = linear[k, r, 0, i] * l0 + linear[k, r, 1, i] * l1 \
+                            + linear[k, r, 2, i] * l2

@@ -47,3 +47,26 @@ def test_the_chain_lists_every_joint_below_the_root_after_its_parent():
         assert p in seen
         seen.add(int(k))
     assert n_axes.sum() == len(kin._rows) and set(axes.ravel().tolist()) <= {0, 1, 2}
+
+
+def test_compiled_small_groups_are_placed_as_place_points_places_them():
+    from cyclic_motion.core.kinematics import place_points
+    from cyclic_motion.tracking.kernels import place_small
+
+    walk = read_sequence(MOCAP / "07_01.bvh")
+    rng = np.random.default_rng(5)
+    n = 131
+    pick = rng.integers(0, walk.n_frames, n)
+    body = BodyModel(walk.skeleton)
+    kin = Kinematics(walk.skeleton, walk.channels, walk.rotation_order, joints=body.joints, compiled=pose_chain)
+    pose = kin(walk.angles[pick] + 0.3 * rng.standard_normal((n, walk.angles.shape[1])), walk.root_position[pick],
+               walk.root_rotation[pick])
+    slots = rng.integers(0, len(kin.joints), 7)
+    for points in (1, 2, 3):
+        local = rng.standard_normal((7, points, 3)).astype(np.float32)
+        out = np.empty((7, points, 3, n), np.float32)
+        place_small(pose.linear, pose.origin, slots, local, True, out)
+        np.testing.assert_array_equal(out, place_points(pose, slots, local))
+        place_small(pose.linear, pose.origin, slots, local, False, out)
+        ref = place_points(pose, slots, local, np.eye(3), None)         # directions: no origin
+        np.testing.assert_array_equal(out, ref)
