@@ -16,7 +16,7 @@ from ..core.body import BodyModel
 from ..core.errors import TrackingError
 from ..core.joints import evaluation_joints
 from ..core.kinematics import Kinematics
-from .kernels import place_small, pose_chain, rim_extremes, surface_samples
+from .kernels import place_small, pose_chain, rim_extremes, scale_about_root, surface_samples
 from ..core.kinematics import place_points
 from .pose_batch import SurfacePlacer, place_facing, tracked_channels
 
@@ -130,13 +130,8 @@ class BodyGeometry:
         # Straight from the matrices: no Euler round trip (and no gimbal lock).
         pose = self.kinematics(angles, root_position, root_matrix=root_matrix)
         if scale is not None:
-            s = np.asarray(scale, dtype=pose.linear.dtype)
-            root = pose.origin[self.root_slot].copy()                    # (3, N)
-            lin, org = pose.linear, pose.origin                          # scaled in place
-            np.multiply(lin, s, out=lin)
-            np.subtract(org, root, out=org)
-            np.multiply(org, s, out=org)
-            np.add(org, root, out=org)
+            # In place: linear maps times S, origins S (o - root) + root (compiled, the same numbers as numpy's).
+            scale_about_root(pose.linear, pose.origin, self.root_slot, np.asarray(scale, dtype=pose.linear.dtype))
         return pose
 
     def _world(self, pose, slots, local):

@@ -437,3 +437,26 @@ def place_small(linear, origin, slots, local, translate, out):
                     for i in range(n):
                         out[g, q, r, i] = linear[k, r, 0, i] * l0 + linear[k, r, 1, i] * l1 \
                             + linear[k, r, 2, i] * l2
+
+
+@_jit
+def scale_about_root(linear, origin, root, scale):
+    """Poses scaled by S about the root joint's head, in place: ``A <- S A``, ``o <- S (o - o_root) + o_root``.
+
+    Parameters
+    ----------
+    linear : ndarray, shape (K, 3, 3, n)
+    origin : ndarray, shape (K, 3, n)
+    root : int
+        Slot of the root.
+    scale : ndarray, shape (n,), the dtype of ``linear``
+    """
+    K, n = linear.shape[0], linear.shape[-1]
+    base = origin[root].copy()
+    for k in range(K):
+        for r in range(3):
+            for c in range(3):
+                for i in range(n):
+                    linear[k, r, c, i] *= scale[i]
+            for i in range(n):
+                origin[k, r, i] = (origin[k, r, i] - base[r, i]) * scale[i] + base[r, i]
