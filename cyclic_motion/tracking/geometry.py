@@ -135,7 +135,10 @@ class BodyGeometry:
         return pose
 
     def _world(self, pose, slots, local):
-        """:func:`place_points` in world coordinates for small groups, compiled (:func:`~.kernels.place_small`): (G, P, 3, N)."""
+        """:func:`place_points` in world coordinates for small groups, compiled (:func:`~.kernels.place_small`).
+
+        Returns an array of shape (G, P, 3, N).
+        """
         local = np.asarray(local, dtype=pose.linear.dtype)
         out = np.empty(local.shape[:2] + (3, pose.n_poses), dtype=pose.linear.dtype)
         place_small(pose.linear, pose.origin, np.asarray(slots), local, True, out)

@@ -11,7 +11,7 @@ import numpy as np
 
 
 class SplitContact:
-    """A :class:`~cyclic_motion.core.foot_contact.FootContact` whose :meth:`points` and :meth:`displacement` run in halves.
+    """A :class:`~cyclic_motion.core.foot_contact.FootContact` whose per-particle methods run in halves.
 
     Parameters
     ----------

@@ -406,7 +406,7 @@ def occluded_limbs(axes, au, av, az, fx, fy, cx, cy, radii, hidden_limb, hider, 
 
 @_jit
 def place_small(linear, origin, slots, local, translate, out):
-    """Points fixed in bones, world coordinates: :func:`~cyclic_motion.core.kinematics.place_points` for a few points per group.
+    """Points fixed in bones, world coordinates, a few per group (:func:`~cyclic_motion.core.kinematics.place_points`).
 
     Its numpy arithmetic (the three columns times the offsets added in order,
     then the origin), bit for bit, without its temporaries.

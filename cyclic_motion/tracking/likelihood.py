@@ -254,8 +254,8 @@ class ImageLikelihood:
         K = self.K.astype(np.float32)
         out = np.empty(u[:, 0].shape, dtype=bool)
         # z is a view of the axes (a stride of 3 rows): contiguous, the kernel's particle loop vectorises.
-        occluded_limbs(axes, u, v, np.ascontiguousarray(z), K[0, 0], K[1, 1], K[0, 2], K[1, 2], self.radii, self.pairs[0], self.pairs[1],
-                       np.asarray(OCCLUSION_TESTS, dtype=np.float32), out)
+        occluded_limbs(axes, u, v, np.ascontiguousarray(z), K[0, 0], K[1, 1], K[0, 2], K[1, 2], self.radii,
+                       self.pairs[0], self.pairs[1], np.asarray(OCCLUSION_TESTS, dtype=np.float32), out)
         return out
 
     def log_likelihood(self, now, now_visible, prev, prev_visible, axes, projected_axes=None, residual=None):
