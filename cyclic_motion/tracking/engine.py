@@ -36,6 +36,8 @@ from ..core.joints import JOINT_NAMES
 from ..core.rotations import matrix_to_euler
 from .foreground import focus_box
 from .geometry import BodyGeometry, check_frames
+from .halves import SplitContact
+from .kernels import pose_chain
 from .options import TrackerOptions
 from ..core.foot_contact import FootContact
 from .pose_batch import ModelAngles
@@ -103,13 +105,21 @@ def systematic_resample(weights, rng):
     return np.searchsorted(cdf, pointers, side="left")
 
 
-def build_dynamics(problem, options, geometry, model_angles):
-    """The prior of ``options``: :class:`ModelDynamics` (foot contact with ``gait``) or, for no-model, :class:`AngleDynamics`."""
+def build_dynamics(problem, options, geometry, model_angles, halves=None):
+    """The prior of ``options``: :class:`ModelDynamics` (foot contact with ``gait``) or, for no-model, :class:`AngleDynamics`.
+
+    ``halves(fn, n)``, if given, runs the foot contact's per-particle work in parallel halves
+    (:class:`~.halves.SplitContact`).
+    """
     model = problem.model
     if options.baseline == "no-model":
         idx = [model.channels_.index(c) for c in geometry.channels]
         return AngleDynamics(model, model_angles, idx, problem.fps, options.noise)
-    contact = FootContact(geometry.body, geometry.channels, problem.rotation_order) if options.gait else None
+    contact = None
+    if options.gait:
+        contact = FootContact(geometry.body, geometry.channels, problem.rotation_order, compiled=pose_chain)
+        if halves is not None:
+            contact = SplitContact(contact, halves)
     # the floor's world Z is the file's Y (BVH: Y up): the flight phase needs it
     return ModelDynamics(model, model_angles, options.noise, contact=contact, scale=options.scale,
                          floor=problem.floor, fps=problem.fps)
@@ -144,7 +154,8 @@ class Tracker:
                                      problem.rotation_order, options.n_points)
         self.channels = self.geometry.channels
         self.model_angles = ModelAngles(problem.model, self.channels)
-        self.dynamics = build_dynamics(problem, options, self.geometry, self.model_angles)
+        self.dynamics = build_dynamics(problem, options, self.geometry, self.model_angles,
+                                       self._halves if options.threads > 1 else None)
         self.terms = build_terms(problem, options, self.geometry)
         # The terms' one foreground (terms/__init__._Shared), focused on the walker after each frame.
         self._foreground = next((t.foreground for t in self.terms if getattr(t, "foreground", None) is not None),
@@ -162,6 +173,7 @@ class Tracker:
         self._records = {k: [] for k in ("angles", "root", "rotation", "joints", "phase", "speed", "spread", "ess",
                                          "occluded", "limb_axes", "scale", "scale_spread")}
         self._pool = None
+        self._frame_job = None      # (t, future of _frame_input(t)) made while the dynamics run
 
     # ------------------------------------------------------------------ public
     @property
@@ -197,6 +209,9 @@ class Tracker:
             self._begin()
         tic = time.perf_counter()
         if t > 0:
+            # The frame's decoding and foreground do not depend on the particles: with a second
+            # thread they are made while this one runs the dynamics.
+            self._frame_job = (t, self._pool_executor().submit(self._frame_input, t)) if opt.threads > 1 else None
             self.particles = self.dynamics.propagate(self.particles, self._rng)
         now = self._buffers[t % 2] if self._buffers is not None else None
         ll, lg, occluded, J, _ = self.weigh(self.particles, now)
@@ -280,6 +295,7 @@ class Tracker:
         if self._pool is not None:
             self._pool.shutdown()
             self._pool = None
+        self._frame_job = None
 
     def __enter__(self):
         return self
@@ -299,6 +315,25 @@ class Tracker:
             L, S = self.geometry.n_limbs, self.geometry.n_points
             self._buffers = [(np.empty((L, S, N), np.float32), np.empty((L, S, N), bool)) for _ in range(2)]
 
+    def _pool_executor(self):
+        """The weighing threads (started on first use, shut down by :meth:`close`)."""
+        if self._pool is None:
+            self._pool = ThreadPoolExecutor(self.options.threads)
+        return self._pool
+
+    def _halves(self, fn, n):
+        """``[fn(slice)]`` over two halves of ``range(n)``, the second on a weighing thread (N < 2 blocks: one call).
+
+        Outside the blocks (the dynamics): BLAS on one thread per half, as in :meth:`_map_blocks`.
+        """
+        if n < 2 * self.options.block:
+            return [fn(slice(0, n))]
+        h = n // 2
+        with blas_controller().limit(limits=1, user_api="blas"):
+            second = self._pool_executor().submit(fn, slice(h, n))
+            first = fn(slice(0, h))
+            return [first, second.result()]
+
     def _map_blocks(self, fn, n):
         """``fn(sl)`` for slices of ``options.block`` covering ``range(n)``, their results in order.
 
@@ -311,8 +346,7 @@ class Tracker:
         blocks = [slice(a, min(a + self.options.block, n)) for a in range(0, n, self.options.block)]
         if self.options.threads <= 1:
             return [fn(sl) for sl in blocks]
-        if self._pool is None:
-            self._pool = ThreadPoolExecutor(self.options.threads)
+        self._pool_executor()
         # BLAS's own threads would compete with the pool's for the same cores
         # (measured at N = 10^4 on 2 cores: 0.17-0.18 s per frame with both, 0.11-0.12 with
         # BLAS on one thread per block, 0.14 on one thread alone).
@@ -344,14 +378,22 @@ class Tracker:
             L, S, N = self.geometry.n_limbs, self.geometry.n_points, self.options.particles
             samples = (np.empty((L, S, N), np.float32), np.empty((L, S, N), bool))
         N, L = self.options.particles, self.geometry.n_limbs
-        # What the blocks share is read here, in one thread (frames decode in order, foregrounds once).
-        image = self.problem.frames[self.frame]
-        for term in self.terms:
-            term.begin_frame(self.frame)
+        job, self._frame_job = self._frame_job, None
+        image = job[1].result() if job is not None and job[0] == self.frame else self._frame_input(self.frame)
         out = {"ll": np.zeros(N), "lg": np.zeros(N), "occluded": np.zeros((L, N), dtype=bool),
                "joints": np.empty((15, 3, N), dtype=np.float32), "now": samples, "image": image}
         self._map_blocks(functools.partial(self._weigh_block, t=self.frame, particles=particles, out=out), N)
         return Weighing(out["ll"], out["lg"], out["occluded"], out["joints"], samples)
+
+    def _frame_input(self, t):
+        """Frame ``t`` and the terms' per-frame reading of it (:meth:`Term.begin_frame`), in one thread.
+
+        What the blocks share is read here once (frames decode in order, foregrounds once).
+        """
+        image = self.problem.frames[t]
+        for term in self.terms:
+            term.begin_frame(t)
+        return image
 
     @property
     def previous_samples(self):

@@ -16,7 +16,7 @@ from ..core.body import BodyModel
 from ..core.errors import TrackingError
 from ..core.joints import evaluation_joints
 from ..core.kinematics import Kinematics
-from .kernels import rim_extremes, surface_samples
+from .kernels import place_small, pose_chain, rim_extremes, scale_about_root, surface_samples
 from ..core.kinematics import place_points
 from .pose_batch import SurfacePlacer, place_facing, tracked_channels
 
@@ -77,7 +77,7 @@ class BodyGeometry:
         wanted = set(body.joints.tolist()) | set(self.eval_joints.joints.tolist())
         self.channels = tracked_channels(skeleton, model_channels, wanted)
         self.rotation_order = rotation_order
-        self.kinematics = Kinematics(skeleton, self.channels, rotation_order, joints=wanted)
+        self.kinematics = Kinematics(skeleton, self.channels, rotation_order, joints=wanted, compiled=pose_chain)
         self.R = np.asarray(camera.R, dtype=np.float64)
         self.t = np.asarray(camera.t, dtype=np.float64)
         posed = self.kinematics.joints  # the slots of a PoseBatch
@@ -130,22 +130,30 @@ class BodyGeometry:
         # Straight from the matrices: no Euler round trip (and no gimbal lock).
         pose = self.kinematics(angles, root_position, root_matrix=root_matrix)
         if scale is not None:
-            s = np.asarray(scale, dtype=pose.linear.dtype)
-            root = pose.origin[self.root_slot].copy()                    # (3, N)
-            lin, org = pose.linear, pose.origin                          # scaled in place
-            np.multiply(lin, s, out=lin)
-            np.subtract(org, root, out=org)
-            np.multiply(org, s, out=org)
-            np.add(org, root, out=org)
+            # In place: linear maps times S, origins S (o - root) + root (compiled, the same numbers as numpy's).
+            scale_about_root(pose.linear, pose.origin, self.root_slot, np.asarray(scale, dtype=pose.linear.dtype))
         return pose
+
+    def _world(self, pose, slots, local):
+        """:func:`place_points` in world coordinates for small groups, compiled (:func:`~.kernels.place_small`).
+
+        Returns an array of shape (G, P, 3, N).
+        """
+        local = np.asarray(local, dtype=pose.linear.dtype)
+        out = np.empty(local.shape[:2] + (3, pose.n_poses), dtype=pose.linear.dtype)
+        place_small(pose.linear, pose.origin, np.asarray(slots), local, True, out)
+        return out
 
     def joints(self, pose):
         """World evaluation joints, shape (15, 3, N)."""
-        return place_points(pose, self.eval_slots, self.eval_joints.local[:, None, :])[:, 0]
+        return self._world(pose, self.eval_slots, self.eval_joints.local[:, None, :])[:, 0]
 
     def axes(self, pose):
-        """Limb axis ends in camera coordinates, shape (L, 2, 3, N)."""
-        return place_points(pose, self.slots, self.axis_local, self.R, self.t)
+        """Limb axis ends in camera coordinates, shape (L, 2, 3, N) (:func:`place_points`' arithmetic)."""
+        dt = pose.linear.dtype
+        out = np.matmul(np.asarray(self.R, dtype=dt), self._world(pose, self.slots, self.axis_local))
+        out += np.asarray(self.t, dtype=dt)[:, None]
+        return out
 
     def place(self, angles, root, rotation):
         """Camera-coordinate surface geometry of N poses, for analysis and tests (the weighing uses :meth:`surface`).

@@ -24,6 +24,10 @@ analysis on a few poses; the tests compare the two.
 points of the rendered limbs, which the surface samples stop short of) for
 the ground term, the feet row and the head row.
 
+:func:`pose_chain` is the forward kinematics of
+:class:`~cyclic_motion.core.kinematics.Kinematics` (its numpy loop's arithmetic, bit for bit),
+one pass per joint instead of some twenty numpy calls per tree level.
+
 :func:`outline_distances` (the silhouette's outline side) and
 :func:`occluded_limbs` (the likelihood's occlusion test) are the only
 implementations of theirs: loops with the particles innermost, which
@@ -47,6 +51,60 @@ def _bilinear(img, u, v):
     fx, fy = u - np.float32(x0), v - np.float32(y0)
     top = img[y0, x0] + fx * (img[y0, x1] - img[y0, x0])
     return top + fy * (img[y1, x0] + fx * (img[y1, x1] - img[y1, x0]) - top)
+
+
+@_jit
+def _bilinear_inside(img, u, v):
+    """:func:`_bilinear` at a point whose four pixels are inside ``img`` (0 <= u < W - 1, 0 <= v < H - 1): no clamps."""
+    x0, y0 = int(u), int(v)
+    fx, fy = u - np.float32(x0), v - np.float32(y0)
+    top = img[y0, x0] + fx * (img[y0, x0 + 1] - img[y0, x0])
+    return top + fy * (img[y0 + 1, x0] + fx * (img[y0 + 1, x0 + 1] - img[y0 + 1, x0]) - top)
+
+
+@_jit
+def pose_chain(linear, origin, cos, sin, slots, parents, n_axes, axes, rows, offsets):
+    """Forward kinematics of the joints below the root, in place (:meth:`.core.kinematics.Kinematics.chain`).
+
+    The numpy loop's arithmetic, operation for operation (the results are
+    bit-identical): a joint's head is its parent's head plus the parent's
+    columns times the offset, added in column order; its linear map is the
+    parent's, each channel turning two columns, ``(m_j, m_k) <- (m_j c + m_k
+    s, m_k c - m_j s)`` for the axis' pair (j, k) = (1, 2), (2, 0), (0, 1).
+    Here every joint is one pass over the particles instead of some twenty
+    numpy calls of a few microseconds per level.
+
+    Parameters
+    ----------
+    linear : ndarray, shape (K, 3, 3, N)
+        Slot 0 given; the chain's slots written.
+    origin : ndarray, shape (K, 3, N)
+        Likewise.
+    cos, sin : ndarray, shape (R, N)
+        Of the channels' angles (:meth:`~.core.kinematics.Kinematics.prepare`).
+    slots, parents, n_axes, axes, rows, offsets
+        The chain (:meth:`~.core.kinematics.Kinematics.chain`).
+    """
+    n = linear.shape[-1]
+    for g in range(slots.shape[0]):
+        k, p = slots[g], parents[g]
+        d0, d1, d2 = offsets[g, 0], offsets[g, 1], offsets[g, 2]
+        for r in range(3):
+            for i in range(n):
+                origin[k, r, i] = origin[p, r, i] + linear[p, r, 0, i] * d0 + linear[p, r, 1, i] * d1 \
+                    + linear[p, r, 2, i] * d2
+            for c in range(3):
+                for i in range(n):
+                    linear[k, r, c, i] = linear[p, r, c, i]
+        for q in range(n_axes[g]):
+            a, row = axes[g, q], rows[g, q]
+            j, m = (1, 2) if a == 0 else (2, 0) if a == 1 else (0, 1)
+            for r in range(3):
+                for i in range(n):
+                    c, s = cos[row, i], sin[row, i]
+                    mj, mk = linear[k, r, j, i], linear[k, r, m, i]
+                    linear[k, r, j, i] = mj * c + mk * s
+                    linear[k, r, m, i] = mk * c - mj * s
 
 
 @_jit
@@ -84,9 +142,11 @@ def rim_extremes(linear, origin, slots, points, KR, Kt, up, low, row, top):
     """
     n = linear.shape[-1]
     M = np.empty((12, n), np.float32)
-    low[:] = np.inf
-    row[:] = -np.inf
-    top[:] = np.inf
+    # float32 accumulators: the particle loop vectorises (with the float64 outputs in it, it did not).
+    acc = np.empty((3, n), np.float32)
+    acc[0] = np.inf
+    acc[1] = -np.inf
+    acc[2] = np.inf
     for f in range(points.shape[0]):
         _camera_maps(linear, origin, slots[f], KR, Kt, M)
         for q in range(points.shape[1]):
@@ -95,9 +155,17 @@ def rim_extremes(linear, origin, slots, points, KR, Kt, up, low, row, top):
                 X = M[0, i] * px + M[3, i] * py + M[6, i] * pz + M[9, i]
                 Y = M[1, i] * px + M[4, i] * py + M[7, i] * pz + M[10, i]
                 Z = M[2, i] * px + M[5, i] * py + M[8, i] * pz + M[11, i]
-                low[i] = min(low[i], up[0] * X + up[1] * Y + up[2] * Z)
-                row[i] = max(row[i], Y / Z)
-                top[i] = min(top[i], Y / Z)
+                hgt = up[0] * X + up[1] * Y + up[2] * Z
+                r = Y / Z
+                a0, a1, a2 = acc[0, i], acc[1, i], acc[2, i]
+                # Python's min and max (the first unless the second is strictly beyond it) written
+                # as selects: with the builtins the loop ran at half the speed.
+                acc[0, i] = hgt if hgt < a0 else a0
+                acc[1, i] = r if r > a1 else a1
+                acc[2, i] = r if r < a2 else a2
+    low[:] = acc[0]
+    row[:] = acc[1]
+    top[:] = acc[2]
 
 
 @_jit
@@ -204,7 +272,7 @@ def surface_samples(linear, origin, slots, lp, ln, KR, Kt, centre, image, values
                     if not seen:
                         vals[i] = np.float32(0)
                         continue
-                    val = _bilinear(image, u, v)
+                    val = _bilinear_inside(image, u, v)
                     vals[i] = val
                     if compare:
                         j = cols[i]
@@ -333,3 +401,62 @@ def occluded_limbs(axes, au, av, az, fx, fy, cx, cy, radii, hidden_limb, hider, 
             for a in range(T):
                 c += covered[j, a, i]
             out[j, i] = 2 * c > T
+
+
+
+@_jit
+def place_small(linear, origin, slots, local, translate, out):
+    """Points fixed in bones, world coordinates, a few per group (:func:`~cyclic_motion.core.kinematics.place_points`).
+
+    Its numpy arithmetic (the three columns times the offsets added in order,
+    then the origin), bit for bit, without its temporaries.
+
+    Parameters
+    ----------
+    linear : ndarray, shape (K, 3, 3, n)
+    origin : ndarray, shape (K, 3, n)
+    slots : ndarray of int, shape (G,)
+    local : ndarray, shape (G, P, 3)
+        Offsets in the joints' rest frames, the dtype of ``linear``.
+    translate : bool
+        Add the origins (points; False for directions).
+    out : ndarray, shape (G, P, 3, n)
+        Written.
+    """
+    n = linear.shape[-1]
+    for g in range(slots.shape[0]):
+        k = slots[g]
+        for q in range(local.shape[1]):
+            l0, l1, l2 = local[g, q, 0], local[g, q, 1], local[g, q, 2]
+            for r in range(3):
+                if translate:
+                    for i in range(n):
+                        out[g, q, r, i] = linear[k, r, 0, i] * l0 + linear[k, r, 1, i] * l1 \
+                            + linear[k, r, 2, i] * l2 + origin[k, r, i]
+                else:
+                    for i in range(n):
+                        out[g, q, r, i] = linear[k, r, 0, i] * l0 + linear[k, r, 1, i] * l1 \
+                            + linear[k, r, 2, i] * l2
+
+
+@_jit
+def scale_about_root(linear, origin, root, scale):
+    """Poses scaled by S about the root joint's head, in place: ``A <- S A``, ``o <- S (o - o_root) + o_root``.
+
+    Parameters
+    ----------
+    linear : ndarray, shape (K, 3, 3, n)
+    origin : ndarray, shape (K, 3, n)
+    root : int
+        Slot of the root.
+    scale : ndarray, shape (n,), the dtype of ``linear``
+    """
+    K, n = linear.shape[0], linear.shape[-1]
+    base = origin[root].copy()
+    for k in range(K):
+        for r in range(3):
+            for c in range(3):
+                for i in range(n):
+                    linear[k, r, c, i] *= scale[i]
+            for i in range(n):
+                origin[k, r, i] = (origin[k, r, i] - base[r, i]) * scale[i] + base[r, i]
