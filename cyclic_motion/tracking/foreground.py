@@ -167,6 +167,8 @@ class ForegroundModel:
             if not area.any():
                 return None
         keep = 1 + np.nonzero(area >= max(MIN_COMPONENT_PX, MIN_COMPONENT_FRACTION * area.max()))[0]
+        if keep.size == 0:   # only specks (in the focus)
+            return None
         fg = np.isin(labels, keep)
         dist = cv2.distanceTransform((~fg).astype(np.uint8), cv2.DIST_L2, 3)
         # The foreground's outline, sampled evenly along its length: where the body
