@@ -28,7 +28,11 @@ def add_parser(subparsers):
                    help="footage directory (footage.mp4 or frames/, truth.npz) or a video / image directory")
     p.add_argument("--model", required=True, metavar="MODEL.npz")
     p.add_argument("--out", required=True, metavar="RDIR")
-    p.add_argument("--init", metavar="FILE", help="initial pose and camera (needed without truth.npz)")
+    p.add_argument("--init", metavar="FILE", help="camera, skeleton and floor, and optionally the frame-0 pose "
+                   "(needed without truth.npz; without a pose the tracker finds the walker)")
+    p.add_argument("--auto-init", action="store_true",
+                   help="find the walker in the first frames even when the init or truth.npz has a pose "
+                        "(the pose is not read)")
     p.add_argument("--frames", type=int, metavar="N", help="track only the first N frames")
     add_arguments(p)
     add_arguments(p, FootageOptions)
@@ -63,6 +67,7 @@ def run_track(args):
     from ..tracking.options import from_namespace
     from ..tracking.overlay import write_overlay
     from ..tracking.problem import load_problem
+    from ..tracking.walker_search import with_start
 
     out = _prepare_out(args.out, args.overwrite)
     if args.frames is not None and args.frames <= 0:
@@ -71,13 +76,21 @@ def run_track(args):
     footage_options = from_namespace(args, FootageOptions).check()
     model = CyclicMotionModel.load(args.model)
     problem = load_problem(args.footage, model, init=args.init, n_frames=args.frames, footage_options=footage_options,
-                           noise=options.noise, seed=options.seed)
+                           noise=options.noise, seed=options.seed, auto_init=args.auto_init)
+    if problem.start is None and not args.quiet:
+        print("finding the walker in the first frames", file=sys.stderr)
+    problem, found = with_start(problem, options)
+    if found and not args.quiet:
+        print(f"found the walker: heading {float(found['init_heading']):.1f} deg, phase "
+              f"{float(found['init_phase']):.2f}, size {float(found['init_scale']):.3f}, "
+              f"in {float(found['init_seconds']):.1f} s", file=sys.stderr)
     with Tracker(problem, options) as tracker:
         for prog in tracker.run():
             if not args.quiet and (prog.frame % 10 == 0 or prog.frame == prog.n_frames - 1):
                 print(f"frame {prog.frame + 1}/{prog.n_frames}  ess {prog.ess:.3f}  {prog.seconds:.3f} s",
                       file=sys.stderr)
         result = tracker.result()
+    result.arrays.update(found)
     result.arrays["footage_options"] = np.array(json.dumps(dataclasses.asdict(footage_options)))
     tmp = tempfile.mkdtemp(prefix=".tmp-track-", dir=os.path.dirname(out))
     os.chmod(tmp, 0o755)

@@ -119,6 +119,10 @@ class Tracker:
     ----------
     problem : Problem
     options : TrackerOptions
+    skip : sequence of str
+        Terms to leave out although ``options`` turns them on (the walker
+        search scores its hypotheses without the appearance term, which is
+        calibrated from a start it does not have yet).
 
     Attributes
     ----------
@@ -133,7 +137,7 @@ class Tracker:
     log_weights : ndarray, shape (N,), or None
     """
 
-    def __init__(self, problem, options=TrackerOptions()):
+    def __init__(self, problem, options=TrackerOptions(), skip=()):
         options.check()
         check_frames(problem.frames, problem.camera, problem.source)
         self.problem, self.options = problem, options
@@ -142,7 +146,7 @@ class Tracker:
         self.channels = self.geometry.channels
         self.model_angles = ModelAngles(problem.model, self.channels)
         self.dynamics = build_dynamics(problem, options, self.geometry, self.model_angles)
-        self.terms = build_terms(problem, options, self.geometry)
+        self.terms = tuple(term for term in build_terms(problem, options, self.geometry) if term.name not in skip)
         self._surface_terms = any(term.needs_surface for term in self.terms)
         self._silhouette = self.term("silhouette")
         self.frame = 0
@@ -154,7 +158,7 @@ class Tracker:
         self._prev = self._parents = None
         self._seconds = []
         self._records = {k: [] for k in ("angles", "root", "rotation", "joints", "phase", "speed", "spread", "ess",
-                                         "occluded", "limb_axes", "scale", "scale_spread")}
+                                         "occluded", "limb_axes", "scale", "scale_spread", "log_evidence")}
         self._pool = None
 
     # ------------------------------------------------------------------ public
@@ -187,15 +191,22 @@ class Tracker:
             raise TrackingError(f"{self.problem.source}: all {self.n_frames} frames are tracked")
         opt = self.options
         N, t = opt.particles, self.frame
-        if t == 0:
-            self._begin()
+        if t == 0 and self.particles is None:
+            self.begin()
         tic = time.perf_counter()
         if t > 0:
             self.particles = self.dynamics.propagate(self.particles, self._rng)
         now = self._buffers[t % 2] if self._buffers is not None else None
         ll, lg, occluded, J, _ = self.weigh(self.particles, now)
+        evidence = 0.0
         if t > 0:
-            self.log_weights = self.log_weights + opt.temper * ll + lg
+            gain = opt.temper * ll + lg
+            # log p(I_t | I_<t) as the filter estimates it: the gain's mean under the previous weights.
+            prior = self.log_weights - self.log_weights.max()
+            prior -= np.log(np.exp(prior).sum())
+            top = float((prior + gain).max())
+            evidence = top + float(np.log(np.exp(prior + gain - top).sum()))
+            self.log_weights = self.log_weights + gain
         w = np.exp(self.log_weights - self.log_weights.max())
         w /= w.sum()
         ess = 1.0 / (w @ w) / N
@@ -213,6 +224,7 @@ class Tracker:
         if t > 0:
             self._seconds.append(time.perf_counter() - tic)
         self._record(est, spread, ess, occ)
+        self._records["log_evidence"].append(evidence)
         self.frame += 1
         if self.done:
             self.close()
@@ -258,6 +270,7 @@ class Tracker:
             "limb_radii": geo.radii.copy(),
             "scale": np.array(out["scale"]),
             "scale_spread": np.array(out["scale_spread"]),
+            "log_evidence": np.array(out["log_evidence"]),
             "seconds_per_frame": float(np.mean(self._seconds)) if self._seconds else 0.0,
             "particles": np.int64(self.options.particles),
             "seed": np.int64(self.options.seed),
@@ -281,13 +294,27 @@ class Tracker:
     def __exit__(self, *exc):
         self.close()
 
-    # ---------------------------------------------------------------- internals
-    def _begin(self):
-        """Frame 0: the terms' calibration, then the initial cloud."""
+    def begin(self, particles=None):
+        """Before frame 0: the terms' calibration, then the initial cloud (:meth:`step` calls it).
+
+        Parameters
+        ----------
+        particles : Particles, optional
+            The initial cloud (N of them); by default the dynamics' draw around
+            the problem's start.
+        """
+        if self.frame != 0:
+            raise TrackingError("begin comes before the first frame")
         for term in self.terms:
             term.start(self)
         N = self.options.particles
-        self.particles = self.dynamics.init(self.problem.start, N, self._rng)
+        if particles is None:
+            particles = self.dynamics.init(self.problem.start, N, self._rng)
+        elif len(particles.root) != N:
+            raise TrackingError(f"begin was given {len(particles.root)} particles, the options say {N}")
+        else:
+            particles = self.dynamics.adopt(particles)
+        self.particles = particles
         self.log_weights = np.zeros(N)
         if self._surface_terms:
             L, S = self.geometry.n_limbs, self.geometry.n_points

@@ -11,7 +11,10 @@
 An init (file or mapping) has the keys of one frame of ``truth.npz``: ``K``,
 ``R``, ``t``, ``resolution``, ``skeleton_*``, ``angles`` (m,) or (1, m),
 ``channels``, ``root_position``, ``root_rotation`` (the file's axes, BVH: Y
-up), ``rotation_order``, ``fps``; optional ``floor`` (world Z). The initial
+up), ``rotation_order``, ``fps``; optional ``floor`` (world Z). Without the
+pose (``angles``, ``root_position``, ``root_rotation``) the ``floor`` is
+required and the problem's ``start`` is None: the walker search finds it
+(:mod:`.walker_search`). The initial
 state is that pose projected onto the model plus the stated noise of
 :class:`~cyclic_motion.tracking.state.NoiseLevels` (the paper's manual
 initialisation); the speed is the model's mean cadence.
@@ -44,9 +47,10 @@ from .state import NoiseLevels, initial_state
 #: Metres: the frame-0 pose's lowest point must be this near the init's floor (a foot is on it).
 FLOOR_TOLERANCE = 0.2
 
-#: Keys an init (or truth.npz) must have.
-INIT_KEYS = ("K", "R", "t", "resolution", "angles", "channels", "root_position", "root_rotation", "fps",
-             "skeleton_names")
+#: Keys every init (or truth.npz) must have: the camera, the skeleton, its channels and the frame rate.
+INIT_KEYS = ("K", "R", "t", "resolution", "channels", "fps", "skeleton_names")
+#: The frame-0 pose: an init has all of them, or none (the search finds the walker, :mod:`.walker_search`).
+POSE_KEYS = ("angles", "root_position", "root_rotation")
 
 
 @dataclass(frozen=True)
@@ -70,6 +74,12 @@ class Problem:
         World Z of the floor (needed by the ground term).
     source : str
         For messages.
+    foreground : ForegroundModel, optional
+        The clip's foreground, when made already (the walker search's): the
+        tracker's terms use it instead of making their own.
+
+    ``start`` is None for an init without a pose (or with ``auto_init``): the
+    walker search (:func:`~.walker_search.find_walker`) finds it.
     """
 
     frames: np.ndarray
@@ -81,6 +91,7 @@ class Problem:
     rotation_order: str = "ZYX"
     floor: float = None
     source: str = ""
+    foreground: object = None
 
 
 def load_checked(path, keys, what):
@@ -108,8 +119,12 @@ def lowest_point(skeleton, channels, angles, root, root_rotation, order):
     return float(body.lowest_height(pose)[0])
 
 
-def _init_arrays(init, source):
-    """The init as a dict of arrays (from a mapping or an NPZ file), its keys and values checked."""
+def _init_arrays(init, source, auto_init=False):
+    """The init as a dict of arrays (from a mapping or an NPZ file), its keys and values checked.
+
+    With ``auto_init`` the pose keys are dropped before anything reads them
+    (the search never reads a truth's pose).
+    """
     if isinstance(init, Mapping):
         missing = [k for k in INIT_KEYS if k not in init]
         if missing:
@@ -117,8 +132,15 @@ def _init_arrays(init, source):
         arrays, name = dict(init), "init"
     else:
         arrays, name = load_checked(init, INIT_KEYS, "init file"), os.fspath(init)
+    if auto_init:
+        arrays = {k: v for k, v in arrays.items() if k not in POSE_KEYS}
     check_init(arrays, name)
     return arrays, name
+
+
+def has_pose(arrays):
+    """The init holds a frame-0 pose (all of :data:`POSE_KEYS`; some but not all is an error of :func:`check_init`)."""
+    return all(k in arrays for k in POSE_KEYS)
 
 
 def _shaped(arrays, key, shape, name):
@@ -153,6 +175,21 @@ def check_init(arrays, name="init"):
     res = _shaped(arrays, "resolution", (2,), name)
     if not (np.all(res >= 1) and np.all(res == np.round(res))):
         raise TrackingError(f"{name}: 'resolution' must be two positive integers (width, height), got {res}")
+    fps = _shaped({"fps": np.asarray(arrays["fps"]).reshape(-1)}, "fps", (1,), name)[0]
+    if fps <= 0:
+        raise TrackingError(f"{name}: 'fps' must be positive, got {fps}")
+    if "floor" in arrays:
+        _shaped({"floor": np.asarray(arrays["floor"]).reshape(-1)}, "floor", (1,), name)
+    given = [k for k in POSE_KEYS if k in arrays]
+    if not given:
+        # No pose: the search places the walker on the floor, which it must know.
+        if "floor" not in arrays:
+            raise TrackingError(f"{name}: an init without a pose needs 'floor' (the world Z of the floor, metres; "
+                                "the camera command writes 0)")
+        return
+    if len(given) < len(POSE_KEYS):
+        raise TrackingError(f"{name}: the pose is incomplete, {[k for k in POSE_KEYS if k not in arrays]} missing "
+                            f"(give all of {list(POSE_KEYS)}, or none to let the tracker find the walker)")
     channels = np.asarray(arrays["channels"]).reshape(-1)
     angles = np.asarray(arrays["angles"])
     if angles.ndim == 2:
@@ -171,14 +208,10 @@ def check_init(arrays, name="init"):
         raise TrackingError(f"{name}: 'root_position' {np.round(root, 3).tolist()} is not in front of the camera "
                             "and near its view; it is in the skeleton file's axes (BVH: Y up, metres), the camera "
                             "in the world's (Z up): world = (x, -z, y) of the file's (x, y, z)")
-    fps = _shaped({"fps": np.asarray(arrays["fps"]).reshape(-1)}, "fps", (1,), name)[0]
-    if fps <= 0:
-        raise TrackingError(f"{name}: 'fps' must be positive, got {fps}")
-    if "floor" in arrays:
-        _shaped({"floor": np.asarray(arrays["floor"]).reshape(-1)}, "floor", (1,), name)
 
 
-def load_problem(footage, model, init=None, n_frames=None, footage_options=FootageOptions(), noise=None, seed=0):
+def load_problem(footage, model, init=None, n_frames=None, footage_options=FootageOptions(), noise=None, seed=0,
+                 auto_init=False):
     """Read footage and its initialisation.
 
     Parameters
@@ -196,6 +229,9 @@ def load_problem(footage, model, init=None, n_frames=None, footage_options=Foota
         Initial-state noise (``init_*``).
     seed : int
         Seeds the initialisation noise (``[seed, 2]``), apart from the filter's stream.
+    auto_init : bool
+        Ignore the init's pose, if it has one (a truth's included): the
+        problem's ``start`` is then None, for the search to find.
 
     Returns
     -------
@@ -215,7 +251,7 @@ def load_problem(footage, model, init=None, n_frames=None, footage_options=Foota
         if truth is None or not os.path.isfile(truth):
             raise TrackingError(f"{source}: no truth.npz beside the footage; give an init file (--init)")
         init = truth
-    arrays, init_name = _init_arrays(init, source)
+    arrays, init_name = _init_arrays(init, source, auto_init)
     camera = PinholeCamera.from_arrays(arrays)
     if n_frames is not None and n_frames <= 0:
         raise TrackingError(f"number of frames must be positive, got {n_frames}")
@@ -250,8 +286,6 @@ def build_problem(frames, init, model, noise=None, seed=0, pyramid=0, source="fr
                             f"{len(lacking)} model channels missing, e.g. {lacking[:3]}")
     order = str(np.asarray(init.get("rotation_order", "ZYX")))
     fps = float(init["fps"])
-    angles = _first(init["angles"])
-    root, root_rot = _first(init["root_position"]), _first(init["root_rotation"])
     if not isinstance(frames, FrameSource):
         frames = FrameSource(np.asarray(frames))
     if len(frames) < 2:
@@ -259,6 +293,12 @@ def build_problem(frames, init, model, noise=None, seed=0, pyramid=0, source="fr
     if pyramid:
         h, w = frames.shape[1:]
         camera = PinholeCamera(scale_intrinsics(camera.K, pyramid), camera.R, camera.t, (w, h))
+    if not has_pose(init):
+        # check_init has made sure of the floor: the search stands the walker on it.
+        return Problem(frames=frames, camera=camera, skeleton=skeleton, model=model, start=None, fps=fps,
+                       rotation_order=order, floor=float(np.asarray(init["floor"])), source=source)
+    angles = _first(init["angles"])
+    root, root_rot = _first(init["root_position"]), _first(init["root_rotation"])
     lowest = lowest_point(skeleton, channels, angles, root, root_rot, order)
     floor = float(np.asarray(init["floor"])) if "floor" in init else lowest
     if abs(lowest - floor) > FLOOR_TOLERANCE:

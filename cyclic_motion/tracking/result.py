@@ -16,6 +16,15 @@ command and the Blender operator produce. Its arrays (F frames, L limbs):
 * ``occluded`` (F, L) weighted fraction of particles counting each limb
   occluded, ``limb_names``, ``limb_axes`` (F, L, 2, 3) of the estimate in
   camera coordinates, ``limb_radii`` (L, 2);
+* ``log_evidence`` (F,) the filter's estimate of log p(I_t | I_<t) (0 at frame 0);
+* from the walker search (:mod:`.walker_search`), when it ran: ``init_heading``
+  (degrees, counter-clockwise from world +X), ``init_phase`` (cycles),
+  ``init_position`` (3,) the root in world metres, ``init_scale``,
+  ``init_score`` (the winning short filter's summed log-evidence),
+  ``init_seconds``, ``init_frames`` (frames the search read), ``init_travel``
+  (the footprints' heading of travel and its sd, degrees; NaN when not
+  measured) and ``init_candidates`` (k, 4): each short filter's heading,
+  phase, grid score and evidence;
 * ``seconds_per_frame``, ``particles``, ``seed``, ``sigma0`` (NaN without the
   appearance term), ``baseline``, ``terms`` (the terms used), ``options``
   (JSON of the :class:`~cyclic_motion.tracking.options.TrackerOptions` used),
@@ -28,6 +37,10 @@ import numpy as np
 
 from ..core.atomic import atomic_write
 from ..core.errors import TrackingError
+
+#: The walker search's keys (:mod:`.walker_search`), in results whose start it found.
+INIT_RESULT_KEYS = ("init_heading", "init_phase", "init_position", "init_scale", "init_score", "init_seconds",
+                    "init_frames", "init_travel", "init_candidates")
 
 #: The keys every result.npz holds.
 RESULT_KEYS = ("angles", "channels", "root_position", "root_rotation", "joints", "joint_names", "phase", "spread",

@@ -146,6 +146,9 @@ class InitialState:
     root : ndarray, shape (3,)
         File axes.
     rotation : ndarray, shape (3, 3)
+    scale : float
+        The body's size over the skeleton's (with ``scale`` in the state): 1 from
+        a hand-made pose, measured by the walker search.
     """
 
     coeffs: np.ndarray
@@ -153,6 +156,7 @@ class InitialState:
     speed: float
     root: np.ndarray
     rotation: np.ndarray
+    scale: float = 1.0
 
 
 def small_rotations(rng, n, scale):
@@ -288,8 +292,17 @@ class ModelDynamics:
             coeffs=start.coeffs + nz.init_coeff * self.sigma * rng.standard_normal((n, q)),
             phase=(start.phase + nz.init_phase * rng.standard_normal(n)) % 1.0,
             speed=start.speed * (1.0 + nz.init_speed * rng.standard_normal(n)),
-            scale=1.0 + nz.init_scale * rng.standard_normal(n) if self.scaled else None)
+            scale=start.scale * (1.0 + nz.init_scale * rng.standard_normal(n)) if self.scaled else None)
         return self._cached(p)
+
+    def adopt(self, p):
+        """Particles made elsewhere (the walker search's hypotheses) as an initial cloud: caches filled.
+
+        The cadence reverts to the cloud's median speed unless :meth:`init` set it.
+        """
+        if self.speed0 is None:
+            self.speed0 = float(np.median(p.speed))
+        return p if p.tracked is not None else self._cached(p)
 
     def first_poses(self, start):
         """The initial state's poses at frames 0 and 1 (the image terms' calibration).
@@ -299,14 +312,16 @@ class ModelDynamics:
 
         Returns
         -------
-        list of (angles (1, m_s), root (1, 3), rotation (1, 3, 3))
+        list of (angles (1, m_s), root (1, 3), rotation (1, 3, 3), scale (1,) or None)
+            ``scale`` is None for a start at the skeleton's size.
         """
         one = Particles(root=start.root[None], rotation=start.rotation[None], coeffs=start.coeffs[None],
                         phase=np.array([start.phase]), speed=np.array([start.speed]))  # frame 0
         nxt = replace(one, phase=np.array([start.phase + start.speed]))     # frame 1, root still frame 0's
-        step = self.planted(one, nxt) if self.contact is not None else 0.0
+        step = self.planted(one, nxt) * start.scale if self.contact is not None else 0.0
         nxt = replace(nxt, root=nxt.root + step)
-        return [(self.angles(p), p.root, p.rotation) for p in (one, nxt)]
+        scale = None if start.scale == 1.0 else np.array([start.scale])
+        return [(self.angles(p), p.root, p.rotation, scale) for p in (one, nxt)]
 
     def _cached(self, p):
         """``p`` with its caches (``tracked``, and ``feet`` with foot contact) filled."""
@@ -420,10 +435,14 @@ class AngleDynamics:
                          rotation=small_rotations(rng, n, nz.init_rotation) @ start.rotation,
                          angles=self.angles_of(phase, coeffs).astype(np.float64))
 
+    def adopt(self, p):
+        """Particles made elsewhere as an initial cloud (they must hold ``angles``)."""
+        return p
+
     def first_poses(self, start):
         """The initial state's poses at frames 0 and 1 (the model's, root at rest): see :meth:`ModelDynamics.first_poses`."""
         return [(self.angles_of(np.array([start.phase + k * start.speed]), start.coeffs[None]), start.root[None],
-                 start.rotation[None]) for k in (0, 1)]
+                 start.rotation[None], None) for k in (0, 1)]
 
     def propagate(self, p, rng):
         """One frame: every angle, the root and its rotation take a Gaussian step."""

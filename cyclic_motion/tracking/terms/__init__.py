@@ -48,6 +48,8 @@ class _Shared:
 
     @functools.lru_cache(maxsize=None)
     def foreground(self):
+        if self.problem.foreground is not None:     # made by the walker search with the same options
+            return self.problem.foreground
         return ForegroundModel(self.problem.frames, shadows=self.options.shadows)
 
 

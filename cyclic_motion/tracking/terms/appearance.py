@@ -54,9 +54,9 @@ class AppearanceTerm(Term):
         geo, frames = tracker.geometry, tracker.problem.frames
         L, S = geo.n_limbs, geo.n_points
         vals = []
-        for k, (angles, root, rotation) in enumerate(tracker.dynamics.first_poses(tracker.problem.start)):
+        for k, (angles, root, rotation, scale) in enumerate(tracker.dynamics.first_poses(tracker.problem.start)):
             now = np.empty((L, S, 1), np.float32), np.empty((L, S, 1), bool)
-            geo.surface(frames[min(k, len(frames) - 1)], geo.pose(angles, root, rotation), now)
+            geo.surface(frames[min(k, len(frames) - 1)], geo.pose(angles, root, rotation, scale), now, scale=scale)
             vals.append(now)
         self.sigma0 = calibrate_sigma(vals[1][0], vals[1][1], vals[0][0], vals[0][1])
         lik = self.likelihood
