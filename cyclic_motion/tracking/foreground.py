@@ -74,9 +74,12 @@ class ForegroundModel:
         cast shadows rather than foreground (colour frames only). A walker's
         shadow on the floor otherwise widens the foreground the silhouette and
         the feet row read.
+    keep : int
+        Frames whose foreground is kept for reading again (the walker search
+        reads its first frames several times).
     """
 
-    def __init__(self, frames, n_fg=32, shadows=True):
+    def __init__(self, frames, n_fg=32, shadows=True, keep=4):
         self.frames = frames
         sample = frames.background_sample()
         self.background = np.median(sample, axis=0).astype(np.float32)
@@ -87,7 +90,7 @@ class ForegroundModel:
         self.threshold = max(4.0 * 1.4826 * mad, 0.04)
         # Grey footage has no colour to tell a shadow from a dark walker by.
         self.shadows = bool(shadows) and float(np.ptp(self.background, axis=2).max()) > 0
-        self._at = functools.lru_cache(maxsize=4)(self._of_frame)
+        self._at = functools.lru_cache(maxsize=int(keep))(self._of_frame)
 
     def __len__(self):
         return len(self.frames)
@@ -112,9 +115,10 @@ class ForegroundModel:
 
     def _difference(self, frame):
         """|I - B| in [0, 1], the largest over colour channels."""
-        d = np.abs(frame.astype(np.float32) - self.background)
+        d = cv2.absdiff(frame.astype(np.float32), self.background)
         if d.ndim == 3:
-            d = d.max(axis=2)
+            # Channel by channel: numpy's reduction over a last axis of 3 is some 6 times slower.
+            d = np.maximum(np.maximum(d[..., 0], d[..., 1]), d[..., 2])
         return d / 255.0 if np.asarray(frame).dtype == np.uint8 else d
 
     def _foreground(self, diff, shadow=None):

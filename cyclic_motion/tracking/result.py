@@ -21,7 +21,7 @@ command and the Blender operator produce. Its arrays (F frames, L limbs):
   (degrees, counter-clockwise from world +X), ``init_phase`` (cycles),
   ``init_position`` (3,) the root in world metres, ``init_scale``,
   ``init_score`` (the winning short filter's summed log-evidence),
-  ``init_seconds``, ``init_frames`` (frames the search read), ``init_travel``
+  ``init_seconds`` (wall clock) and ``init_cpu_seconds``, ``init_frames`` (frames the search read), ``init_travel``
   (the footprints' heading of travel and its sd, degrees; NaN when not
   measured) and ``init_candidates`` (k, 4): each short filter's heading,
   phase, grid score and evidence;
@@ -40,7 +40,7 @@ from ..core.errors import TrackingError
 
 #: The walker search's keys (:mod:`.walker_search`), in results whose start it found.
 INIT_RESULT_KEYS = ("init_heading", "init_phase", "init_position", "init_scale", "init_score", "init_seconds",
-                    "init_frames", "init_travel", "init_candidates")
+                    "init_cpu_seconds", "init_frames", "init_travel", "init_candidates")
 
 #: The keys every result.npz holds.
 RESULT_KEYS = ("angles", "channels", "root_position", "root_rotation", "joints", "joint_names", "phase", "spread",

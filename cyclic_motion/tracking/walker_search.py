@@ -248,7 +248,7 @@ class _Scorer:
         u = project(geo.camera.K, geo.axes(pose))[0]
         return np.stack([u.mean(axis=(0, 1)), row, top]), low
 
-    def place(self, heading, phase, footprint, iterations=5):
+    def place(self, heading, phase, footprint, iterations=4):
         """Root floor positions and sizes meeting ``footprint`` (Gauss-Newton on x, y, S); world roots (n, 3), S (n,)."""
         n = len(heading)
         target = np.array([footprint.column, footprint.bottom, footprint.top])[:, None]
@@ -338,7 +338,7 @@ def find_walker(problem, options=TrackerOptions(), search=SearchOptions(), progr
     TrackingError
         No walker in frames 0..K-1, no floor, a walker above the horizon.
     """
-    tic = time.perf_counter()
+    tic, cpu = time.perf_counter(), time.process_time()
     say = progress or (lambda fraction, what: None)
     if problem.floor is None or not np.isfinite(problem.floor):
         raise TrackingError(f"{problem.source}: the walker search needs the floor (the init's 'floor')")
@@ -431,6 +431,8 @@ def find_walker(problem, options=TrackerOptions(), search=SearchOptions(), progr
         "init_scale": np.float64(start.scale),
         "init_score": np.float64(evidence[win]),
         "init_seconds": np.float64(seconds),
+        # The process's CPU seconds (both weighing threads): on a shared machine the wall clock is longer.
+        "init_cpu_seconds": np.float64(time.process_time() - cpu),
         "init_frames": np.int64(length),
         "init_travel": np.array([np.degrees(way[0]), np.degrees(way[1])]) if way is not None else np.full(2, np.nan),
         # Every kept hypothesis: heading (deg), phase, its score on the grid and its short filter's evidence.
