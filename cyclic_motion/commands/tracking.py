@@ -67,6 +67,7 @@ def run_track(args):
     from ..tracking.options import from_namespace
     from ..tracking.overlay import write_overlay
     from ..tracking.problem import load_problem
+    from ..tracking.refind import follow
     from ..tracking.walker_search import with_start
 
     out = _prepare_out(args.out, args.overwrite)
@@ -85,7 +86,7 @@ def run_track(args):
               f"{float(found['init_phase']):.2f}, size {float(found['init_scale']):.3f}, "
               f"in {float(found['init_seconds']):.1f} s", file=sys.stderr)
     with Tracker(problem, options) as tracker:
-        for prog in tracker.run():
+        for prog in follow(tracker):
             if not args.quiet and (prog.frame % 10 == 0 or prog.frame == prog.n_frames - 1):
                 print(f"frame {prog.frame + 1}/{prog.n_frames}  ess {prog.ess:.3f}  {prog.seconds:.3f} s",
                       file=sys.stderr)

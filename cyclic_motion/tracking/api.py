@@ -7,6 +7,7 @@ from ..core.errors import TrackingError
 from .engine import Tracker
 from .options import TrackerOptions
 from .problem import FootageOptions, load_problem
+from .refind import follow
 from .walker_search import with_start
 
 
@@ -58,7 +59,7 @@ def track(footage, model, init=None, particles=TrackerOptions.particles, seed=0,
                            noise=options.noise, seed=seed, auto_init=auto_init)
     problem, found = with_start(problem, options)
     with Tracker(problem, options) as tracker:
-        for step in tracker.run():
+        for step in follow(tracker):
             if progress is not None:
                 progress(step)
         result = tracker.result()

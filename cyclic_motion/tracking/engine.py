@@ -160,11 +160,18 @@ class Tracker:
         self._records = {k: [] for k in ("angles", "root", "rotation", "joints", "phase", "speed", "spread", "ess",
                                          "occluded", "limb_axes", "scale", "scale_spread", "log_evidence")}
         self._pool = None
+        #: (frame, heading in degrees) of each re-seed by the walker search (:func:`.refind.follow`).
+        self.refinds = []
 
     # ------------------------------------------------------------------ public
     @property
     def n_frames(self):
         return len(self.problem.frames)
+
+    @property
+    def last_evidence(self):
+        """The last frame's log-evidence log p(I_t | I_<t) (0 at frame 0)."""
+        return self._records["log_evidence"][-1]
 
     @property
     def done(self):
@@ -271,6 +278,8 @@ class Tracker:
             "scale": np.array(out["scale"]),
             "scale_spread": np.array(out["scale_spread"]),
             "log_evidence": np.array(out["log_evidence"]),
+            "refind_frames": np.array([f for f, _ in self.refinds], dtype=np.int64),
+            "refind_headings": np.array([h for _, h in self.refinds], dtype=np.float64),
             "seconds_per_frame": float(np.mean(self._seconds)) if self._seconds else 0.0,
             "particles": np.int64(self.options.particles),
             "seed": np.int64(self.options.seed),
@@ -319,6 +328,21 @@ class Tracker:
         if self._surface_terms:
             L, S = self.geometry.n_limbs, self.geometry.n_points
             self._buffers = [(np.empty((L, S, N), np.float32), np.empty((L, S, N), bool)) for _ in range(2)]
+
+    def reseed(self, particles):
+        """Replace the cloud after a step (the walker found again, :mod:`.refind`): weights even, no previous samples.
+
+        The next frame's appearance term then has no previous samples to
+        compare with (every limb counts as occluded, the same for all particles).
+        """
+        if self.particles is None:
+            raise TrackingError("reseed comes after the first frame")
+        if len(particles.root) != self.options.particles:
+            raise TrackingError(f"reseed was given {len(particles.root)} particles, the options say "
+                                f"{self.options.particles}")
+        self.particles = self.dynamics.adopt(particles)
+        self.log_weights = np.zeros(self.options.particles)
+        self._prev = self._parents = None
 
     def _map_blocks(self, fn, n):
         """``fn(sl)`` for slices of ``options.block`` covering ``range(n)``, their results in order.

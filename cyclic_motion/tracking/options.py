@@ -73,6 +73,9 @@ class TrackerOptions:
         The body's global scale S in the state (:class:`~cyclic_motion.tracking.state.ModelDynamics`):
         the person's size against the skeleton's, which the feet and head rows
         measure once the floor gives the distance.
+    refind : bool
+        Search for the walker again (:mod:`~cyclic_motion.tracking.refind`) when the
+        filter's per-frame log-evidence falls far below its running level, and re-seed.
     sigma_slope : float
         Of sigma(alpha) (:class:`~cyclic_motion.tracking.likelihood.ImageLikelihood`).
     ground_sigma : float
@@ -104,6 +107,8 @@ class TrackerOptions:
     scale: bool = _opt(True, "estimate the body's global scale (the person's size against the skeleton's)")
     shadows: bool = _opt(False, "take the background darkened, its colour kept, for cast shadows, not the walker "
                                 "(for footage with cast shadows)")
+    refind: bool = _opt(True, "search for the walker again when the image stops agreeing with the filter "
+                              "(a turn, a lost track)")
     threads: int = _opt(lambda: min(2, os.cpu_count() or 1),
                         "threads weighing the particles (default: up to 2; no effect on the result)")
     sigma_slope: float = 1.0
