@@ -1,12 +1,12 @@
 """The Track operator (Video Sequencer and 3D Viewport panels)."""
 
 import bpy
-from bpy.props import BoolProperty, IntProperty, PointerProperty, StringProperty
+from bpy.props import BoolProperty, FloatProperty, IntProperty, PointerProperty, StringProperty
 
 from ..tracking.options import TrackerOptions
 from .modal_job import ModalJob
 from .option_props import option_properties
-from .tracking import bake_result, check_settings, track_steps
+from .tracking import bake_result, check_settings, find_steps, track_steps
 
 
 def _is_armature(self, obj):
@@ -29,6 +29,12 @@ class CyclicMotionTrackSettings(bpy.types.PropertyGroup):
     overlay: BoolProperty(name="Overlay", default=True, description="Add the tracked body drawn over the footage as a strip")
     keep_partial: BoolProperty(name="Keep Partial", default=True,
                                description="On cancel, bake the frames done as a '(partial)' action")
+    find_walker: BoolProperty(name="Find Walker", default=True,
+                              description="Start from the walker found in the first frames (its place on the floor, "
+                                          "heading, phase and size); off: from the armature's pose at the strip's "
+                                          "first frame")
+    floor: FloatProperty(name="Floor", default=0.0, unit="LENGTH", subtype="DISTANCE",
+                         description="World Z of the floor the walker walks on (Find Walker stands the walker on it)")
 
 
 # The tracker's own settings, derived from its options (one source of defaults).
@@ -59,6 +65,22 @@ class CYCLIC_MOTION_OT_track(ModalJob, bpy.types.Operator):
         return "cancelled; nothing was changed"
 
 
+class CYCLIC_MOTION_OT_find_walker(ModalJob, bpy.types.Operator):
+    """Find the walker in the strip's first frames and pose the armature there (a new action), to look at and correct"""
+
+    bl_idname = "cyclic_motion.find_walker"
+    bl_label = "Find Walker"
+    bl_options = {"REGISTER", "UNDO"}
+    label = "Finding the walker"
+
+    def validate(self, context):
+        check_settings(context, context.scene.cyclic_motion_track)
+
+    def job(self, context):
+        self._state = {}
+        return find_steps(context, context.scene.cyclic_motion_track, self._state)
+
+
 class _TrackPanel:
     bl_label = "Track"
     bl_region_type = "UI"
@@ -82,11 +104,15 @@ class _TrackPanel:
         for name in ("ground", "gait", "silhouette", "feet_row", "head_row", "scale"):
             terms.prop(s, name)
         more = layout.column(align=True)
-        for name in ("baseline", "temper", "n_points", "threads"):
+        for name in ("baseline", "temper", "n_points", "threads", "refind"):
             more.prop(s, name)
         layout.prop(s, "overlay")
         layout.prop(s, "keep_partial")
-        layout.label(text="Pose the armature over the strip's first frame:")
+        layout.prop(s, "floor")
+        layout.operator("cyclic_motion.find_walker", icon="VIEWZOOM")
+        layout.prop(s, "find_walker")
+        if not s.find_walker:
+            layout.label(text="Pose the armature over the strip's first frame:")
         layout.operator("cyclic_motion.track", icon="TRACKING")
 
 
@@ -101,7 +127,8 @@ class CYCLIC_MOTION_PT_track_view3d(_TrackPanel, bpy.types.Panel):
     bl_parent_id = "CYCLIC_MOTION_PT_main"
 
 
-classes = (CyclicMotionTrackSettings, CYCLIC_MOTION_OT_track, CYCLIC_MOTION_PT_track_sequencer,
+classes = (CyclicMotionTrackSettings, CYCLIC_MOTION_OT_track, CYCLIC_MOTION_OT_find_walker,
+           CYCLIC_MOTION_PT_track_sequencer,
            CYCLIC_MOTION_PT_track_view3d)
 
 

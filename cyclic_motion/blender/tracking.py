@@ -1,10 +1,14 @@
 """Tracking a Video Sequencer strip with the particle filter, in Blender.
 
 The steps the Track operator drives (modal with ESC in the UI, all at once in
-background mode): read the strip's footage, initialise from the armature's pose
-at the strip's first frame (projected onto the model by the tracker), run the
-filter one frame per step, bake the posterior mean onto a new action with the
-per-frame spread as an F-curve, and add the overlay movie above the strip.
+background mode): read the strip's footage, initialise from the walker search
+(*Find Walker*, on by default: the armature's pose is not read) or from the
+armature's pose at the strip's first frame (projected onto the model by the
+tracker), run the filter one frame per step, bake the posterior mean onto a
+new action with the per-frame spread as an F-curve, and add the overlay movie
+above the strip. The Find Walker operator runs the search alone and poses the
+armature at the strip's first frame with what it found, for the user to look
+at and correct.
 """
 
 import dataclasses
@@ -20,7 +24,9 @@ from ..core.rotations import euler_to_matrix, matrix_to_euler
 from ..core.sequence import MotionSequence
 from ..tracking.engine import Tracker
 from ..tracking.options import TrackerOptions
-from ..tracking.problem import load_problem
+from ..tracking.problem import POSE_KEYS, load_problem
+from ..tracking.refind import follow
+from ..tracking.walker_search import search_steps
 from .action_io import current_pose
 from .actions import channelbag_of, write_curves
 from .camera_io import pinhole_from_blender
@@ -54,11 +60,13 @@ def strip_footage(strip):
     raise TrackingError(f"strip {strip.name!r} is a {strip.type.lower()} strip; choose a movie or image strip")
 
 
-def init_arrays(context, armature, camera_obj, frame):
+def init_arrays(context, armature, camera_obj, frame, floor=None):
     """The tracker's init file content from the armature's pose at ``frame`` and the camera.
 
     The pose is taken in world space (the object's transform included) and
     expressed in the file axes the tracker uses (world = file @ BVH_TO_BLENDER.T).
+    With ``floor`` (world Z) the init has no pose but the floor: the walker
+    search finds the start.
 
     Returns
     -------
@@ -87,6 +95,9 @@ def init_arrays(context, armature, camera_obj, frame):
     arrays = {"angles": pose.angles[0], "channels": np.array(pose.channels, dtype=str), "root_position": root,
               "root_rotation": rot, "rotation_order": np.array(order), "fps": np.float64(scene_fps(scene)),
               **cam.to_arrays(), **skeleton.to_arrays()}
+    if floor is not None:
+        arrays = {k: v for k, v in arrays.items() if k not in POSE_KEYS}
+        arrays["floor"] = np.float64(floor)
     return arrays
 
 
@@ -144,14 +155,21 @@ def track_steps(context, settings, state):
     strip, arm, cam, model, footage, n = check_settings(context, settings)
     options = tracker_options(settings)
     yield 0.0, "reading footage"
-    init = init_arrays(context, arm, cam, strip_start(strip))
+    init = init_arrays(context, arm, cam, strip_start(strip), settings.floor if settings.find_walker else None)
     problem = load_problem(footage, model, init=init, n_frames=n, noise=options.noise, seed=options.seed)
+    found = {}
+    if problem.start is None:
+        search = search_steps(problem, options)
+        found = yield from _scaled(search, 0.02, 0.1, "finding the walker")
+        problem = dataclasses.replace(problem, start=found.start, foreground=found.foreground)
+        found = found.report
     tracker = Tracker(problem, options)
     state.update(tracker=tracker, problem=problem, strip=strip, armature=arm)
-    for p in tracker.run():
+    for p in follow(tracker):
         fps = 1.0 / p.seconds if p.seconds > 0 else 0.0
-        yield 0.05 + 0.85 * (p.frame + 1) / p.n_frames, f"frame {p.frame + 1}/{p.n_frames}, {fps:.1f} frames/s"
+        yield 0.1 + 0.8 * (p.frame + 1) / p.n_frames, f"frame {p.frame + 1}/{p.n_frames}, {fps:.1f} frames/s"
     result = tracker.result()
+    result.arrays.update(found)
     action = bake_result(context, state, result, partial=False)
     state["action"] = action
     if settings.overlay:
@@ -161,8 +179,22 @@ def track_steps(context, settings, state):
                 f"frames/s with {options.particles} particles: action '{action.name}'")
 
 
-def bake_result(context, state, result, partial):
-    """Key the posterior mean onto a new action of the armature, with the spread as a curve.
+def _scaled(steps, start, end, what):
+    """Yield a sub-job's (fraction, message) mapped into [start, end]; return its return value."""
+    while True:
+        try:
+            fraction, message = next(steps)
+        except StopIteration as done:
+            return done.value
+        yield start + (end - start) * fraction, f"{what}: {message}"
+
+
+def _key_motion(context, state, angles, channels, root_position, root_rotation, scale, name):
+    """Key frames of the tracker's kind (file axes, world) onto a new action of the armature, from the strip's start.
+
+    ``scale`` (the person's size over the skeleton's) scales the armature
+    object, so that the keyed walk overlays the footage (its bones are the
+    skeleton's; the object carries the size).
 
     Returns
     -------
@@ -170,19 +202,55 @@ def bake_result(context, state, result, partial):
     """
     arm, problem, strip = state["armature"], state["problem"], state["strip"]
     order = problem.rotation_order
-    scale = np.asarray(result.get("scale", [1.0]), dtype=np.float64)
-    if scale.size and np.all(np.isfinite(scale)) and abs(np.median(scale) - 1.0) > 1e-6:
-        # The person's size, estimated by the tracker: the armature shows it, so that the baked walk
-        # overlays the footage (its bones are the skeleton's; the object carries the scale).
-        arm.scale = tuple(float(np.median(scale)) * v for v in arm.scale)
+    if np.isfinite(scale) and abs(scale - 1.0) > 1e-6:
+        arm.scale = tuple(float(scale) * v for v in arm.scale)
         context.view_layer.update()
-    root, rot = _world_to_armature(arm, result["root_position"], result["root_rotation"], order)
-    seq = MotionSequence(result["angles"], tuple(str(c) for c in result["channels"]), scene_fps(context.scene),
+    root, rot = _world_to_armature(arm, root_position, root_rotation, order)
+    seq = MotionSequence(angles, tuple(str(c) for c in channels), scene_fps(context.scene),
                          root_position=root, root_rotation=rot, rotation_order=order, skeleton=problem.skeleton,
                          source=strip.name)
-    name = f"Tracked {strip.name}" + (" (partial)" if partial else "")
     _, action, _, _ = key_sequence(context, seq, arm, name, frame_start=strip_start(strip), align_rest=False,
                                    scale_root=False)
+    return action
+
+
+def find_steps(context, settings, state):
+    """Find the walker and pose the armature at the strip's first frame; a generator of (fraction, message).
+
+    The pose is keyed on a new action (the user's stays in the file); the
+    search's report is ``state["found"]``.
+    """
+    strip, arm, cam, model, footage, n = check_settings(context, settings)
+    options = tracker_options(settings)
+    yield 0.0, "reading footage"
+    init = init_arrays(context, arm, cam, strip_start(strip), settings.floor)
+    problem = load_problem(footage, model, init=init, n_frames=n, noise=options.noise, seed=options.seed)
+    state.update(problem=problem, strip=strip, armature=arm)
+    found = yield from _scaled(search_steps(problem, options), 0.05, 0.95, "finding the walker")
+    start = found.start
+    angles = model.evaluate(np.array([start.phase]), start.coeffs)
+    state["found"] = found.report
+    action = _key_motion(context, state, angles, model.channels_, start.root[None],
+                         matrix_to_euler(start.rotation[None], problem.rotation_order), start.scale,
+                         f"Found walker {strip.name}")
+    r = found.report
+    yield 1.0, (f"Found the walker: heading {float(r['init_heading']):.0f} deg, size {float(r['init_scale']):.2f}, "
+                f"in {float(r['init_seconds']):.1f} s: action '{action.name}'")
+
+
+def bake_result(context, state, result, partial):
+    """Key the posterior mean onto a new action of the armature, with the spread as a curve.
+
+    Returns
+    -------
+    bpy.types.Action
+    """
+    arm, strip = state["armature"], state["strip"]
+    scale = np.asarray(result.get("scale", [1.0]), dtype=np.float64)
+    size = float(np.median(scale)) if scale.size and np.all(np.isfinite(scale)) else 1.0
+    name = f"Tracked {strip.name}" + (" (partial)" if partial else "")
+    action = _key_motion(context, state, result["angles"], result["channels"], result["root_position"],
+                         result["root_rotation"], size, name)
     arm[SPREAD_PROP] = 0.0
     arm.id_properties_ui(SPREAD_PROP).update(description="Tracking uncertainty: RMS spread of the particles' "
                                              "joints about their mean, metres (lower = more confident)")

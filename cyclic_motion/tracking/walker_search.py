@@ -338,8 +338,23 @@ def find_walker(problem, options=TrackerOptions(), search=SearchOptions(), progr
     TrackingError
         No walker in frames 0..K-1, no floor, a walker above the horizon.
     """
+    steps = search_steps(problem, options, search)
+    while True:
+        try:
+            fraction, what = next(steps)
+        except StopIteration as done:
+            return done.value
+        if progress is not None:
+            progress(fraction, what)
+
+
+def search_steps(problem, options=TrackerOptions(), search=SearchOptions()):
+    """:func:`find_walker` step by step: a generator of (fraction, what) that returns the :class:`Found`.
+
+    For a modal job (Blender's Find Walker): closing the generator stops the
+    search between steps.
+    """
     tic, cpu = time.perf_counter(), time.process_time()
-    say = progress or (lambda fraction, what: None)
     if problem.floor is None or not np.isfinite(problem.floor):
         raise TrackingError(f"{problem.source}: the walker search needs the floor (the init's 'floor')")
     if options.baseline == "no-model":
@@ -348,7 +363,7 @@ def find_walker(problem, options=TrackerOptions(), search=SearchOptions(), progr
     w, h = problem.camera.resolution
     foreground = problem.foreground or ForegroundModel(problem.frames, shadows=options.shadows)
     problem = replace(problem, foreground=foreground)
-    say(0.0, "foreground")
+    yield 0.0, "foreground"
     seen = footprints(foreground, range(n_frames), w, h)
     scorer = _Scorer(problem, options)
 
@@ -366,11 +381,11 @@ def find_walker(problem, options=TrackerOptions(), search=SearchOptions(), progr
         near = np.abs((heading - way[0] + np.pi) % (2 * np.pi) - np.pi) <= max(3 * way[1], np.radians(30))
         heading, phase = heading[near], phase[near]
     root, scale = scorer.place(heading, phase, seen[0])
-    say(0.1, "coarse grid")
+    yield 0.1, "coarse grid"
     score = scorer.score(heading, phase, root, scale, scored)
     i = int(np.argmax(score))
 
-    say(0.3, "fine grid")
+    yield 0.3, "fine grid"
     if way is not None:
         # The travel's heading and the grid's, each with the legs swapped (half a cycle) or not.
         headings = [way[0]] + ([heading[i]] if abs((heading[i] - way[0] + np.pi) % (2 * np.pi) - np.pi) >
@@ -403,14 +418,16 @@ def find_walker(problem, options=TrackerOptions(), search=SearchOptions(), progr
     calibrated = replace(problem, start=_start(scorer, fh[best[0]], fp[best[0]], froot[best[0]], fscale[best[0]]))
     evidence, starts = [], []
     for k, i in enumerate(best):
-        say(0.4 + 0.6 * k / len(best), f"hypothesis {k + 1}/{len(best)}")
+        yield 0.4 + 0.6 * k / len(best), f"hypothesis {k + 1}/{len(best)}"
         # One sigma_0 for all (calibrated from the best on the grid): the evidences compare.
         with Tracker(calibrated, short) as tracker:
             rng = np.random.default_rng([options.seed, 3, k])
             cloud = scorer.cloud(fh[i], fp[i], froot[i], fscale[i], search, rng)
             tracker.begin(cloud)
             ancestor = np.arange(search.particles)
-            for _ in range(length):
+            for f in range(length):
+                if f % 8 == 7:
+                    yield 0.4 + 0.6 * (k + f / length) / len(best), f"hypothesis {k + 1}/{len(best)}, frame {f + 1}"
                 tracker.step()
                 parents = tracker.previous_samples[1]
                 if parents is not None:
@@ -423,7 +440,6 @@ def find_walker(problem, options=TrackerOptions(), search=SearchOptions(), progr
     start = starts[win]
     world_root = start.root @ BVH_TO_BLENDER.T
     seconds = time.perf_counter() - tic
-    say(1.0, "found")
     report = {
         "init_heading": np.float64(heading_of(start.rotation)),
         "init_phase": np.float64(start.phase),

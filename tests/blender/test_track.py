@@ -41,6 +41,7 @@ def footage_scene(model_path, tmp_path):
     s = bpy.context.scene.cyclic_motion_track
     strip = next(st for st in bpy.context.scene.sequence_editor.strips_all if st.type == "MOVIE")
     s.strip, s.armature, s.particles, s.seed, s.frames, s.overlay = strip.name, arm, N, SEED, FRAMES, True
+    s.find_walker = False    # these tests start from the armature's pose (test_find_walker.py: the search)
     return arm, strip
 
 
