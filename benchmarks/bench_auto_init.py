@@ -16,7 +16,8 @@ pose, and ``track --auto-init`` (the truth's pose is not read), each then
 * whether a left/right swap lasts beyond the first cycle: after the first
   cycle, the tracked joints are nearer the truth's with left and right
   exchanged than the truth's own in most frames;
-* the search's seconds (``init_seconds``).
+* the search's seconds (``init_seconds``, wall clock, and ``init_cpu_seconds``, the
+  process's CPU time: on a shared machine the wall clock includes waiting for a core).
 """
 
 import argparse
@@ -75,6 +76,7 @@ def run_clip(clip, model, seeds, particles, work):
             if label == "auto":
                 with np.load(os.path.join(out, "result.npz")) as r:
                     heading, seconds = float(r["init_heading"]), float(r["init_seconds"])
+                    row["search_cpu_seconds"] = float(r["init_cpu_seconds"])
                 row["heading_error_deg"] = abs((heading - truth_heading(clip) + 180) % 360 - 180)
                 row["search_seconds"] = seconds
                 row["swap_lasts"] = swap_lasts(out, clip)
@@ -86,7 +88,7 @@ def run_clip(clip, model, seeds, particles, work):
 def summary(rows):
     """Per clip: means over seeds and the target's verdict; the Markdown table's lines."""
     lines = ["| clip | MPJPE from truth (mm) | from auto start (mm) | within 1.25x + 20 | heading error (deg) "
-             "| swap lasts | search (s) |", "|---|---|---|---|---|---|---|"]
+             "| swap lasts | search (s) | search CPU (s) |", "|---|---|---|---|---|---|---|---|"]
     clips = sorted({r["clip"] for r in rows})
     within = 0
     for c in clips:
@@ -99,7 +101,8 @@ def summary(rows):
         lines.append(f"| {c} | {t:.0f} ± {np.std([r['truth_mpjpe_mm'] for r in rs]):.0f} | {a:.0f} ± "
                      f"{np.std([r['auto_mpjpe_mm'] for r in rs]):.0f} | {'yes' if ok else 'no'} | "
                      f"{np.mean(he):.1f} (max {np.max(he):.1f}) | {sum(r['swap_lasts'] for r in rs)}/{len(rs)} | "
-                     f"{np.median([r['search_seconds'] for r in rs]):.1f} |")
+                     f"{np.median([r['search_seconds'] for r in rs]):.1f} | "
+                     f"{np.median([r['search_cpu_seconds'] for r in rs]):.1f} |")
     lines.append(f"\nwithin target on {within} of {len(clips)} clips; heading error ≤ 20° in "
                  f"{sum(r['heading_error_deg'] <= 20 for r in rows)} of {len(rows)} runs; search median "
                  f"{np.median([r['search_seconds'] for r in rows]):.1f} s, max {np.max([r['search_seconds'] for r in rows]):.1f} s")

@@ -47,8 +47,11 @@ from .state import NoiseLevels, initial_state
 #: Metres: the frame-0 pose's lowest point must be this near the init's floor (a foot is on it).
 FLOOR_TOLERANCE = 0.2
 
-#: Keys every init (or truth.npz) must have: the camera, the skeleton, its channels and the frame rate.
-INIT_KEYS = ("K", "R", "t", "resolution", "channels", "fps", "skeleton_names")
+#: Keys every init (or truth.npz) must have: the camera and the frame rate.
+INIT_KEYS = ("K", "R", "t", "resolution", "fps")
+#: The tracked person's skeleton: with a pose it is required; without one, the model's training
+#: skeleton stands in (the body's size S in the state takes up a person of another size).
+SKELETON_KEYS = ("channels", "skeleton_names")
 #: The frame-0 pose: an init has all of them, or none (the search finds the walker, :mod:`.walker_search`).
 POSE_KEYS = ("angles", "root_position", "root_rotation")
 
@@ -119,11 +122,13 @@ def lowest_point(skeleton, channels, angles, root, root_rotation, order):
     return float(body.lowest_height(pose)[0])
 
 
-def _init_arrays(init, source, auto_init=False):
+def _init_arrays(init, source, auto_init=False, model=None):
     """The init as a dict of arrays (from a mapping or an NPZ file), its keys and values checked.
 
     With ``auto_init`` the pose keys are dropped before anything reads them
-    (the search never reads a truth's pose).
+    (the search never reads a truth's pose). An init without a pose and
+    without a skeleton (the ``camera`` command's file) takes ``model``'s
+    training skeleton.
     """
     if isinstance(init, Mapping):
         missing = [k for k in INIT_KEYS if k not in init]
@@ -134,6 +139,14 @@ def _init_arrays(init, source, auto_init=False):
         arrays, name = load_checked(init, INIT_KEYS, "init file"), os.fspath(init)
     if auto_init:
         arrays = {k: v for k, v in arrays.items() if k not in POSE_KEYS}
+    missing = [k for k in SKELETON_KEYS if k not in arrays]
+    if missing:
+        skeleton = getattr(model, "skeleton_", None)
+        if has_pose(arrays) or skeleton is None:
+            raise TrackingError(f"{name}: the init lacks keys {missing} (the skeleton" +
+                                (", which a pose needs)" if has_pose(arrays) else "; the model has none)"))
+        arrays.update(skeleton.to_arrays(), channels=np.array(model.channels_, dtype=str),
+                      rotation_order=np.array(model.rotation_order_))
     check_init(arrays, name)
     return arrays, name
 
@@ -251,7 +264,7 @@ def load_problem(footage, model, init=None, n_frames=None, footage_options=Foota
         if truth is None or not os.path.isfile(truth):
             raise TrackingError(f"{source}: no truth.npz beside the footage; give an init file (--init)")
         init = truth
-    arrays, init_name = _init_arrays(init, source, auto_init)
+    arrays, init_name = _init_arrays(init, source, auto_init, model)
     camera = PinholeCamera.from_arrays(arrays)
     if n_frames is not None and n_frames <= 0:
         raise TrackingError(f"number of frames must be positive, got {n_frames}")

@@ -110,3 +110,14 @@ def test_track_a_video_with_an_init_without_pose(footage_dir, model_path, posele
                  "--out", str(bad), "--quiet"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "'floor'" in err[0] and not bad.exists()
+
+
+def test_a_camera_only_init_takes_the_models_skeleton(footage_dir, model, poseless):
+    # The camera command's file (camera, floor, fps) is enough: the model's training skeleton stands in.
+    camera_only = {k: poseless[k] for k in ("K", "R", "t", "resolution", "fps", "floor")}
+    problem = load_problem(footage_dir, model, init=camera_only, n_frames=5)
+    assert problem.start is None and problem.skeleton.names == model.skeleton_.names
+    with np.load(footage_dir / "truth.npz") as z:
+        posed = dict(camera_only, **{k: z[k][0] for k in POSE_KEYS})
+    with pytest.raises(TrackingError, match="skeleton"):
+        load_problem(footage_dir, model, init=posed, n_frames=5)
