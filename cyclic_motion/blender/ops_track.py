@@ -41,20 +41,26 @@ class CyclicMotionTrackSettings(bpy.types.PropertyGroup):
 CyclicMotionTrackSettings.__annotations__.update(option_properties(TrackerOptions))
 
 
-class CYCLIC_MOTION_OT_track(ModalJob, bpy.types.Operator):
-    """Track the walker of a strip with the particle filter; bake the posterior mean as a new action"""
+class _StripJob(ModalJob):
+    """A job on the Track settings' strip: ``steps(context, settings, state)`` is its generator."""
 
-    bl_idname = "cyclic_motion.track"
-    bl_label = "Track"
     bl_options = {"REGISTER", "UNDO"}
-    label = "Tracking"
 
     def validate(self, context):
         check_settings(context, context.scene.cyclic_motion_track)
 
     def job(self, context):
         self._state = {}
-        return track_steps(context, context.scene.cyclic_motion_track, self._state)
+        return type(self).steps(context, context.scene.cyclic_motion_track, self._state)
+
+
+class CYCLIC_MOTION_OT_track(_StripJob, bpy.types.Operator):
+    """Track the walker of a strip with the particle filter; bake the posterior mean as a new action"""
+
+    bl_idname = "cyclic_motion.track"
+    bl_label = "Track"
+    label = "Tracking"
+    steps = staticmethod(track_steps)
 
     def cancelled(self, context):
         tracker = self._state.get("tracker")
@@ -65,20 +71,13 @@ class CYCLIC_MOTION_OT_track(ModalJob, bpy.types.Operator):
         return "cancelled; nothing was changed"
 
 
-class CYCLIC_MOTION_OT_find_walker(ModalJob, bpy.types.Operator):
+class CYCLIC_MOTION_OT_find_walker(_StripJob, bpy.types.Operator):
     """Find the walker in the strip's first frames and pose the armature there (a new action), to look at and correct"""
 
     bl_idname = "cyclic_motion.find_walker"
     bl_label = "Find Walker"
-    bl_options = {"REGISTER", "UNDO"}
     label = "Finding the walker"
-
-    def validate(self, context):
-        check_settings(context, context.scene.cyclic_motion_track)
-
-    def job(self, context):
-        self._state = {}
-        return find_steps(context, context.scene.cyclic_motion_track, self._state)
+    steps = staticmethod(find_steps)
 
 
 class _TrackPanel:
