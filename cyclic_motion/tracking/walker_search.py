@@ -1,7 +1,8 @@
 """Find the walker without a pose: where on the floor, which way, at which phase and how big.
 
 :func:`find_walker` gives the tracker its start (:class:`~.state.InitialState`)
-from the first frames of a clip and the camera and floor alone, in four steps:
+from the first frames of a clip and the camera and floor alone, in five steps
+(docs/TRACKING.md, the automatic start):
 
 1. **The walker's footprint.** The foreground (:class:`~.foreground.ForegroundModel`)
    of frames 0..K-1 must hold a walker (enough pixels, tall enough); its
@@ -12,23 +13,27 @@ from the first frames of a clip and the camera and floor alone, in four steps:
    projected feet row, head row and centre column meet the footprint's: the
    feet row on the known floor gives the distance, the image height then the
    size (docs/TRACKING.md, the body's size).
-3. **Scores.** Every hypothesis is carried through frames 1..K-1 by the
-   prior's mean motion (the phase advances by the cadence, the root by the
-   planted foot) and scored by the tracker's own terms (:meth:`Tracker.weigh`
-   through its steps, the appearance term left out: it is calibrated from a
-   start). The best few distinct hypotheses are refined on a finer grid about
-   them.
-4. **Short filters.** Front and back, left and right legs look alike in one
-   frame; they separate over a cycle (the walker grows or shrinks, the legs'
-   texture moves). Each kept hypothesis starts a small particle filter with
-   every term over about one cycle, and the one with the largest accumulated
-   log-evidence (:attr:`TrackingResult.log_evidence`) is the start.
+3. **Travel.** The footprints of the first cycle's frames, put on the
+   floor, give the walker's way over time (:func:`travel`): walking left or
+   right, towards or away, which one silhouette does not tell.
+4. **Scores.** Every hypothesis (headings near the travel's, or all without
+   one) is carried through 0.6 cycles by the prior's mean motion (the phase
+   advances by the cadence, the root by the planted foot) and scored by the
+   tracker's own terms through its steps (the appearance term left out: it
+   is calibrated from a start). A finer grid follows about the travel's
+   heading and the grid's best (or, without a travel, the best, turned round
+   and mirrored in the viewing ray), each with the legs swapped or not.
+5. **Short filters.** The legs' swap is invisible to the silhouette; the
+   limbs' texture tells it over time. Each kept hypothesis starts a small
+   particle filter with every term over about one cycle, from a cloud wide in
+   heading; the one with the largest accumulated log-evidence
+   (``log_evidence``) wins, and its frame-0 state is its initial particles
+   weighted by their descendants' final weights (a smoothed start).
 
 The search never reads a truth: :func:`~.problem.load_problem` drops an
 init's pose before anything sees it.
 """
 
-import dataclasses
 import time
 from dataclasses import dataclass, replace
 from typing import NamedTuple
