@@ -1,0 +1,45 @@
+"""Re-find: when the filter's evidence falls, the search runs again from that frame and re-seeds the filter."""
+
+import numpy as np
+
+from cyclic_motion.tracking.engine import Tracker
+from cyclic_motion.tracking.options import TrackerOptions
+from cyclic_motion.tracking.refind import Watch, _Window, refound
+
+
+def test_watch_flags_a_lasting_drop_not_noise():
+    rng = np.random.default_rng(0)
+    level = -4.0 + rng.standard_normal(200)
+    watch = Watch()
+    assert not any(watch.update(e) for e in level)                # noise about a level: never
+    flags = [watch.update(e) for e in (-40.0, -45.0, -38.0, -50.0)]
+    assert flags == [False, False, False, True]                   # the fourth low frame in a row
+    watch.reset()
+    # A single bad frame among good ones is not a lost track.
+    for e in level[:30]:
+        watch.update(e)
+    assert not any(watch.update(e) for e in (-40.0, -4.0, -40.0, -4.0, -40.0))
+
+
+def test_a_window_is_the_clip_from_a_frame(problem):
+    w = _Window(problem.frames, 7)
+    assert len(w) == len(problem.frames) - 7 and w.shape[1:] == problem.frames.shape[1:]
+    np.testing.assert_array_equal(w[0], problem.frames[7])
+    np.testing.assert_array_equal(w.colour(3), problem.frames.colour(10))
+
+
+def test_refound_reseeds_the_filter_where_the_walker_is(problem, truth):
+    from cyclic_motion.core.retarget import BVH_TO_BLENDER
+    from cyclic_motion.tracking.walker_search import SearchOptions
+
+    tracker = Tracker(problem, TrackerOptions(particles=100, seed=1, threads=1))
+    for _ in range(6):
+        tracker.step()
+    particles, report = refound(tracker, SearchOptions(keep=2, particles=100), seed=1)
+    assert particles is not None and len(particles.root) == 100
+    # The search from frame 5 finds the walker where the truth has it at frame 5.
+    truth_root = truth["root_position"][5] @ BVH_TO_BLENDER.T
+    assert np.hypot(*(report["init_position"][:2] - truth_root[:2])) < 0.4
+    tracker.reseed(particles)
+    tracker.step()                     # the next frame has no previous samples: it still steps
+    assert tracker.frame == 7 and np.isfinite(tracker.last_evidence)
