@@ -8,7 +8,11 @@ notices: its per-frame log-evidence ``log p(I_t | I_<t)``
 when ("several frames in a row more than ``drop`` robust spreads below the
 running median"); :func:`follow` then runs the walker search
 (:func:`~.walker_search.find_walker`) on the frames from there and re-seeds
-the filter with a cloud about what it finds.
+the filter with a cloud about what it finds, if what it finds explains the
+frames better (per frame) than the filter has lately. The level is that of
+the frames before the loss; while the evidence stays low the search runs
+again after a cooldown (a search in the middle of a turn finds a heading the
+walker is still turning away from).
 """
 
 from dataclasses import dataclass, replace
@@ -33,30 +37,37 @@ class Watch:
     min_nats : float
     patience : int
         Low frames in a row that call for a search.
+    cooldown : int
+        Frames after a search before the next (the level is kept: a search
+        that did not find the walker again is followed by another).
     """
 
     window: int = 20
     drop: float = 6.0
     min_nats: float = 5.0
     patience: int = 4
+    cooldown: int = 10
 
     def __post_init__(self):
-        self.reset()
+        self.history, self.recent, self.low, self.wait = [], [], 0, 0
 
-    def reset(self):
-        """Forget the level (after a re-seed: the new cloud has its own)."""
-        self.history, self.low = [], 0
+    def searched(self):
+        """A search ran: count the low frames anew after the cooldown."""
+        self.low, self.wait = 0, self.cooldown
 
     def update(self, evidence):
         """Add a frame's log-evidence; True when the filter has lost the walker."""
         h = self.history
+        self.recent = (self.recent + [float(evidence)])[-self.patience:]
+        if self.wait > 0:
+            self.wait -= 1
         if len(h) >= self.window:
             level = np.median(h[-self.window:])
             spread = 1.4826 * np.median(np.abs(np.array(h[-self.window:]) - level))
             if evidence < level - max(self.drop * spread, self.min_nats):
                 self.low += 1
                 # Low frames do not enter the level: a track being lost would lower it.
-                return self.low >= self.patience
+                return self.low >= self.patience and self.wait == 0
         self.low = 0
         h.append(float(evidence))
         return False
@@ -136,10 +147,13 @@ def follow(tracker, watch=None, search=SearchOptions()):
             progress = tracker.step()
             if tracker.options.refind and progress.frame > 0 and watch.update(tracker.last_evidence):
                 particles, report = refound(tracker, search, tracker.options.seed + progress.frame)
-                if particles is not None:
+                # Re-seed only for a walker found that explains the frames better per frame than the filter
+                # has lately (the search's short filter looked ahead; the filter's evidence is of the last frames).
+                if particles is not None and float(report["init_score"]) / int(report["init_frames"]) > \
+                        np.mean(watch.recent):
                     tracker.reseed(particles)
                     tracker.refinds.append((progress.frame, float(report["init_heading"])))
-                watch.reset()
+                watch.searched()
             yield progress
     finally:
         tracker.close()

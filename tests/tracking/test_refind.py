@@ -14,7 +14,11 @@ def test_watch_flags_a_lasting_drop_not_noise():
     assert not any(watch.update(e) for e in level)                # noise about a level: never
     flags = [watch.update(e) for e in (-40.0, -45.0, -38.0, -50.0)]
     assert flags == [False, False, False, True]                   # the fourth low frame in a row
-    watch.reset()
+    watch.searched()
+    # Still low after the search: the next one after the cooldown, against the level before the loss.
+    flags = [watch.update(-40.0) for _ in range(12)]
+    assert flags.index(True) == watch.cooldown - 1 and np.mean(watch.recent) == -40.0
+    watch = Watch()
     # A single bad frame among good ones is not a lost track.
     for e in level[:30]:
         watch.update(e)
