@@ -1,7 +1,7 @@
 """Benchmark of the automatic start (the walker search) against the truth's frame-0 start.
 
     .venv/bin/python benchmarks/bench_auto_init.py CLIP_DIR [CLIP_DIR ...] --model MODEL.npz \\
-        [--seeds 3] [--particles 2000] [--json OUT]
+        [--seeds 3] [--particles 2000] [--frames 60] [--json OUT]
 
 Each clip is rendered footage of a subject the model was not learnt from
 (``render``, headings every 45 degrees by ``--azimuth``). Per clip and seed,
@@ -65,13 +65,13 @@ def truth_heading(truth_dir):
         return heading_of(euler_to_matrix(t["root_rotation"][0], str(t["rotation_order"])))
 
 
-def run_clip(clip, model, seeds, particles, work):
+def run_clip(clip, model, seeds, particles, work, frames=None):
     rows = []
     for seed in range(seeds):
         row = {"clip": os.path.basename(os.path.normpath(clip)), "seed": seed}
         for label, extra in (("truth", []), ("auto", ["--auto-init"])):
             out = os.path.join(work, f"{row['clip']}_{label}_{seed}")
-            _track(clip, model, out, particles, seed, extra)
+            _track(clip, model, out, particles, seed, extra, frames=frames)
             row[f"{label}_mpjpe_mm"] = _evaluate(out, clip)["mpjpe_mm"]
             if label == "auto":
                 with np.load(os.path.join(out, "result.npz")) as r:
@@ -115,12 +115,13 @@ def main(argv=None):
     ap.add_argument("--model", required=True)
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--particles", type=int, default=2000)
+    ap.add_argument("--frames", type=int, default=60, help="track the first N frames of each clip")
     ap.add_argument("--json", metavar="OUT")
     args = ap.parse_args(argv)
     rows = []
     with tempfile.TemporaryDirectory(prefix="bench-auto-") as work:
         for clip in args.clips:
-            rows += run_clip(clip, os.path.abspath(args.model), args.seeds, args.particles, work)
+            rows += run_clip(clip, os.path.abspath(args.model), args.seeds, args.particles, work, args.frames)
             if args.json:
                 with open(args.json, "w") as fh:
                     json.dump(rows, fh, indent=1)
