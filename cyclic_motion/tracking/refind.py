@@ -33,7 +33,11 @@ class Watch:
         Frames of the running level (median and MAD of the last ``window``).
     drop : float
         A frame is low when below the median by more than ``drop`` robust
-        standard deviations (1.4826 MAD), and by at least ``min_nats``.
+        standard deviations (1.4826 MAD), by more than the median's own size
+        (twice as improbable per frame, in log terms) and by at least
+        ``min_nats``. The median's size keeps the test from following a slow
+        decline: a walker turning away from the filter's heading lowers the
+        evidence over several frames, and frames not yet low enter the level.
     min_nats : float
     patience : int
         Low frames in a row that call for a search.
@@ -43,7 +47,7 @@ class Watch:
     """
 
     window: int = 20
-    drop: float = 6.0
+    drop: float = 3.0
     min_nats: float = 5.0
     patience: int = 4
     cooldown: int = 10
@@ -64,7 +68,7 @@ class Watch:
         if len(h) >= self.window:
             level = np.median(h[-self.window:])
             spread = 1.4826 * np.median(np.abs(np.array(h[-self.window:]) - level))
-            if evidence < level - max(self.drop * spread, self.min_nats):
+            if evidence < level - max(self.drop * spread, abs(level), self.min_nats):
                 self.low += 1
                 # Low frames do not enter the level: a track being lost would lower it.
                 return self.low >= self.patience and self.wait == 0
