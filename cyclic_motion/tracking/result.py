@@ -17,6 +17,8 @@ command and the Blender operator produce. Its arrays (F frames, L limbs):
   occluded, ``limb_names``, ``limb_axes`` (F, L, 2, 3) of the estimate in
   camera coordinates, ``limb_radii`` (L, 2);
 * ``log_evidence`` (F,) the filter's estimate of log p(I_t | I_<t) (0 at frame 0);
+* ``refind_frames`` (k,) and ``refind_headings`` (k,) degrees: where the filter was
+  re-seeded by the walker search (:mod:`.refind`), and the heading found;
 * from the walker search (:mod:`.walker_search`), when it ran: ``init_heading``
   (degrees, counter-clockwise from world +X), ``init_phase`` (cycles),
   ``init_position`` (3,) the root in world metres, ``init_scale``,
