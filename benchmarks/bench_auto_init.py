@@ -2,6 +2,7 @@
 
     .venv/bin/python benchmarks/bench_auto_init.py CLIP_DIR [CLIP_DIR ...] --model MODEL.npz \\
         [--seeds 3] [--particles 2000] [--frames 60] [--json OUT]
+    .venv/bin/python benchmarks/bench_auto_init.py --table benchmarks/results/auto_init_*.json
 
 Each clip is rendered footage of a subject the model was not learnt from
 (``render``, headings every 45 degrees by ``--azimuth``). Per clip and seed,
@@ -111,13 +112,20 @@ def summary(rows):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("clips", nargs="+", metavar="CLIP_DIR")
-    ap.add_argument("--model", required=True)
+    ap.add_argument("clips", nargs="*", metavar="CLIP_DIR")
+    ap.add_argument("--model")
+    ap.add_argument("--table", nargs="+", metavar="JSON", help="reprint the table of saved runs")
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--particles", type=int, default=2000)
     ap.add_argument("--frames", type=int, default=60, help="track the first N frames of each clip")
     ap.add_argument("--json", metavar="OUT")
     args = ap.parse_args(argv)
+    if args.table:
+        rows = [r for path in args.table for r in json.load(open(path))]
+        print("\n".join(summary(rows)))
+        return 0
+    if not args.clips or not args.model:
+        ap.error("give the clips and --model (or --table)")
     rows = []
     with tempfile.TemporaryDirectory(prefix="bench-auto-") as work:
         for clip in args.clips:
