@@ -28,7 +28,7 @@ def bend(sequence, turn_deg, at_s, over_s):
     t = np.arange(sequence.n_frames) / sequence.fps
     ramp = np.clip((t - at_s) / over_s, 0.0, 1.0)
     angle = np.radians(turn_deg) * (1 - np.cos(np.pi * ramp)) / 2                 # (T,)
-    turn = Rotation.from_euler("y", angle).as_matrix()                            # about the file's up (Y)
+    turn = Rotation.from_euler("y", angle[:, None]).as_matrix()                   # about the file's up (Y)
     pos = np.asarray(sequence.root_position, dtype=np.float64)
     step = np.diff(pos, axis=0)
     step[:, [0, 2]] = np.einsum("tij,tj->ti", turn[1:], step)[:, [0, 2]]

@@ -156,6 +156,7 @@ def step_track(work, report):
 def step_blender_track(work, report):
     """The Track operator on the footage's scene: bake onto a new action, overlay strip, save."""
     import bpy
+    import numpy as np
 
     from ..blender.headless import ensure_registered, run_operator, save_blend
     from ..blender.model_store import store_model
@@ -168,12 +169,16 @@ def step_blender_track(work, report):
     strip = next(st for st in bpy.context.scene.sequence_editor.strips_all if st.type == "MOVIE")
     s = bpy.context.scene.cyclic_motion_track
     s.strip, s.armature, s.seed = strip.name, arm, 0
+    # Find Walker (on by default) stands the walker on the floor: the scene's, as render wrote it (not the pose).
+    with np.load(work / "footage" / "truth.npz") as z:
+        s.floor = float(z["floor"])
     t = time.perf_counter()
     run_operator(bpy.ops.cyclic_motion.track)
     save_blend(work / "tracked.blend")
     report.append("## Tracking in Blender\n")
-    report.append(f"The *Track* operator on strip `{strip.name}` of `footage/scene.blend`, initialised from the "
-                  f"armature's pose at the strip's first frame, in {time.perf_counter() - t:.1f} s: action "
+    report.append(f"The *Track* operator on strip `{strip.name}` of `footage/scene.blend`, started by *Find Walker* "
+                  f"(the walker found in the first frames; the armature's pose is not read), in "
+                  f"{time.perf_counter() - t:.1f} s: action "
                   f"`{arm.animation_data.action.name}` (the source action is kept), a `tracking_spread` "
                   "confidence curve, and the overlay strip above the footage; saved as `tracked.blend`.\n")
 

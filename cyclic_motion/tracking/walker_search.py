@@ -217,10 +217,13 @@ def heading_of(rotation):
 
 
 def heading_rotation(heading):
-    """Root rotations (n, 3, 3), file axes, upright and facing world ``heading`` radians (:func:`heading_of`)."""
+    """Root rotations (n, 3, 3) (or (3, 3) for one heading), file axes, upright and facing world ``heading`` radians."""
     # Turning about the file's Y (up) by a turns the forward +Z to (sin a, 0, cos a): world (sin a, -cos a, 0),
     # whose heading is a - 90 degrees.
-    return Rotation.from_euler("y", np.asarray(heading, dtype=np.float64) + np.pi / 2).as_matrix()
+    a = np.asarray(heading, dtype=np.float64)
+    # (n, 1): one axis, n rotations (newer scipy reads a flat array as one rotation's angles).
+    R = Rotation.from_euler("y", a.reshape(-1, 1) + np.pi / 2).as_matrix()
+    return R[0] if a.ndim == 0 else R
 
 
 class _Scorer:
