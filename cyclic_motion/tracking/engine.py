@@ -132,6 +132,10 @@ class Tracker:
     ----------
     problem : Problem
     options : TrackerOptions
+    skip : sequence of str
+        Terms to leave out although ``options`` turns them on (the walker
+        search scores its hypotheses without the appearance term, which is
+        calibrated from a start it does not have yet).
 
     Attributes
     ----------
@@ -146,7 +150,7 @@ class Tracker:
     log_weights : ndarray, shape (N,), or None
     """
 
-    def __init__(self, problem, options=TrackerOptions()):
+    def __init__(self, problem, options=TrackerOptions(), skip=()):
         options.check()
         check_frames(problem.frames, problem.camera, problem.source)
         self.problem, self.options = problem, options
@@ -156,7 +160,7 @@ class Tracker:
         self.model_angles = ModelAngles(problem.model, self.channels)
         self.dynamics = build_dynamics(problem, options, self.geometry, self.model_angles,
                                        self._halves if options.threads > 1 else None)
-        self.terms = build_terms(problem, options, self.geometry)
+        self.terms = tuple(term for term in build_terms(problem, options, self.geometry) if term.name not in skip)
         # The terms' one foreground (terms/__init__._Shared), focused on the walker after each frame.
         self._foreground = next((t.foreground for t in self.terms if getattr(t, "foreground", None) is not None),
                                 None) if options.focus else None
@@ -171,14 +175,21 @@ class Tracker:
         self._prev = self._parents = None
         self._seconds = []
         self._records = {k: [] for k in ("angles", "root", "rotation", "joints", "phase", "speed", "spread", "ess",
-                                         "occluded", "limb_axes", "scale", "scale_spread")}
+                                         "occluded", "limb_axes", "scale", "scale_spread", "log_evidence")}
         self._pool = None
         self._frame_job = None      # (t, future of _frame_input(t)) made while the dynamics run
+        #: (frame, heading in degrees) of each re-seed by the walker search (:func:`.refind.follow`).
+        self.refinds = []
 
     # ------------------------------------------------------------------ public
     @property
     def n_frames(self):
         return len(self.problem.frames)
+
+    @property
+    def last_evidence(self):
+        """The last frame's log-evidence log p(I_t | I_<t) (0 at frame 0)."""
+        return self._records["log_evidence"][-1]
 
     @property
     def done(self):
@@ -205,8 +216,8 @@ class Tracker:
             raise TrackingError(f"{self.problem.source}: all {self.n_frames} frames are tracked")
         opt = self.options
         N, t = opt.particles, self.frame
-        if t == 0:
-            self._begin()
+        if t == 0 and self.particles is None:
+            self.begin()
         tic = time.perf_counter()
         if t > 0:
             # The frame's decoding and foreground do not depend on the particles: with a second
@@ -215,8 +226,15 @@ class Tracker:
             self.particles = self.dynamics.propagate(self.particles, self._rng)
         now = self._buffers[t % 2] if self._buffers is not None else None
         ll, lg, occluded, J, _ = self.weigh(self.particles, now)
+        evidence = 0.0
         if t > 0:
-            self.log_weights = self.log_weights + opt.temper * ll + lg
+            gain = opt.temper * ll + lg
+            # log p(I_t | I_<t) as the filter estimates it: the gain's mean under the previous weights.
+            prior = self.log_weights - self.log_weights.max()
+            prior -= np.log(np.exp(prior).sum())
+            top = float((prior + gain).max())
+            evidence = top + float(np.log(np.exp(prior + gain - top).sum()))
+            self.log_weights = self.log_weights + gain
         w = np.exp(self.log_weights - self.log_weights.max())
         w /= w.sum()
         ess = 1.0 / (w @ w) / N
@@ -234,6 +252,7 @@ class Tracker:
         if t > 0:
             self._seconds.append(time.perf_counter() - tic)
         self._record(est, spread, ess, occ)
+        self._records["log_evidence"].append(evidence)
         self.frame += 1
         if self.done:
             self.close()
@@ -279,6 +298,9 @@ class Tracker:
             "limb_radii": geo.radii.copy(),
             "scale": np.array(out["scale"]),
             "scale_spread": np.array(out["scale_spread"]),
+            "log_evidence": np.array(out["log_evidence"]),
+            "refind_frames": np.array([f for f, _ in self.refinds], dtype=np.int64),
+            "refind_headings": np.array([h for _, h in self.refinds], dtype=np.float64),
             "seconds_per_frame": float(np.mean(self._seconds)) if self._seconds else 0.0,
             "particles": np.int64(self.options.particles),
             "seed": np.int64(self.options.seed),
@@ -303,13 +325,27 @@ class Tracker:
     def __exit__(self, *exc):
         self.close()
 
-    # ---------------------------------------------------------------- internals
-    def _begin(self):
-        """Frame 0: the terms' calibration, then the initial cloud."""
+    def begin(self, particles=None):
+        """Before frame 0: the terms' calibration, then the initial cloud (:meth:`step` calls it).
+
+        Parameters
+        ----------
+        particles : Particles, optional
+            The initial cloud (N of them); by default the dynamics' draw around
+            the problem's start.
+        """
+        if self.frame != 0:
+            raise TrackingError("begin comes before the first frame")
         for term in self.terms:
             term.start(self)
         N = self.options.particles
-        self.particles = self.dynamics.init(self.problem.start, N, self._rng)
+        if particles is None:
+            particles = self.dynamics.init(self.problem.start, N, self._rng)
+        elif len(particles.root) != N:
+            raise TrackingError(f"begin was given {len(particles.root)} particles, the options say {N}")
+        else:
+            particles = self.dynamics.adopt(particles)
+        self.particles = particles
         self.log_weights = np.zeros(N)
         if self._surface_terms:
             L, S = self.geometry.n_limbs, self.geometry.n_points
@@ -333,6 +369,21 @@ class Tracker:
             second = self._pool_executor().submit(fn, slice(h, n))
             first = fn(slice(0, h))
             return [first, second.result()]
+
+    def reseed(self, particles):
+        """Replace the cloud after a step (the walker found again, :mod:`.refind`): weights even, no previous samples.
+
+        The next frame's appearance term then has no previous samples to
+        compare with (every limb counts as occluded, the same for all particles).
+        """
+        if self.particles is None:
+            raise TrackingError("reseed comes after the first frame")
+        if len(particles.root) != self.options.particles:
+            raise TrackingError(f"reseed was given {len(particles.root)} particles, the options say "
+                                f"{self.options.particles}")
+        self.particles = self.dynamics.adopt(particles)
+        self.log_weights = np.zeros(self.options.particles)
+        self._prev = self._parents = None
 
     def _map_blocks(self, fn, n):
         """``fn(sl)`` for slices of ``options.block`` covering ``range(n)``, their results in order.
