@@ -5,7 +5,10 @@ the command line (model.npz, learn.json, the Figure 1 plots); in Blender, import
 every sample, learn the same model from the armatures' actions, bake an
 eigen-walk (scene.blend); render footage of a held-out walker (subject 02) with
 ground truth; track it with the model and with the prior-only baseline and
-evaluate both; track it again with the Blender operator and bake (tracked.blend).
+evaluate both; track it again with the Blender operator and bake (tracked.blend);
+track the shipped real video (sample_scenes/real) from its camera alone, the
+walker found by the search, with overlay pictures in the report, and again in
+Blender from a rest-pose armature with Find Walker (real_tracked.blend).
 Each step appends to report.md.
 The output is built in a temporary folder beside DIR and moved into place only
 when every step succeeded, so a failed run never leaves a half-written DIR.
@@ -183,7 +186,97 @@ def step_blender_track(work, report):
                   "confidence curve, and the overlay strip above the footage; saved as `tracked.blend`.\n")
 
 
-STEPS = (step_summary, step_learn, step_blender, step_footage, step_track, step_blender_track)
+REAL = SAMPLE_DIR / "real"
+#: Frames of the real clip's overlay shown in the report.
+REAL_PICTURES = (0, 40, 80, 119)
+
+
+def step_real(work, report):
+    """The real video from its camera alone: the camera command, track with the search, overlay pictures."""
+    import cv2
+    import numpy as np
+
+    from ..cli import main
+
+    video, rdir = REAL / "walk_side.mp4", work / "real"
+    rdir.mkdir()
+    if main(["camera", "--calibration", str(REAL / "calibration.toml"), "--video", str(video),
+             "--out", str(rdir / "camera.npz")]):
+        raise CyclicMotionError("camera failed")
+    t = time.perf_counter()
+    if main(["track", str(video), "--init", str(rdir / "camera.npz"), "--model", str(work / "model.npz"),
+             "--out", str(rdir / "track"), "--seed", "0", "--quiet"]):
+        raise CyclicMotionError("track (real video) failed")
+    seconds = time.perf_counter() - t
+    with np.load(rdir / "track" / "result.npz") as r:
+        found = {k: r[k] for k in ("init_heading", "init_position", "init_scale", "init_seconds")}
+        n, scale = len(r["joints"]), float(np.median(r["scale"]))
+    cap = cv2.VideoCapture(str(rdir / "track" / "overlay.mp4"))
+    pictures = []
+    for k in range(max(REAL_PICTURES) + 1):
+        ok, img = cap.read()
+        if not ok:
+            break
+        if k in REAL_PICTURES:
+            pictures.append(f"real/overlay_{k:03d}.png")
+            cv2.imwrite(str(work / pictures[-1]), img)
+    cap.release()
+    x, y, _ = found["init_position"]
+    report.append("## A real video\n")
+    report.append(f"`sample_scenes/real/walk_side.mp4` (Sports2D's demo clip, BSD-3: a woman walking side-on "
+                  f"outdoors, a second person on a box behind): `camera --calibration` from its camera model, then "
+                  f"`track` with no pose. The search found the walker at ({x:.2f}, {y:.2f}) m on the floor, heading "
+                  f"{float(found['init_heading']):.0f} deg, size {float(found['init_scale']):.2f} of the model's "
+                  f"skeleton, in {float(found['init_seconds']):.1f} s; {n} frames tracked in {seconds:.1f} s in all "
+                  f"(median size {scale:.2f}). There is no ground truth: judge the overlay (`real/track/overlay.mp4`). "
+                  "Frames " + ", ".join(str(k) for k in REAL_PICTURES) + ":\n")
+    report.append(" ".join(f"![frame {p[-7:-4]}]({p})" for p in pictures) + "\n")
+
+
+def step_real_blender(work, report):
+    """Track the real video in Blender: a rest-pose armature, the calibration's camera, Track with Find Walker."""
+    import bpy
+    import numpy as np
+
+    from ..blender.camera_io import pinhole_to_blender
+    from ..blender.headless import ensure_registered, import_files, run_operator, save_blend
+    from ..blender.model_store import store_model
+    from ..core.camera import PinholeCamera
+    from ..core.model import CyclicMotionModel
+
+    blend = work / "real_tracked.blend"
+    import_files([str(SAMPLE_DIR / "mocap" / f"{TRAINING[0]}.bvh")], str(blend))
+    ensure_registered()
+    scene = bpy.context.scene
+    arm = bpy.data.objects[TRAINING[0]]
+    # The model's own subject at rest: no action, the rest pose (Find Walker poses it).
+    arm.animation_data_clear()
+    store_model(arm, CyclicMotionModel.load(work / "model.npz"))
+    with np.load(work / "real" / "camera.npz") as z:
+        cam = PinholeCamera.from_arrays(z)
+        fps = float(z["fps"])
+    cam_obj = bpy.data.objects.new("real camera", bpy.data.cameras.new("real camera"))
+    scene.collection.objects.link(cam_obj)
+    pinhole_to_blender(cam, scene, cam_obj)
+    scene.camera = cam_obj
+    scene.render.fps, scene.render.fps_base = int(round(fps)), 1.0
+    ed = scene.sequence_editor_create()
+    strip = ed.strips.new_movie("walk_side", str(REAL / "walk_side.mp4"), channel=1, frame_start=1)
+    scene.frame_start, scene.frame_end = 1, strip.frame_final_duration
+    s = scene.cyclic_motion_track
+    s.strip, s.armature, s.camera, s.seed, s.find_walker, s.floor = strip.name, arm, cam_obj, 0, True, 0.0
+    t = time.perf_counter()
+    run_operator(bpy.ops.cyclic_motion.track)
+    save_blend(blend)
+    report.append("## The real video in Blender\n")
+    report.append(f"The *Track* operator on strip `{strip.name}` with *Find Walker* on, from the rest pose of "
+                  f"armature `{arm.name}` (the model's subject 07), the scene camera set from the calibration, in "
+                  f"{time.perf_counter() - t:.1f} s: action `{arm.animation_data.action.name}`, object scale "
+                  f"{arm.scale[0]:.2f} (the estimated size); saved as `real_tracked.blend`.\n")
+
+
+STEPS = (step_summary, step_learn, step_blender, step_footage, step_track, step_blender_track, step_real,
+         step_real_blender)
 
 
 def run_demo(args):

@@ -86,6 +86,12 @@ def read_calibration_toml(path, camera=None, resolution=None):
     width, height = (int(round(v)) for v in size)
     if resolution is not None and tuple(resolution) != (width, height):
         sx, sy = resolution[0] / width, resolution[1] / height
+        # A size within a pixel of the scaled one is the scaled image cropped to even (video encoders do so):
+        # the pixels stay square.
+        if abs(height * sx - resolution[1]) <= 1.0:
+            sy = sx
+        elif abs(width * sy - resolution[0]) <= 1.0:
+            sx = sy
         if abs(sx - sy) > 0.01 * max(sx, sy):
             raise CyclicMotionError(f"{where}: calibrated at {width}x{height}, the video is "
                                     f"{resolution[0]}x{resolution[1]}: another aspect ratio")

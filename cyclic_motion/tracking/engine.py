@@ -34,7 +34,7 @@ from threadpoolctl import ThreadpoolController
 from ..core.errors import TrackingError
 from ..core.joints import JOINT_NAMES
 from ..core.rotations import matrix_to_euler
-from .foreground import focus_box
+from .foreground import ForegroundModel, focus_box
 from .geometry import BodyGeometry, check_frames
 from .halves import SplitContact
 from .kernels import pose_chain
@@ -162,8 +162,11 @@ class Tracker:
                                        self._halves if options.threads > 1 else None)
         self.terms = tuple(term for term in build_terms(problem, options, self.geometry) if term.name not in skip)
         # The terms' one foreground (terms/__init__._Shared), focused on the walker after each frame.
+        # A re-find's window onto another tracker's foreground (refind.py) is left as that tracker focuses it.
         self._foreground = next((t.foreground for t in self.terms if getattr(t, "foreground", None) is not None),
                                 None) if options.focus else None
+        if not isinstance(self._foreground, ForegroundModel):
+            self._foreground = None
         self._surface_terms = any(term.needs_surface for term in self.terms)
         self._silhouette = self.term("silhouette")
         self.frame = 0

@@ -114,15 +114,29 @@ class ForegroundModel:
         self.threshold = max(4.0 * 1.4826 * mad, 0.04)
         # Grey footage has no colour to tell a shadow from a dark walker by.
         self.shadows = bool(shadows) and float(np.ptp(self.background, axis=2).max()) > 0
-        self.box = None
+        self.box, self.boxes = None, {}
         self._at = functools.lru_cache(maxsize=int(keep))(self._of_frame)
 
     def __len__(self):
         return len(self.frames)
 
-    def focus(self, box):
-        """Keep, in the frames made from now on, the components centred in ``box`` (u0, v0, u1, v1); None: all."""
-        self.box = None if box is None else tuple(float(b) for b in box)
+    def forget(self):
+        """Drop the frames made so far (made again, with their focus, when asked for)."""
+        self._at.cache_clear()
+
+    def focus(self, box, frame=None):
+        """Keep only the components centred in ``box`` (u0, v0, u1, v1) (None: all).
+
+        Without ``frame``, in the frames made from now on (the tracker's focus
+        on its last estimate); with it, in that frame whenever it is made (the
+        walker search's lock-on, :func:`~.walker_search.lock_on`), which takes
+        precedence.
+        """
+        box = None if box is None else tuple(float(b) for b in box)
+        if frame is None:
+            self.box = box
+        else:
+            self.boxes[int(frame)] = box
 
     def __getitem__(self, t):
         """The :class:`Foreground` of frame ``t``, or None without any."""
@@ -130,7 +144,8 @@ class ForegroundModel:
 
     def _of_frame(self, t):
         frame = self.frames.colour(t)
-        return self._foreground(self._difference(frame), self.shadow(frame) if self.shadows else None)
+        return self._foreground(self._difference(frame), self.shadow(frame) if self.shadows else None,
+                                self.boxes.get(t, self.box))
 
     def shadow(self, frame):
         """Pixels of a colour frame (H, W, 3) that are the background in shadow, bool (H, W)."""
@@ -151,7 +166,7 @@ class ForegroundModel:
             d = np.maximum(np.maximum(d[..., 0], d[..., 1]), d[..., 2])
         return d / 255.0 if np.asarray(frame).dtype == np.uint8 else d
 
-    def _foreground(self, diff, shadow=None):
+    def _foreground(self, diff, shadow=None, box=None):
         """The :class:`Foreground` of one frame's difference image (less its shadow), or None without any."""
         m = diff > self.threshold
         if shadow is not None:
@@ -163,8 +178,8 @@ class ForegroundModel:
         if n <= 1:
             return None
         area = stats[1:, cv2.CC_STAT_AREA]
-        if self.box is not None:
-            u0, v0, u1, v1 = self.box
+        if box is not None:
+            u0, v0, u1, v1 = box
             cu, cv = centroids[1:, 0], centroids[1:, 1]
             area = np.where((cu >= u0) & (cu <= u1) & (cv >= v0) & (cv <= v1), area, 0)
             if not area.any():

@@ -326,6 +326,10 @@ class ModelDynamics:
         """
         if self.speed0 is None:
             self.speed0 = float(np.median(p.speed))
+        if self.flight and p.velocity is None:
+            # as at init: the velocity unknown until the first planted step, standing on the floor
+            n = p.root.shape[0]
+            p = replace(p, velocity=np.full((n, 3), np.nan), airborne=np.zeros(n, dtype=bool))
         return p if p.tracked is not None else self._cached(p)
 
     def first_poses(self, start):

@@ -38,6 +38,7 @@ import time
 from dataclasses import dataclass, replace
 from typing import NamedTuple
 
+import cv2
 import numpy as np
 from scipy.spatial.transform import Rotation
 
@@ -149,6 +150,87 @@ def footprints(foreground, frames, width, height):
             f"{_ranges(empty)}): start the clip where the walker is in full view (trim it, or --frames from there), "
             "or give the frame-0 pose in the init file")
     return out
+
+
+#: A person's stature, metres, and the range of image heights a candidate may have about it (occlusion,
+#: a smaller or larger person, a skeleton of another size).
+STATURE = 1.7
+STATURE_RANGE = (0.5, 1.6)
+#: Frames the lock-on follows the walker through (more than the search reads: its short filters run a cycle).
+LOCK_FRAMES = 120
+
+
+def person_candidates(mask, camera, floor):
+    """Groups of foreground components that could be one person standing on the floor.
+
+    Components whose columns overlap form a group (a head, arms or feet the
+    mask separates). A group is a candidate when its lowest row is below the
+    horizon and its image height is that of a person of about
+    :data:`STATURE` standing there (within :data:`STATURE_RANGE`): a person on
+    a box, a branch or a flare is not.
+
+    Parameters
+    ----------
+    mask : ndarray, shape (H, W), bool
+    camera : PinholeCamera
+    floor : float
+
+    Returns
+    -------
+    list of (area, (u0, v0, u1, v1))
+        Largest first.
+    """
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8))
+    boxes = sorted((int(st[0]), int(st[0] + st[2] - 1), int(st[1]), int(st[1] + st[3] - 1), int(st[4]))
+                   for st in stats[1:n])
+    groups = []
+    for x0, x1, y0, y1, area in boxes:
+        if groups and x0 <= groups[-1][1]:
+            g = groups[-1]
+            groups[-1] = [g[0], max(g[1], x1), min(g[2], y0), max(g[3], y1), g[4] + area]
+        else:
+            groups.append([x0, x1, y0, y1, area])
+    out = []
+    for x0, x1, y0, y1, area in groups:
+        column, bottom = 0.5 * (x0 + x1), y1 + 0.5
+        try:
+            foot = floor_point(camera, column, bottom, floor)
+        except TrackingError:
+            continue
+        head = camera.project((foot + [0.0, 0.0, STATURE])[None])[0][0]
+        expected = bottom - head[1]
+        if STATURE_RANGE[0] * expected <= bottom - (y0 - 0.5) <= STATURE_RANGE[1] * expected:
+            out.append((area, (float(x0), float(y0), float(x1), float(y1))))
+    return sorted(out, key=lambda c: -c[0])
+
+
+def lock_on(foreground, camera, floor, frames):
+    """Focus ``foreground`` on the largest person candidate of the first frame, then follow it (its box).
+
+    Returns the number of candidates in the first frame (0: nothing was
+    focused, the foreground stays whole).
+    """
+    mask = foreground.mask(frames[0])
+    found = [] if mask is None else person_candidates(mask, camera, floor)
+    if not found:
+        return 0
+    box = found[0][1]
+    foreground.forget()   # frame 0 was made whole, before the lock
+    for t in frames:
+        foreground.focus(_widened(box), frame=t)
+        m = foreground.mask(t)
+        if m is None:
+            continue
+        rows, cols = np.nonzero(m.any(axis=1))[0], np.nonzero(m.any(axis=0))[0]
+        box = (float(cols.min()), float(rows.min()), float(cols.max()), float(rows.max()))
+    return len(found)
+
+
+def _widened(box):
+    from .foreground import focus_box
+
+    u0, v0, u1, v1 = box
+    return focus_box(np.array([[u0, v0], [u1, v1]]))
 
 
 def _ranges(ts):
@@ -372,6 +454,10 @@ def search_steps(problem, options=TrackerOptions(), search=SearchOptions()):
     foreground = problem.foreground or ForegroundModel(problem.frames, shadows=options.shadows)
     problem = replace(problem, foreground=foreground)
     yield 0.0, "foreground"
+    if options.focus and isinstance(foreground, ForegroundModel):
+        # Another person or moving clutter is not the walker (the real clip's man on a box). A re-find
+        # searches a window of the tracker's own foreground (refind.py), which keeps the tracker's focus.
+        lock_on(foreground, problem.camera, problem.floor, range(min(len(problem.frames), LOCK_FRAMES)))
     seen = footprints(foreground, range(n_frames), w, h)
     scorer = _Scorer(problem, options)
 

@@ -67,7 +67,7 @@ def test_the_shipped_real_clip_gets_a_level_camera_1_71_m_above_its_ground(tmp_p
     centre = -R.T @ t
     assert centre[2] == pytest.approx(1.71, abs=0.01)
     assert abs(R[2, 2]) < 0.01                      # the optical axis is horizontal: a level camera
-    assert K[0, 0] == pytest.approx(2520.09 / 2, rel=1e-3)
+    assert K[0, 0] == pytest.approx(2520.09 / 2, rel=1e-3) and K[1, 1] == K[0, 0]   # 497 rows cropped to 496
     # Giving a view as well is refused: the calibration is the whole camera.
     assert main(argv[:-2] + ["--fov", "50", "--out", str(tmp_path / "bad.npz")]) == 2
     assert "--calibration gives the whole camera" in capsys.readouterr().err
