@@ -112,6 +112,12 @@ class _ForegroundWindow(_Window):
     def mask(self, t):
         return self.frames.mask(self.start + int(t))
 
+    def focus(self, box, frame=None):
+        self.frames.focus(box, None if frame is None else self.start + int(frame))
+
+    def forget(self):
+        self.frames.forget()
+
 
 def refound(tracker, search=SearchOptions(), seed=0):
     """The walker searched for from the tracker's last frame on; the cloud about it, or None without a walker.

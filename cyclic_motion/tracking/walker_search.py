@@ -156,8 +156,9 @@ def footprints(foreground, frames, width, height):
 #: a smaller or larger person, a skeleton of another size).
 STATURE = 1.7
 STATURE_RANGE = (0.5, 1.6)
-#: Frames the lock-on follows the walker through (more than the search reads: its short filters run a cycle).
-LOCK_FRAMES = 120
+#: Seconds the lock-on follows the walker through: what the search reads (its short filters run about a
+#: cycle); later frames are the tracker's to focus.
+LOCK_SECONDS = 1.5
 
 
 def person_candidates(mask, camera, floor):
@@ -222,7 +223,11 @@ def lock_on(foreground, camera, floor, frames):
         if m is None:
             continue
         rows, cols = np.nonzero(m.any(axis=1))[0], np.nonzero(m.any(axis=0))[0]
-        box = (float(cols.min()), float(rows.min()), float(cols.max()), float(rows.max()))
+        new = (float(cols.min()), float(rows.min()), float(cols.max()), float(rows.max()))
+        # A box that grows by a quarter in a frame has taken in someone else (the walker passing below
+        # or beside another person): keep the walker's.
+        if new[3] - new[1] <= 1.25 * (box[3] - box[1]):
+            box = new
     return len(found)
 
 
@@ -454,10 +459,11 @@ def search_steps(problem, options=TrackerOptions(), search=SearchOptions()):
     foreground = problem.foreground or ForegroundModel(problem.frames, shadows=options.shadows)
     problem = replace(problem, foreground=foreground)
     yield 0.0, "foreground"
-    if options.focus and isinstance(foreground, ForegroundModel):
+    if options.focus:
         # Another person or moving clutter is not the walker (the real clip's man on a box). A re-find
-        # searches a window of the tracker's own foreground (refind.py), which keeps the tracker's focus.
-        lock_on(foreground, problem.camera, problem.floor, range(min(len(problem.frames), LOCK_FRAMES)))
+        # searches a window of the tracker's own foreground (refind.py), whose first frame is already
+        # focused on the tracker's walker: the lock-on follows that one.
+        lock_on(foreground, problem.camera, problem.floor, range(min(len(problem.frames), int(np.ceil(LOCK_SECONDS * problem.fps)))))
     seen = footprints(foreground, range(n_frames), w, h)
     scorer = _Scorer(problem, options)
 

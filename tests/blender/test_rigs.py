@@ -230,6 +230,7 @@ def _track(directory, model, armature=None):
     s = bpy.context.scene.cyclic_motion_track
     strip = next(iter(bpy.context.scene.sequence_editor.strips_all))
     s.strip, s.armature, s.particles, s.seed, s.frames, s.overlay = strip.name, arm, PARTICLES, SEED, FRAMES, False
+    s.find_walker = False   # from the armature's pose over the first frame (the footage's true pose)
     assert bpy.ops.cyclic_motion.track() == {"FINISHED"}
     seq, _ = action_to_sequence(arm, bpy.context.scene.render.fps)
     joints = evaluation_joints(seq.skeleton)

@@ -121,3 +121,28 @@ def test_a_camera_only_init_takes_the_models_skeleton(footage_dir, model, posele
         posed = dict(camera_only, **{k: z[k][0] for k in POSE_KEYS})
     with pytest.raises(TrackingError, match="skeleton"):
         load_problem(footage_dir, model, init=posed, n_frames=5)
+
+
+def test_the_walker_is_the_person_on_the_floor_not_the_man_on_the_box(tmp_path):
+    # The shipped real clip: frame 0 shows the woman entering on the right (columns about 724-795)
+    # and a man standing on a utility box on the left (columns about 280-360, his feet above the
+    # horizon). Only she stands on the floor with a person's image height there.
+    import os
+
+    from cyclic_motion.core.camera_calibration import read_calibration_toml
+    from cyclic_motion.tracking.foreground import ForegroundModel
+    from cyclic_motion.tracking.frames import FrameSource
+    from cyclic_motion.tracking.walker_search import lock_on, person_candidates
+
+    real = os.path.join(os.path.dirname(__file__), "..", "..", "sample_scenes", "real")
+    frames = FrameSource(os.path.join(real, "walk_side.mp4"), n_frames=40)
+    camera = read_calibration_toml(os.path.join(real, "calibration.toml"), resolution=frames.size)
+    fg = ForegroundModel(frames, shadows=False)
+    assert fg.top(0) < 100                             # unfocused, the man's head is the upper edge
+    found = person_candidates(fg.mask(0), camera, 0.0)
+    assert found and 700 < 0.5 * (found[0][1][0] + found[0][1][2]) < 800
+    assert all(not (250 < 0.5 * (box[0] + box[2]) < 380) for _, box in found)
+    lock_on(fg, camera, 0.0, range(40))
+    for t in (0, 20, 39):
+        cols = np.nonzero(fg.mask(t).any(axis=0))[0]
+        assert cols.min() > 450 and fg.top(t) > 200, (t, cols.min(), fg.top(t))   # her alone, head below row 200
