@@ -80,8 +80,8 @@ class TrackerOptions:
     refind : bool
         Search for the walker again (:mod:`~cyclic_motion.tracking.refind`) when the
         filter's per-frame log-evidence falls far below its running level, and re-seed.
-        Off by default: on the shipped real clip it re-seeded, where the walker passes
-        below another person, with a body 1.5 times too big (docs/TRACKING.md, *Turns*).
+        A walker found at another size than the tracked one (by more than 15 %) is not
+        taken (docs/TRACKING.md, *Turns*).
     sigma_slope : float
         Of sigma(alpha) (:class:`~cyclic_motion.tracking.likelihood.ImageLikelihood`).
     ground_sigma : float
@@ -120,8 +120,8 @@ class TrackerOptions:
                              "moving clutter)")
     shadows: bool = _opt(False, "take the background darkened, its colour kept, for cast shadows, not the walker "
                                 "(for footage with cast shadows)")
-    refind: bool = _opt(False, "search for the walker again when the image stops agreeing with the filter "
-                               "(for a walker who turns round)")
+    refind: bool = _opt(True, "search for the walker again when the image stops agreeing with the filter "
+                              "(a walker who turns round)")
     threads: int = _opt(lambda: min(2, os.cpu_count() or 1),
                         "threads weighing the particles (default: up to 2; no effect on the result)")
     sigma_slope: float = 1.0

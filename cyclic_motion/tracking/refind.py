@@ -143,6 +143,16 @@ def refound(tracker, search=SearchOptions(), seed=0):
     return tracker.dynamics.init(found.start, tracker.options.particles, rng), found.report
 
 
+#: A re-found walker is the one tracked only within this fraction of the tracked size.
+SIZE_TOLERANCE = 0.15
+
+
+def same_size(tracker, scale, frames=10):
+    """Whether ``scale`` is within :data:`SIZE_TOLERANCE` of the tracker's size over its last ``frames``."""
+    tracked = float(np.median(tracker.result()["scale"][-frames:]))
+    return abs(np.log(scale / tracked)) <= np.log1p(SIZE_TOLERANCE)
+
+
 def follow(tracker, watch=None, search=SearchOptions()):
     """:meth:`Tracker.run <.engine.Tracker.run>` that finds the walker again when the filter loses it.
 
@@ -156,13 +166,21 @@ def follow(tracker, watch=None, search=SearchOptions()):
         while not tracker.done:
             progress = tracker.step()
             if tracker.options.refind and progress.frame > 0 and watch.update(tracker.last_evidence):
+                foreground = getattr(tracker.term("silhouette"), "foreground", None)
+                kept = dict(foreground.boxes) if foreground is not None else None
                 particles, report = refound(tracker, search, tracker.options.seed + progress.frame)
                 # Re-seed only for a walker found that explains the frames better per frame than the filter
                 # has lately (the search's short filter looked ahead; the filter's evidence is of the last frames).
+                # A person keeps their size through a turn: a walker found at another size is someone or
+                # something else (the real clip: the woman below the man on the box, found 1.5 times too big).
                 if particles is not None and float(report["init_score"]) / int(report["init_frames"]) > \
-                        np.mean(watch.recent):
+                        np.mean(watch.recent) and same_size(tracker, float(report["init_scale"])):
                     tracker.reseed(particles)
                     tracker.refinds.append((progress.frame, float(report["init_heading"])))
+                elif kept is not None:
+                    # Not re-seeded: the search's lock-on must not steer the frames to come.
+                    foreground.boxes = kept
+                    foreground.forget()
                 watch.searched()
             yield progress
     finally:

@@ -47,3 +47,13 @@ def test_refound_reseeds_the_filter_where_the_walker_is(problem, truth):
     tracker.reseed(particles)
     tracker.step()                     # the next frame has no previous samples: it still steps
     assert tracker.frame == 7 and np.isfinite(tracker.last_evidence)
+
+
+def test_a_walker_found_at_another_size_is_not_the_one_tracked():
+    from types import SimpleNamespace
+
+    from cyclic_motion.tracking.refind import same_size
+
+    tracked = SimpleNamespace(result=lambda: {"scale": np.r_[np.full(20, 0.8), np.full(10, 1.05)]})
+    assert same_size(tracked, 1.05) and same_size(tracked, 1.18) and same_size(tracked, 0.92)
+    assert not same_size(tracked, 1.6) and not same_size(tracked, 0.85)   # the last 10 frames count
