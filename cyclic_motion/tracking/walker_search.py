@@ -45,7 +45,7 @@ from scipy.spatial.transform import Rotation
 from ..core.errors import TrackingError
 from ..core.retarget import BVH_TO_BLENDER
 from .engine import Tracker
-from .foreground import ForegroundModel
+from .foreground import ForegroundModel, focus_box
 from .likelihood import project
 from .options import TrackerOptions
 from .state import InitialState, Particles, mean_speed
@@ -232,8 +232,7 @@ def lock_on(foreground, camera, floor, frames):
 
 
 def _widened(box):
-    from .foreground import focus_box
-
+    """The focus about a walker's foreground box, as the tracker's about its joints' box."""
     u0, v0, u1, v1 = box
     return focus_box(np.array([[u0, v0], [u1, v1]]))
 
