@@ -98,12 +98,9 @@ class ForegroundModel:
         cast shadows rather than foreground (colour frames only). A walker's
         shadow on the floor otherwise widens the foreground the silhouette and
         the feet row read.
-    keep : int
-        Frames whose foreground is kept for reading again (the walker search
-        reads its first frames several times).
     """
 
-    def __init__(self, frames, n_fg=32, shadows=True, keep=4):
+    def __init__(self, frames, n_fg=32, shadows=True):
         self.frames = frames
         sample = frames.background_sample()
         self.background = np.median(sample, axis=0).astype(np.float32)
@@ -115,7 +112,7 @@ class ForegroundModel:
         # Grey footage has no colour to tell a shadow from a dark walker by.
         self.shadows = bool(shadows) and float(np.ptp(self.background, axis=2).max()) > 0
         self.box, self.boxes = None, {}
-        self._at = functools.lru_cache(maxsize=int(keep))(self._of_frame)
+        self._at = functools.lru_cache(maxsize=4)(self._of_frame)
 
     def __len__(self):
         return len(self.frames)

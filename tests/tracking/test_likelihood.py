@@ -121,7 +121,6 @@ def test_head_row_measures_depth_where_the_feet_row_cannot(problem, truth):
     # pixel for the true pose, moves by pixels, and the head row prefers the truth.
     pf = _tracker(problem)
     camera = -truth["R"].T @ truth["t"]
-    head = pf.geometry.body.names.index("head")
     gaps, feet, total = [], [], np.zeros(3)
     for t in range(1, 30, 3):
         _, _, _, pose = pf.geometry.place(*truth_state(pf, truth, t))
