@@ -31,8 +31,19 @@ import numpy as np
 #: brightness-and-chromaticity test of Prati, Mikic, Trivedi and Cucchiara, PAMI 2003, which
 #: OpenCV's MOG2 uses with ``detectShadows``): such pixels are not foreground.
 SHADOW_DARKENING = (0.5, 0.9)
-#: ... and the colour distortion ``|I - a B| / (a |B|)`` of a shadow pixel is at most this.
-SHADOW_DISTORTION = 0.05
+#: ... and the colour distortion ``|I - a B| / (a |B|)`` of a shadow pixel is at most this (a
+#: shadow is lit by the sky and the room, not the light it hides, so its colour shifts a little).
+SHADOW_DISTORTION = 0.1
+#: A shadow-coloured patch is the walker's own (a dark fold, trousers over a darker floor), not a
+#: cast shadow, when its lowest row lies above the foreground's lowest by more than this fraction
+#: of the foreground's height (a shadow on the floor starts at the feet) ...
+SHADOW_FLOOR_BAND = 0.05
+#: ... and at least this fraction of its outer border is the walker's foreground (a shadow on a
+#: wall or a box above the floor is bordered by background).
+SHADOW_OWN_BORDER = 0.3
+#: Patches smaller than this fraction of the walker's other foreground are not cast shadow: a dark
+#: shoe's edge blends with the floor into a few shadow-coloured pixels, at the soles the feet row reads.
+SHADOW_MIN_FRACTION = 0.005
 
 #: Foreground components kept beside the largest: at least this many pixels and this fraction of it.
 MIN_COMPONENT_PX = 20
@@ -78,6 +89,56 @@ class Foreground(NamedTuple):
     area: float
     bottom: float
     top: float
+
+
+def cast_shadow(fg, shadow, box=None):
+    """The shadow-coloured foreground pixels that are cast shadow, not the walker, bool (H, W).
+
+    The brightness-and-colour test alone also takes parts of the walker for
+    shadow wherever its clothes look like the background darkened (2-8 % of
+    a clothed walker's foreground, and of the tracker's own grey body). A cast
+    shadow lies on the floor and starts at the feet, or on a surface it is
+    cast on, bordered by background. So each connected patch of shadow-coloured
+    foreground stays the walker's when its lowest row is more than
+    :data:`SHADOW_FLOOR_BAND` of the walker's height above the foreground's
+    lowest row and at least :data:`SHADOW_OWN_BORDER` of its border is other
+    foreground, or when it is smaller than :data:`SHADOW_MIN_FRACTION` of the
+    walker's other foreground.
+
+    Parameters
+    ----------
+    fg : ndarray, shape (H, W), bool
+        Pixels that differ from the background.
+    shadow : ndarray, shape (H, W), bool
+        Pixels coloured as the background in shadow.
+    box : tuple of float, optional
+        The focus box (u0, v0, u1, v1): the walker's lowest and highest rows
+        are read inside it (another person nearer the camera stands lower).
+    """
+    s = shadow & fg
+    if not s.any():
+        return s
+    rest = fg & ~s
+    r0 = c0 = 0
+    if box is not None:
+        c0, r0 = max(int(box[0]), 0), max(int(box[1]), 0)
+        rest = rest[r0:max(int(np.ceil(box[3])), r0 + 1), c0:max(int(np.ceil(box[2])), c0 + 1)]
+    rows = np.nonzero(np.count_nonzero(rest, axis=1) >= 3)[0]
+    if rows.size == 0:
+        return s
+    top, bottom = r0 + rows[0], r0 + rows[-1]
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(s.astype(np.uint8), connectivity=8)
+    lowest = stats[:, cv2.CC_STAT_TOP] + stats[:, cv2.CC_STAT_HEIGHT] - 1
+    # Each patch's outer border: the pixels its 3x3 dilation adds (labels dilate as their maximum).
+    grown = cv2.dilate(labels.astype(np.float32), np.ones((3, 3), np.uint8))
+    border = (grown > 0) & ~s
+    of = grown[border].astype(np.intp)
+    own_border = (np.bincount(of, weights=fg[border], minlength=n)
+                  / np.maximum(np.bincount(of, minlength=n), 1))
+    own = (lowest < bottom - SHADOW_FLOOR_BAND * (bottom - top)) & (own_border >= SHADOW_OWN_BORDER)
+    own |= stats[:, cv2.CC_STAT_AREA] < SHADOW_MIN_FRACTION * np.count_nonzero(rest)
+    own[0] = False
+    return s & ~own[labels]
 
 
 class ForegroundModel:
@@ -141,18 +202,36 @@ class ForegroundModel:
 
     def _of_frame(self, t):
         frame = self.frames.colour(t)
-        return self._foreground(self._difference(frame), self.shadow(frame) if self.shadows else None,
-                                self.boxes.get(t, self.box))
+        box = self.boxes.get(t, self.box)
+        diff = self._difference(frame)
+        shadow = None
+        if self.shadows:
+            fg = diff > self.threshold
+            shadow = cast_shadow(fg, self.shadow(frame, fg), box)
+        return self._foreground(diff, shadow, box)
 
-    def shadow(self, frame):
-        """Pixels of a colour frame (H, W, 3) that are the background in shadow, bool (H, W)."""
-        I = frame.astype(np.float32)
-        B = self.background
-        bb = np.maximum((B * B).sum(axis=2), 1.0)
-        a = (I * B).sum(axis=2) / bb                         # I's brightness along B's colour
-        distortion = np.sqrt(((I - a[..., None] * B) ** 2).sum(axis=2) / bb) / np.maximum(a, 1e-3)
+    def shadow(self, frame, where=None):
+        """Pixels of a colour frame (H, W, 3) coloured as the background in shadow, bool (H, W).
+
+        ``where`` (bool (H, W)) limits the test to those pixels (the
+        foreground: the test reads only the few pixels that differ).
+        """
+        if where is None:
+            where = np.ones(frame.shape[:2], bool)
+        I = frame[where].astype(np.float32).T                # (3, k)
+        B = self.background[where].T
+
+        def dot(x, y):   # over the colour axis, written out: numpy's reduction over an axis of 3 is slow
+            return x[0] * y[0] + x[1] * y[1] + x[2] * y[2]
+
+        bb = np.maximum(dot(B, B), 1.0)
+        a = dot(I, B) / bb                                   # I's brightness along B's colour
+        # |I - a B|^2 = |I|^2 - a^2 |B|^2, a being I's projection on B
+        distortion = np.sqrt(np.maximum(dot(I, I) - a * a * bb, 0.0) / bb) / np.maximum(a, 1e-3)
         lo, hi = SHADOW_DARKENING
-        return (a >= lo) & (a <= hi) & (distortion <= SHADOW_DISTORTION)
+        out = np.zeros(frame.shape[:2], bool)
+        out[where] = (a >= lo) & (a <= hi) & (distortion <= SHADOW_DISTORTION)
+        return out
 
     def _difference(self, frame):
         """|I - B| in [0, 1], the largest over colour channels."""
@@ -166,7 +245,7 @@ class ForegroundModel:
     def _foreground(self, diff, shadow=None, box=None):
         """The :class:`Foreground` of one frame's difference image (less its shadow), or None without any."""
         m = diff > self.threshold
-        if shadow is not None:
+        if shadow is not None:       # the cast shadow (:func:`cast_shadow`)
             m &= ~shadow
         m = m.astype(np.uint8)
         k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))

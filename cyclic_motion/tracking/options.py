@@ -70,9 +70,10 @@ class TrackerOptions:
         estimate (:meth:`~cyclic_motion.tracking.foreground.ForegroundModel.focus`):
         another person or moving clutter is not the walker.
     shadows : bool
-        Cast shadows are not foreground (:class:`~cyclic_motion.tracking.foreground.ForegroundModel`).
-        Off by default: on footage without shadows the test takes some of the walker for shadow
-        (2.5-4 % of its foreground on the cylinders) and costs 5-25 mm; with shadows it saves 30-60.
+        Cast shadows are not foreground (:func:`~cyclic_motion.tracking.foreground.cast_shadow`):
+        the background darkened, its colour kept, on the floor at the feet or bordered by
+        background. On by default: on footage without shadows it takes under 1 % of the walker's
+        foreground for shadow.
     scale : bool
         The body's global scale S in the state (:class:`~cyclic_motion.tracking.state.ModelDynamics`):
         the person's size against the skeleton's, which the feet and head rows
@@ -118,8 +119,8 @@ class TrackerOptions:
     scale: bool = _opt(True, "estimate the body's global scale (the person's size against the skeleton's)")
     focus: bool = _opt(True, "keep only the foreground about the walker's last estimate (others in the picture, "
                              "moving clutter)")
-    shadows: bool = _opt(False, "take the background darkened, its colour kept, for cast shadows, not the walker "
-                                "(for footage with cast shadows)")
+    shadows: bool = _opt(True, "take the background darkened, its colour kept, on the floor at the feet, for cast "
+                               "shadows, not the walker")
     refind: bool = _opt(True, "search for the walker again when the image stops agreeing with the filter "
                               "(a walker who turns round)")
     threads: int = _opt(lambda: min(2, os.cpu_count() or 1),

@@ -43,6 +43,39 @@ def test_a_cast_shadow_is_background_and_the_walker_stays():
         assert with_test.bottom(t) == without.bottom(t) - 7  # the lower edge is the walker's feet again
 
 
+def test_shadow_coloured_parts_of_the_walker_stay_and_a_shadow_on_a_wall_goes():
+    # The walker's clothes hold a patch coloured as the background darkened (a fold), well above the
+    # floor and enclosed by the walker, and its sole's edge two such pixels; a shadow falls on a wall
+    # above the floor, away from the walker. The first two are the walker's, the third is shadow.
+    rng = np.random.default_rng(3)
+    H, W, n = 60, 90, 30
+    bg = rng.integers(60, 200, (H, W, 3)).astype(np.float32)
+    frames, walker, fold, wall = [], [], [], []
+    for t in range(n):
+        f = bg.copy()
+        x = 5 + 2 * t
+        w_mask = np.zeros((H, W), bool)
+        w_mask[10:50, x:x + 12] = True
+        f[w_mask] = (30, 200, 90)
+        fold_mask = np.zeros((H, W), bool)
+        fold_mask[22:28, x + 3:x + 8] = True
+        fold_mask[49, x + 5:x + 7] = True                  # the sole's edge
+        f[fold_mask] = 0.7 * bg[fold_mask]
+        wall_mask = np.zeros((H, W), bool)
+        wall_mask[3:9, (x + 40) % 70:(x + 40) % 70 + 15] = True
+        f[wall_mask] *= 0.7
+        frames.append(np.clip(f, 0, 255).astype(np.uint8))
+        walker.append(w_mask)
+        fold.append(fold_mask)
+        wall.append(wall_mask)
+    fg = ForegroundModel(FrameSource(np.stack(frames)), shadows=True)
+    for t in (5, 15, 25):
+        keep = fg.mask(t)
+        assert keep[walker[t]].mean() > 0.97 and keep[fold[t]].all()
+        assert keep[wall[t]].mean() < 0.1
+        assert fg.bottom(t) == 49.5                           # the sole's row is the walker's
+
+
 def test_grey_footage_keeps_its_darker_pixels():
     # Without colour a shadow cannot be told from a dark walker: the test is off for grey footage.
     frames, _, shadow = _clip(colour=False)
