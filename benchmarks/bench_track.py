@@ -231,7 +231,9 @@ def main(argv=None):
     matrix.add_argument("--headings", default=",".join(str(h) for h in people_matrix.HEADINGS))
     matrix.add_argument("--design", choices=("full", "half"), default="full")
     matrix.add_argument("--frames", type=int, default=60, help="frames per clip")
-    matrix.add_argument("--baseline-seeds", type=int, help="seeds of prior-only and no-model (default --seeds)")
+    matrix.add_argument("--baseline-seeds", type=int, help="seeds of prior-only, no-model and, on shadowed clips, "
+                                                         "--no-shadows (default --seeds)")
+    matrix.add_argument("--prior-seeds", type=int, help="seeds of prior-only (default --baseline-seeds)")
     ap.add_argument("--seeds", type=int, default=5)
     ap.add_argument("--particles", type=int, default=10000)
     ap.add_argument("--speed", default="1000,10000,100000", help="particle counts of the speed runs ('' for none)")

@@ -6,8 +6,10 @@ a subject scale S with jittered proportions, a camera heading and cast shadows
 on or off. Every clip is tracked through the command line with the usual
 initialisation (the nominal skeleton and the frame-0 pose of ``truth.npz``):
 
-* the tracker with its defaults, and on shadowed clips also with ``--shadows``
-  (the flag a user gives for footage with cast shadows);
+* the tracker with its defaults (the run a user makes), and on shadowed clips
+  also with ``--no-shadows`` (what the cast-shadow test saves; result files
+  made before the test was on by default hold ``--shadows`` rows instead, and
+  those were the user's run on shadowed clips);
 * the prior-only and no-model baselines;
 
 and scored, absolute and pelvis-relative, against the joints of the person
@@ -161,10 +163,11 @@ def run_matrix(args, root, work, track, evaluate, save):
                 "floors": floors(footage, args.model)}
         clip["tracker"] = _runs("tracker", [], args.seeds, footage, args.model, args.particles, work, track, evaluate)
         if cell["shadows"]:
-            clip["tracker --shadows"] = _runs("shadows", ["--shadows"], args.seeds, footage, args.model,
-                                              args.particles, work, track, evaluate)
-        for label, flag in (("prior-only", "prior-only"), ("no-model", "no-model")):
-            clip[label] = _runs(label, ["--baseline", flag], args.baseline_seeds, footage, args.model,
+            clip["tracker --no-shadows"] = _runs("no-shadows", ["--no-shadows"], args.baseline_seeds, footage,
+                                                 args.model, args.particles, work, track, evaluate)
+        for label, flag, seeds in (("prior-only", "prior-only", args.prior_seeds or args.baseline_seeds),
+                                   ("no-model", "no-model", args.baseline_seeds)):
+            clip[label] = _runs(label, ["--baseline", flag], seeds, footage, args.model,
                                 args.particles, work, track, evaluate)
         clip["complete"] = True
         data["clips"].append(clip)
@@ -213,19 +216,21 @@ def print_matrix(data):
     print("|---|---|---|---|---|---|---|---|")
     tally = {}
     for clip in data["clips"]:
-        for label in ("tracker", "tracker --shadows"):
+        # The run a user makes: the defaults; in files from before shadows were on by default, --shadows
+        # on shadowed footage.
+        user = "tracker --shadows" if "tracker --shadows" in clip else "tracker"
+        for label in ("tracker", "tracker --shadows", "tracker --no-shadows"):
             if label not in clip:
                 continue
             v = verdict(clip, label)
             marks = "".join(("a" if v["ok_abs"] else "-", "r" if v["ok_rel"] else "-", "s" if v["ok_scale"] else "-",
                              "e" if v["ok_eff"] else "-"))
-            name = clip["name"] + (" --shadows" if label != "tracker" else "")
+            name = clip["name"] + label[len("tracker"):]
             print(f"| {name} | {v['abs']:.0f} / {v['rel']:.1f} | {v['scale']:.3f} / {clip['true_scale']:.2f} "
                   f"({v['effective_scale']:.3f}) | "
                   f"{v['prior_abs']:.0f} / {v['prior_rel']:.1f} | {v['nomodel_abs']:.0f} / {v['nomodel_rel']:.1f} | "
                   f"{v['floor_model']:.1f} / {v['floor_mismatch']:.1f} | {100 * v['closed']:.0f} % | {marks} |")
-            if clip["body"] != "cylinders" and (label != "tracker" or not clip["shadows"]):
-                # Per clip, the run a user makes: --shadows on shadowed footage, the defaults otherwise.
+            if clip["body"] != "cylinders" and label == user:
                 for key in ("ok_abs", "ok_rel", "ok_scale", "ok_eff"):
                     tally.setdefault(key, []).append(v[key])
             elif clip["body"] == "cylinders" and label == "tracker":
