@@ -1,10 +1,10 @@
-"""The walker's foreground in each frame, from a static camera's median background.
+"""The walker's foreground in each frame, against a static camera's background.
 
 The silhouette term and the feet and head rows (:mod:`.terms`) measure the
-body against it. The background is the per-pixel median of a sample of the
-clip's frames, at most :data:`~.frames.BACKGROUND_FRAMES` evenly spaced (the
-camera is static and the walker crosses the view, so each pixel shows the
-background in most of them; the sample keeps memory bounded on long clips).
+body against it. The background is made from a sample of the clip's frames,
+at most :data:`~.frames.BACKGROUND_FRAMES` evenly spaced (the sample keeps
+memory bounded on long clips): the per-pixel median, or where the walker
+covers a pixel in most of them, the colour that stays (:mod:`.background`).
 The foreground is ``|I - B| > threshold`` (threshold: 4 robust standard
 deviations of ``|I - B|`` over the clip, at least 0.04), opened and closed,
 restricted to its large connected components (the head often separates from
@@ -26,6 +26,8 @@ import functools
 
 import cv2
 import numpy as np
+
+from .background import static_background
 
 #: A cast shadow is the background darkened by a factor in this range, its colour kept (the
 #: brightness-and-chromaticity test of Prati, Mikic, Trivedi and Cucchiara, PAMI 2003, which
@@ -159,12 +161,15 @@ class ForegroundModel:
         cast shadows rather than foreground (colour frames only). A walker's
         shadow on the floor otherwise widens the foreground the silhouette and
         the feet row read.
+    fps : float, optional
+        The clip's frame rate: the time the background sample spans
+        (:func:`~.background.static_background`).
     """
 
-    def __init__(self, frames, n_fg=32, shadows=True):
+    def __init__(self, frames, n_fg=32, shadows=True, fps=None):
         self.frames = frames
         sample = frames.background_sample()
-        self.background = np.median(sample, axis=0).astype(np.float32)
+        self.background = static_background(sample, None if fps is None else len(frames) / float(fps))
         self.n_fg = int(n_fg)
         # The threshold's robust spread from every (n // 20)-th sample frame's difference image.
         diffs = [self._difference(f) for f in sample[:: max(1, len(sample) // 20)]]

@@ -334,8 +334,11 @@ def calibrate_sigma(now, now_visible, prev, prev_visible):
     -------
     float
     """
-    both = now_visible & prev_visible
-    d2 = np.where(both, (now - prev) ** 2, np.nan)
-    per_limb = np.nanmean(d2.reshape(d2.shape[0], -1), axis=1)
-    per_limb = per_limb[np.isfinite(per_limb)]
+    d2 = ((now - prev) ** 2).reshape(len(now), -1)
+    # Limbs with no visible point (outside the picture, at its border) do not vote; nor do points whose
+    # image value is missing.
+    both = (now_visible & prev_visible).reshape(d2.shape) & np.isfinite(d2)
+    d2 = np.where(both, d2, 0.0)
+    seen = both.sum(axis=1)
+    per_limb = d2.sum(axis=1)[seen > 0] / seen[seen > 0]
     return float(max(np.sqrt(np.median(per_limb)) if per_limb.size else 0.05, 0.01))

@@ -455,7 +455,7 @@ def search_steps(problem, options=TrackerOptions(), search=SearchOptions()):
         raise TrackingError("the walker search needs the model (not the no-model baseline); give a pose in the init")
     n_frames = min(search.frames, len(problem.frames))
     w, h = problem.camera.resolution
-    foreground = problem.foreground or ForegroundModel(problem.frames, shadows=options.shadows)
+    foreground = problem.foreground or ForegroundModel(problem.frames, shadows=options.shadows, fps=problem.fps)
     problem = replace(problem, foreground=foreground)
     yield 0.0, "foreground"
     if options.focus:

@@ -50,7 +50,7 @@ class _Shared:
     def foreground(self):
         if self.problem.foreground is not None:     # made by the walker search with the same options
             return self.problem.foreground
-        return ForegroundModel(self.problem.frames, shadows=self.options.shadows)
+        return ForegroundModel(self.problem.frames, shadows=self.options.shadows, fps=self.problem.fps)
 
 
 def build_terms(problem, options, geometry):

@@ -1,0 +1,95 @@
+"""The static camera's background: per pixel, the colour the clip holds most often, unchanged.
+
+The per-pixel median of a sample of frames is the background wherever the
+walker covers a pixel in fewer than half of them, which a walker crossing the
+view does. A walker coming towards the camera, or away from it, stays in the
+same columns for the whole clip, and the pixels below their feet at the start
+are covered by their legs later on in more than half of a short clip: the
+median there is the walker's trousers, and the first frames' foreground gets a
+*ghost* below the feet (28 px on a 60-frame head-on clip), which the feet row
+and the walker search read as the walker's soles, half a metre too near.
+
+The background is the colour that stays: a static pixel shows it, up to the
+noise, in every frame the walker leaves it uncovered, while the walker's moving
+limbs and textures show many colours. So where the median is shared by fewer
+than :data:`STABLE_FRACTION` of the sample frames, the background is the *mode*:
+the sample colour that the most frames lie within the noise tolerance of, and
+the mean of those frames. A planted foot also stays, for up to about 0.7 s:
+samples spanning less than :data:`MODE_MIN_SECONDS` keep the median.
+"""
+
+import cv2
+import numpy as np
+
+#: The noise tolerance: frames within this many levels (of 255, the largest over the colour
+#: channels) of a pixel's background show the background; 3 robust standard deviations of the
+#: sample's deviation from the median, at least this.
+MIN_TOLERANCE = 10.0
+#: A pixel whose median is shared by at least this fraction of the sample keeps the median.
+STABLE_FRACTION = 0.5
+#: The mode's candidates: at most this many sample frames, evenly spaced.
+MODE_CANDIDATES = 24
+#: Unsettled pixels resolved at a time (memory: candidates x frames x this, int16).
+CHUNK = 2048
+#: The mode needs a sample spanning at least this many seconds: a planted foot stands still for up to
+#: about 0.7 s, so in a shorter span it can be the colour that stays (the median then shows it as a
+#: ghost, which the terms tolerate better than a foot that is missing).
+MODE_MIN_SECONDS = 1.5
+
+
+def static_background(sample, seconds=None):
+    """The background of a static camera's frames.
+
+    Parameters
+    ----------
+    sample : ndarray, shape (n, H, W, 3) or (n, H, W), uint8
+        Frames spread over the clip.
+    seconds : float, optional
+        The time the sample spans; under :data:`MODE_MIN_SECONDS` the median
+        alone (None: the mode is used).
+
+    Returns
+    -------
+    ndarray, shape (H, W, 3) or (H, W), float32
+        The median, and the mode where the median is unsettled (module docstring).
+    """
+    s = np.asarray(sample)
+    background = np.median(s, axis=0).astype(np.float32)
+    n = len(s)
+    if n < 4 or (seconds is not None and seconds < MODE_MIN_SECONDS):
+        return background
+    ref = np.round(background).astype(np.uint8)
+    dev = np.stack([_deviation(f, ref) for f in s])                       # (n, H, W) uint8
+    tolerance = max(MIN_TOLERANCE, 3.0 * 1.4826 * float(np.median(dev[:, ::4, ::4])))
+    shared = np.count_nonzero(dev <= tolerance, axis=0)                   # (H, W)
+    unsettled = np.nonzero(shared < STABLE_FRACTION * n)
+    if unsettled[0].size == 0:
+        return background
+    values = s[:, unsettled[0], unsettled[1]].astype(np.int16)            # (n, k[, 3])
+    if values.ndim == 2:
+        values = values[..., None]
+    candidates = np.unique(np.linspace(0, n - 1, min(n, MODE_CANDIDATES)).round().astype(int))
+    mode = np.empty(values.shape[1:], np.float32)
+    count = np.empty(values.shape[1], np.int64)
+    for a in range(0, values.shape[1], CHUNK):
+        v = values[:, a:a + CHUNK]                                         # (n, c, ch)
+        c = v[candidates]                                                  # (m, c, ch)
+        near = np.ones((len(candidates), n, v.shape[1]), bool)
+        for ch in range(v.shape[2]):
+            near &= np.abs(c[:, None, :, ch] - v[None, :, :, ch]) <= tolerance
+        counts = near.sum(axis=1)                                          # (m, c)
+        best = np.argmax(counts, axis=0)
+        chosen = near[best, :, np.arange(v.shape[1])]                      # (c, n): frames near the mode
+        count[a:a + CHUNK] = counts[best, np.arange(v.shape[1])]
+        mode[a:a + CHUNK] = (np.einsum("cn,ncx->cx", chosen, v.astype(np.float32))
+                             / np.maximum(chosen.sum(axis=1), 1)[:, None])
+    better = count > shared[unsettled]
+    out = background.reshape(background.shape[:2] + (-1,))
+    out[unsettled[0][better], unsettled[1][better]] = mode[better]
+    return out.reshape(background.shape)
+
+
+def _deviation(frame, background):
+    """|frame - background|, the largest over colour channels, (H, W) uint8."""
+    d = cv2.absdiff(frame, background)
+    return d if d.ndim == 2 else np.maximum(np.maximum(d[..., 0], d[..., 1]), d[..., 2])
