@@ -24,7 +24,7 @@ import numpy as np
 #: The noise tolerance: frames within this many levels (of 255, the largest over the colour
 #: channels) of a pixel's background show the background; 3 robust standard deviations of the
 #: sample's deviation from the median, at least this.
-MIN_TOLERANCE = 10.0
+MIN_TOLERANCE = 6.0
 #: A pixel whose median is shared by at least this fraction of the sample keeps the median.
 STABLE_FRACTION = 0.5
 #: The mode's candidates: at most this many sample frames, evenly spaced.
