@@ -17,7 +17,7 @@ def _clip(n=40, seed=0):
     long_cover[20:35, 10:20] = True
     frames = []
     for t in range(n):
-        f = bg + rng.normal(0.0, 2.0, bg.shape)
+        f = bg + rng.normal(0.0, 1.0, bg.shape)
         if t >= 0.3 * n:                       # the walker's legs: many colours, moving texture
             f[long_cover] = rng.integers(0, 255, (long_cover.sum(), 3))
         x = 2 + t
