@@ -21,6 +21,18 @@ that, both from the sequence's own observed frames:
    of the sequence fades it over an eighth of a cycle. The fill therefore
    meets the data at both ends without a jump.
 
+3. **From the sequence's own frames, in the middle of long gaps**
+   (:func:`in_sequence_regression`, :func:`regression_weight`). A gapped
+   channel is observed in the rest of the sequence, at frames where the other
+   channels are observed too: a ridge regression of its residual on the other
+   channels' residuals at the same frame and on the phase (a few Fourier
+   terms), learnt from those frames (ridge weight by blocked cross-validation
+   inside the sequence), predicts the residual inside its gaps. Its weight
+   against 1 + 2 grows with the distance to the nearest observed frame as
+   ``1 - exp(-(d / tau)**2)``, ``tau`` = 1/32 cycle: near a gap's end the
+   carried error is better (the residual decorrelates within a few frames),
+   further in the regression is.
+
 Measured on held-out CMU walks (``benchmarks/bench_fill.py``; one seed, in the
 design): on 1-5-frame gaps linear interpolation was 0.76 deg, the model with
 the earlier residual fade 0.76, a cubic spline through the data or the
@@ -33,6 +45,16 @@ every gap kind (0.34 / 0.75 / 0.75 of linear against 0.31 / 0.53 / 0.51).
 
 import numpy as np
 
+#: Fourier harmonics of the phase among the regressors of :func:`in_sequence_regression`.
+REGRESSION_HARMONICS = 3
+#: Folds (contiguous blocks of the observed frames) of its cross-validation.
+REGRESSION_FOLDS = 5
+#: Its ridge weights, per observed frame (times the frame count / 100), searched by cross-validation.
+REGRESSION_RIDGES = np.logspace(-1, 4, 11)
+#: Fewest observed frames per fold for a channel to get a regression.
+REGRESSION_MIN_FOLD = 10
+#: Length, in cycles, over which the regression takes over from the carry inside a gap.
+REGRESSION_TAU = 1.0 / 32.0
 #: Shrinkage of the residual covariance towards its diagonal.
 SHRINK = 0.1
 #: Alternations of covariance estimate and conditional fill.
@@ -183,3 +205,156 @@ def sharpen(z, pred, period, shrink=SHRINK, n_iter=N_ITER):
         loo = leave_one_out(filled, cov, gapped)
         out[:, cols[gapped]] += np.where(sub_ok[:, gapped], loo, filled[:, gapped])
     return out + carry_into_gaps(z, out, period / 8.0)
+
+
+def _ridge_fit(x, y, ridge):
+    """Ridge coefficients (intercept unpenalised) of y on x: (w (f,), intercept)."""
+    mx, my = x.mean(axis=0), y.mean()
+    a = x - mx
+    w = np.linalg.solve(a.T @ a + ridge * np.eye(a.shape[1]), a.T @ (y - my))
+    return w, my - mx @ w
+
+
+def ridge_cv(x, y, ridges, n_folds=REGRESSION_FOLDS):
+    """Ridge regression with its weight chosen by cross-validation over contiguous blocks.
+
+    Blocks, not random frames: neighbouring frames of a capture are nearly
+    equal, so a random split would reward fitting the frame noise.
+
+    Parameters
+    ----------
+    x : ndarray, shape (n, f)
+    y : ndarray, shape (n,)
+    ridges : array_like, shape (r,)
+        Candidate weights.
+    n_folds : int
+
+    Returns
+    -------
+    w : ndarray, shape (f,)
+    intercept : float
+    cv_mse : float
+        Mean squared cross-validation error at the chosen weight.
+    """
+    folds = np.array_split(np.arange(y.size), n_folds)
+    errors = np.zeros(len(ridges))
+    for fold in folds:
+        train = np.ones(y.size, dtype=bool)
+        train[fold] = False
+        for i, ridge in enumerate(ridges):
+            w, b = _ridge_fit(x[train], y[train], ridge)
+            errors[i] += np.sum((x[fold] @ w + b - y[fold]) ** 2)
+    best = int(np.argmin(errors))
+    w, b = _ridge_fit(x, y, ridges[best])
+    return w, b, float(errors[best] / y.size)
+
+
+def in_sequence_regression(resid, observed, phase, regressors, harmonics=REGRESSION_HARMONICS):
+    """Each gapped channel's residual predicted from the other channels' residuals and the phase.
+
+    Parameters
+    ----------
+    resid : ndarray, shape (T, m)
+        Residuals of a complete estimate (data where observed, a fill where not).
+    observed : ndarray of bool, shape (T, m)
+    phase : ndarray, shape (T,)
+        Phase of each frame (period 1).
+    regressors : ndarray of bool, shape (m,)
+        Channels that may serve as regressors (the moving ones: a constant
+        channel's residual is rounding noise, which standardising would blow up).
+    harmonics : int
+        Fourier harmonics of the phase among the regressors.
+
+    Returns
+    -------
+    predicted : ndarray, shape (T, m)
+        The regression's prediction at every frame for the channels that got
+        one, ``resid`` elsewhere.
+    fitted : ndarray of bool, shape (m,)
+        Channels that got a regression (missing somewhere, and at least
+        ``REGRESSION_FOLDS * REGRESSION_MIN_FOLD`` observed frames).
+    """
+    n_frames, m = resid.shape
+    predicted = resid.copy()
+    fitted = np.zeros(m, dtype=bool)
+    moving = np.flatnonzero(regressors)
+    turns = 2.0 * np.pi * np.outer(phase, np.arange(1, harmonics + 1))
+    for a in np.flatnonzero((~observed).any(axis=0)):
+        ok = observed[:, a]
+        if ok.sum() < REGRESSION_FOLDS * REGRESSION_MIN_FOLD:
+            continue
+        x = np.hstack([resid[:, moving[moving != a]], np.cos(turns), np.sin(turns)])
+        x = x / np.maximum(x.std(axis=0), 1e-12)
+        w, b, _ = ridge_cv(x[ok], resid[ok, a], REGRESSION_RIDGES * ok.sum() / 100.0)
+        predicted[:, a] = x @ w + b
+        fitted[a] = True
+    return predicted, fitted
+
+
+def distance_to_observed(observed):
+    """Frames from each entry to the nearest observed frame of its channel (0 where observed).
+
+    Parameters
+    ----------
+    observed : ndarray of bool, shape (T, m)
+
+    Returns
+    -------
+    ndarray of int, shape (T, m)
+        A channel with nothing observed gets T.
+    """
+    n_frames = observed.shape[0]
+    frame = np.arange(n_frames)[:, None]
+    prev = np.maximum.accumulate(np.where(observed, frame, -2 * n_frames), axis=0)
+    nxt = np.minimum.accumulate(np.where(observed, frame, 3 * n_frames)[::-1], axis=0)[::-1]
+    return np.minimum(np.minimum(frame - prev, nxt - frame), n_frames)
+
+
+def regression_weight(observed, period, tau=REGRESSION_TAU):
+    """Weight of the in-sequence regression against the carried fill, per entry.
+
+    Parameters
+    ----------
+    observed : ndarray of bool, shape (T, m)
+    period : float
+        Cycle length in frames.
+    tau : float
+        Take-over length in cycles.
+
+    Returns
+    -------
+    ndarray, shape (T, m)
+        ``1 - exp(-(d / (tau * period))**2)`` of the distance d to the nearest observed frame.
+    """
+    d = distance_to_observed(observed)
+    return 1.0 - np.exp(-((d / (tau * period)) ** 2))
+
+
+def regression_fill(z, estimate, pred, phase, period):
+    """Stage 3 of the module docstring: the in-sequence regression, weighted in by distance.
+
+    Parameters
+    ----------
+    z : ndarray, shape (T, m)
+        Data, NaN = missing.
+    estimate : ndarray, shape (T, m)
+        Data where observed, the fill of stages 1 + 2 where not.
+    pred : ndarray, shape (T, m)
+        The model's prediction at every frame (from a projection of ``estimate``).
+    phase : ndarray, shape (T,)
+    period : float
+        Cycle length in frames.
+
+    Returns
+    -------
+    ndarray, shape (T, m)
+        The new estimate; observed entries unchanged.
+    """
+    ok = ~np.isnan(z)
+    moving = _moving(z, ok)
+    predicted, fitted = in_sequence_regression(estimate - pred, ok, phase, moving)
+    target = ~ok & fitted[None, :]
+    regressed = np.where(target, pred + predicted, estimate)
+    regressed = regressed + carry_into_gaps(z, regressed, period / 8.0)
+    w = regression_weight(ok, period)
+    return np.where(target, w * regressed + (1.0 - w) * estimate, estimate)

@@ -20,7 +20,7 @@ from .alignment import PHASE_CHANNEL, PHASE_EXTREMUM, align, best_offset
 from .atomic import atomic_write
 from .errors import ModelError, SequenceError
 from .fpca import dissect, fpca
-from .gap_fill import sharpen
+from .gap_fill import regression_fill, sharpen
 from .joint_period import estimate_periods
 from .period import estimate_period
 from .root_travel import mean_tilt
@@ -34,6 +34,8 @@ BASIS = "orthonormal-real-fourier:1,sqrt2cos,sqrt2sin"
 STYLE_FOURIER = 9
 #: Projections of :meth:`CyclicMotionModel.fill`, each seeing the previous fill (see there).
 FILL_ROUNDS = 3
+#: Rounds of the in-sequence regression that ends :meth:`CyclicMotionModel.fill`, each after a projection.
+FILL_REGRESSION_ROUNDS = 2
 #: Cycles with at least this observed fraction define the prior sigma.
 PRIOR_MIN_OBSERVED = 0.5
 
@@ -570,6 +572,11 @@ class CyclicMotionModel:
         return {"period": float(period), "offset": float(offset), "phase": phase, "cycle_coeffs": coeffs,
                 "coeffs": per_frame, "style": bias, "period_estimated": estimated}
 
+    def _projected(self, proj):
+        """The prediction (T, m) of a :meth:`project` result: theta(psi_t; c_t) plus the style curve."""
+        mu, comp = self._component_values(proj["phase"])
+        return mu + np.einsum("tq,tqm->tm", proj["coeffs"], comp) + proj["style"]
+
     def fill(self, sequence, blend=True, rounds=FILL_ROUNDS):
         """Fill the missing values of the model channels of a sequence.
 
@@ -581,7 +588,9 @@ class CyclicMotionModel:
         observed frames, so a fill meets the data without a jump. The fill
         is then projected again and re-sharpened, ``rounds`` times in all
         (each projection sees the previous fill where data are missing, the
-        way the FPCA's own imputation alternates).
+        way the FPCA's own imputation alternates). Last, away from the gaps'
+        ends, a regression of each gapped channel on the others, learnt from
+        this sequence's own frames, takes over (:func:`.gap_fill.regression_fill`).
 
         Parameters
         ----------
@@ -603,12 +612,17 @@ class CyclicMotionModel:
         current = sequence
         for _ in range(max(1, int(rounds))):
             proj = self.project(current)
-            mu, comp = self._component_values(proj["phase"])
-            pred = mu + np.einsum("tq,tqm->tm", proj["coeffs"], comp) + proj["style"]
+            pred = self._projected(proj)
             if blend:
                 pred = sharpen(z, pred, proj["period"])
             out.angles[:, cols] = np.where(missing, pred, z)
             current = out
+        # the in-sequence regression learns from a complete estimate, so it comes last; a second
+        # round sees the other gapped channels (its regressors) filled by the first
+        for _ in range(FILL_REGRESSION_ROUNDS if blend and missing.any() else 0):
+            proj = self.project(out)
+            out.angles[:, cols] = regression_fill(z, out.angles[:, cols], self._projected(proj), proj["phase"],
+                                                  proj["period"])
         n = int(missing.sum())
         out.notes = list(sequence.notes) + [f"filled {n} missing values from the cyclic motion model"]
         return out
