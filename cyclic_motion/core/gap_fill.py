@@ -27,7 +27,10 @@ that, both from the sequence's own observed frames:
    channels are observed too: a ridge regression of its residual on the other
    channels' residuals at the same frame and on the phase (a few Fourier
    terms), learnt from those frames (ridge weight by blocked cross-validation
-   inside the sequence), predicts the residual inside its gaps. Its weight
+   inside the sequence), predicts the residual inside its gaps; the same
+   regression of its values on the other channels' values, which does not
+   inherit the model's error, predicts the values, and the two are averaged.
+   The mean's weight
    against 1 + 2 grows with the distance to the nearest observed frame as
    ``1 - exp(-(d / tau)**2)``, ``tau`` = 1/32 cycle: near a gap's end the
    carried error is better (the residual decorrelates within a few frames),
@@ -250,12 +253,13 @@ def ridge_cv(x, y, ridges, n_folds=REGRESSION_FOLDS):
 
 
 def in_sequence_regression(resid, observed, phase, regressors, harmonics=REGRESSION_HARMONICS):
-    """Each gapped channel's residual predicted from the other channels' residuals and the phase.
+    """Each gapped channel predicted from the other channels at the same frame and the phase.
 
     Parameters
     ----------
     resid : ndarray, shape (T, m)
-        Residuals of a complete estimate (data where observed, a fill where not).
+        Residuals (or values) of a complete estimate (data where observed, a
+        fill where not).
     observed : ndarray of bool, shape (T, m)
     phase : ndarray, shape (T,)
         Phase of each frame (period 1).
@@ -352,9 +356,12 @@ def regression_fill(z, estimate, pred, phase, period):
     """
     ok = ~np.isnan(z)
     moving = _moving(z, ok)
-    predicted, fitted = in_sequence_regression(estimate - pred, ok, phase, moving)
+    # two regressions whose errors differ: the residual on the residuals inherits what the
+    # model gets wrong, the value on the values does not use the model; their mean beats either
+    of_resid, fitted = in_sequence_regression(estimate - pred, ok, phase, moving)
+    of_value, _ = in_sequence_regression(estimate, ok, phase, moving)
     target = ~ok & fitted[None, :]
-    regressed = np.where(target, pred + predicted, estimate)
+    regressed = np.where(target, 0.5 * (pred + of_resid + of_value), estimate)
     regressed = regressed + carry_into_gaps(z, regressed, period / 8.0)
     w = regression_weight(ok, period)
     return np.where(target, w * regressed + (1.0 - w) * estimate, estimate)
