@@ -210,12 +210,17 @@ def sharpen(z, pred, period, shrink=SHRINK, n_iter=N_ITER):
     return out + carry_into_gaps(z, out, period / 8.0)
 
 
-def _ridge_fit(x, y, ridge):
-    """Ridge coefficients (intercept unpenalised) of y on x: (w (f,), intercept)."""
+def _ridge_path(x, y, ridges):
+    """Ridge coefficients (intercept unpenalised) of y on x for every weight: (w (r, f), intercept (r,)).
+
+    One eigendecomposition of the centred Gram matrix serves all the weights.
+    """
     mx, my = x.mean(axis=0), y.mean()
     a = x - mx
-    w = np.linalg.solve(a.T @ a + ridge * np.eye(a.shape[1]), a.T @ (y - my))
-    return w, my - mx @ w
+    s, v = np.linalg.eigh(a.T @ a)
+    proj = v.T @ (a.T @ (y - my))
+    w = (proj[None, :] / (np.maximum(s, 0.0)[None, :] + np.asarray(ridges)[:, None])) @ v.T
+    return w, my - w @ mx
 
 
 def ridge_cv(x, y, ridges, n_folds=REGRESSION_FOLDS):
@@ -229,7 +234,7 @@ def ridge_cv(x, y, ridges, n_folds=REGRESSION_FOLDS):
     x : ndarray, shape (n, f)
     y : ndarray, shape (n,)
     ridges : array_like, shape (r,)
-        Candidate weights.
+        Candidate weights (positive).
     n_folds : int
 
     Returns
@@ -239,17 +244,15 @@ def ridge_cv(x, y, ridges, n_folds=REGRESSION_FOLDS):
     cv_mse : float
         Mean squared cross-validation error at the chosen weight.
     """
-    folds = np.array_split(np.arange(y.size), n_folds)
     errors = np.zeros(len(ridges))
-    for fold in folds:
+    for fold in np.array_split(np.arange(y.size), n_folds):
         train = np.ones(y.size, dtype=bool)
         train[fold] = False
-        for i, ridge in enumerate(ridges):
-            w, b = _ridge_fit(x[train], y[train], ridge)
-            errors[i] += np.sum((x[fold] @ w + b - y[fold]) ** 2)
+        w, b = _ridge_path(x[train], y[train], ridges)
+        errors += np.sum((x[fold] @ w.T + b - y[fold, None]) ** 2, axis=0)
     best = int(np.argmin(errors))
-    w, b = _ridge_fit(x, y, ridges[best])
-    return w, b, float(errors[best] / y.size)
+    w, b = _ridge_path(x, y, [ridges[best]])
+    return w[0], float(b[0]), float(errors[best] / y.size)
 
 
 def in_sequence_regression(resid, observed, phase, regressors, harmonics=REGRESSION_HARMONICS):

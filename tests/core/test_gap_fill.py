@@ -1,17 +1,22 @@
 """The sharper fill: the cross-channel conditional on data of known covariance, the carry across gaps,
-and the fill on shipped CMU walks against linear interpolation, per gap kind."""
+the in-sequence regression on a known linear relation and its distance weight, and the fill on
+shipped CMU walks against linear interpolation, per gap kind."""
 
 import os
 
 import numpy as np
 import pytest
+from scipy.ndimage import gaussian_filter1d
 
-from cyclic_motion.core.gap_fill import carry_into_gaps, cross_channel_conditional
+from cyclic_motion.core import model as model_module
+from cyclic_motion.core.gap_fill import (carry_into_gaps, cross_channel_conditional, distance_to_observed,
+                                         in_sequence_regression, regression_fill, regression_weight)
 from cyclic_motion.core.mocap_io import read_sequence
 from cyclic_motion.core.model import CyclicMotionModel
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 MOCAP = os.path.join(REPO, "sample_scenes", "mocap")
+PERIOD = 120.0  # frames per cycle of the synthetic channels
 
 
 def test_conditional_reaches_the_known_conditional_spread():
@@ -89,3 +94,107 @@ def test_fill_against_linear_interpolation_on_short_and_isolated_gaps(walk_model
         ratios.append(_rmse(filled, seq.angles, full) / _rmse(lin, seq.angles, full))
     assert max(ratios) <= 1.0  # never worse than linear interpolation on any walk
     assert np.median(ratios) <= median_bound
+
+
+
+def related_channels(seed, n_frames=600, noise=0.02):
+    """Six smooth random channels, a seventh = a known combination of two of them + a phase term + noise."""
+    rng = np.random.default_rng(seed)
+    x = gaussian_filter1d(rng.standard_normal((n_frames, 6)), 8.0, axis=0) * 8.0
+    phase = np.mod(np.arange(n_frames) / PERIOD, 1.0)
+    y = 0.8 * x[:, 0] - 0.5 * x[:, 3] + 0.3 * np.cos(2 * np.pi * phase) + noise * rng.standard_normal(n_frames)
+    return np.column_stack([x, y]), phase
+
+
+def test_regression_recovers_a_known_relation_across_a_long_gap():
+    data, phase = related_channels(0)
+    observed = np.ones(data.shape, dtype=bool)
+    observed[200:380, 6] = False  # 30 % of the frames, 1.5 cycles
+    estimate = np.where(observed, data, 0.0)
+    predicted, fitted = in_sequence_regression(estimate, observed, phase, np.ones(7, dtype=bool))
+    assert fitted.tolist() == [False] * 6 + [True]
+    gap = ~observed[:, 6]
+    err = np.sqrt(np.mean((predicted[gap, 6] - data[gap, 6]) ** 2))
+    spread = data[gap, 6].std()
+    assert err < 0.1 * spread and err < 0.05  # the noise is 0.02
+    np.testing.assert_array_equal(predicted[:, :6], estimate[:, :6])
+
+
+def test_regression_uses_only_the_given_regressors():
+    data, phase = related_channels(1)
+    observed = np.ones(data.shape, dtype=bool)
+    observed[200:380, 6] = False
+    estimate = np.where(observed, data, 0.0)
+    # without channel 0 the relation cannot be recovered: the error grows to the part channel 0 carries
+    regressors = np.array([False, True, True, True, True, True, True])
+    predicted, _ = in_sequence_regression(estimate, observed, phase, regressors)
+    gap = ~observed[:, 6]
+    err = np.sqrt(np.mean((predicted[gap, 6] - data[gap, 6]) ** 2))
+    assert err > 0.5 * (0.8 * data[gap, 0]).std()
+
+
+def test_too_few_observed_frames_get_no_regression():
+    data, phase = related_channels(2, n_frames=80)
+    observed = np.ones(data.shape, dtype=bool)
+    observed[10:45, 6] = False  # 45 observed frames: fewer than 5 folds of 10
+    predicted, fitted = in_sequence_regression(np.where(observed, data, 0.0), observed, phase, np.ones(7, bool))
+    assert not fitted.any()
+
+
+def test_distance_to_observed_and_the_weight():
+    observed = np.ones((30, 2), dtype=bool)
+    observed[10:20, 0] = False   # interior gap of 10 frames
+    observed[25:, 1] = False     # open at the end
+    d = distance_to_observed(observed)
+    assert d[10:20, 0].tolist() == [1, 2, 3, 4, 5, 5, 4, 3, 2, 1]
+    assert d[25:, 1].tolist() == [1, 2, 3, 4, 5] and (d[observed] == 0).all()
+    w = regression_weight(observed, period=64.0)  # tau = 2 frames
+    assert (w[observed] == 0).all()
+    assert w[11, 0] == pytest.approx(1 - np.exp(-1.0))
+    assert np.all(np.diff(w[10:15, 0]) > 0)
+
+
+def test_regression_fill_keeps_the_data_and_takes_over_inside_the_gap():
+    data, phase = related_channels(3)
+    z = data.copy()
+    z[200:380, 6] = np.nan
+    estimate = np.where(np.isnan(z), 0.0, z)  # a poor fill: the prior mean
+    pred = np.zeros_like(z)
+    out = regression_fill(z, estimate, pred, phase, PERIOD)
+    ok = ~np.isnan(z)
+    np.testing.assert_array_equal(out[ok], z[ok])
+    mid = slice(240, 340)  # more than 10 tau from either end: the regression alone
+    assert np.sqrt(np.mean((out[mid, 6] - data[mid, 6]) ** 2)) < 0.05
+    # next to the border the estimate is kept (weight 1 - exp(-(1/3.75)^2) = 0.07 of the regression)
+    assert abs(out[200, 6] - estimate[200, 6]) < 0.1 * abs(data[200, 6] - estimate[200, 6]) + 0.05
+
+
+def contiguous_gaps(seq, seed):
+    """One gap of 30 % of the frames on each of a third of the moving channels (off the ends)."""
+    rng = np.random.default_rng(seed)
+    moving = np.flatnonzero(np.ptp(seq.angles, axis=0) > 1e-6)
+    mask = np.zeros(seq.angles.shape, dtype=bool)
+    length = int(round(0.3 * seq.n_frames))
+    for a in rng.choice(moving, size=len(moving) // 3, replace=False):
+        s = int(rng.integers(1, seq.n_frames - 1 - length))
+        mask[s: s + length, a] = True
+    return mask
+
+
+@pytest.mark.parametrize("name", ["07_12", "02_01"])
+def test_regression_sharpens_the_fill_of_long_gaps_on_cmu_walks(walk_model, name, monkeypatch):
+    seq = read_sequence(os.path.join(MOCAP, f"{name}.bvh"))
+    mask = contiguous_gaps(seq, seed=7)
+    gappy = seq.copy()
+    gappy.angles[mask] = np.nan
+    filled = walk_model.fill(gappy).angles
+    np.testing.assert_array_equal(filled[~mask], seq.angles[~mask])
+    lin = gappy.angles.copy()
+    for a in np.flatnonzero(mask.any(axis=0)):
+        ok = ~mask[:, a]
+        lin[:, a] = np.interp(np.arange(seq.n_frames), np.flatnonzero(ok), lin[ok, a])
+    monkeypatch.setattr(model_module, "FILL_REGRESSION_ROUNDS", 0)
+    without = walk_model.fill(gappy).angles
+    ours, before, linear = (_rmse(f, seq.angles, mask) for f in (filled, without, lin))
+    assert ours < before  # the regression sharpens the fill of stages 1 + 2 (measured 0.90 / 0.76 of it)
+    assert ours < 0.3 * linear  # measured 0.27 / 0.15
