@@ -73,6 +73,15 @@ def _rmse(a, b, mask):
     return np.sqrt(np.mean((a[mask] - b[mask]) ** 2))
 
 
+def _linear(angles, mask):
+    """Linear interpolation across the ``mask`` entries of each channel."""
+    lin = angles.copy()
+    for a in np.flatnonzero(mask.any(axis=0)):
+        ok = ~mask[:, a]
+        lin[:, a] = np.interp(np.arange(len(lin)), np.flatnonzero(ok), lin[ok, a])
+    return lin
+
+
 @pytest.mark.parametrize("lengths, median_bound", [((1, 6), 0.8), ((12, 37), 0.8)])  # 1-5 frames; 0.1-0.3 s
 def test_fill_against_linear_interpolation_on_short_and_isolated_gaps(walk_model, lengths, median_bound):
     # gaps covering 25 % of the frames of a third of the moving channels, on two walks the model has not seen
@@ -87,14 +96,10 @@ def test_fill_against_linear_interpolation_on_short_and_isolated_gaps(walk_model
         gappy.angles[full] = np.nan
         filled = walk_model.fill(gappy).angles
         np.testing.assert_array_equal(filled[~full], seq.angles[~full])
-        lin = gappy.angles.copy()
-        for a in np.flatnonzero(full.any(axis=0)):
-            ok = ~full[:, a]
-            lin[:, a] = np.interp(np.arange(seq.n_frames), np.flatnonzero(ok), lin[ok, a])
+        lin = _linear(gappy.angles, full)
         ratios.append(_rmse(filled, seq.angles, full) / _rmse(lin, seq.angles, full))
     assert max(ratios) <= 1.0  # never worse than linear interpolation on any walk
     assert np.median(ratios) <= median_bound
-
 
 
 def related_channels(seed, n_frames=600, noise=0.02):
@@ -137,7 +142,7 @@ def test_too_few_observed_frames_get_no_regression():
     data, phase = related_channels(2, n_frames=80)
     observed = np.ones(data.shape, dtype=bool)
     observed[10:45, 6] = False  # 45 observed frames: fewer than 5 folds of 10
-    predicted, fitted = in_sequence_regression(np.where(observed, data, 0.0), observed, phase, np.ones(7, bool))
+    _, fitted = in_sequence_regression(np.where(observed, data, 0.0), observed, phase, np.ones(7, bool))
     assert not fitted.any()
 
 
@@ -189,10 +194,7 @@ def test_regression_sharpens_the_fill_of_long_gaps_on_cmu_walks(walk_model, name
     gappy.angles[mask] = np.nan
     filled = walk_model.fill(gappy).angles
     np.testing.assert_array_equal(filled[~mask], seq.angles[~mask])
-    lin = gappy.angles.copy()
-    for a in np.flatnonzero(mask.any(axis=0)):
-        ok = ~mask[:, a]
-        lin[:, a] = np.interp(np.arange(seq.n_frames), np.flatnonzero(ok), lin[ok, a])
+    lin = _linear(gappy.angles, mask)
     monkeypatch.setattr(model_module, "FILL_REGRESSION_ROUNDS", 0)
     without = walk_model.fill(gappy).angles
     ours, before, linear = (_rmse(f, seq.angles, mask) for f in (filled, without, lin))
