@@ -29,8 +29,8 @@ that, both from the sequence's own observed frames:
    terms), learnt from those frames (ridge weight by blocked cross-validation
    inside the sequence), predicts the residual inside its gaps; the same
    regression of its values on the other channels' values, which does not
-   inherit the model's error, predicts the values, and the two are averaged.
-   The mean's weight
+   inherit the model's error, predicts the values, and the two are mixed by
+   the inverse of their cross-validation errors. The mix's weight
    against 1 + 2 grows with the distance to the nearest observed frame as
    ``1 - exp(-(d / tau)**2)``, ``tau`` = 1/32 cycle: near a gap's end the
    carried error is better (the residual decorrelates within a few frames),
@@ -280,10 +280,13 @@ def in_sequence_regression(resid, observed, phase, regressors, harmonics=REGRESS
     fitted : ndarray of bool, shape (m,)
         Channels that got a regression (missing somewhere, and at least
         ``REGRESSION_FOLDS * REGRESSION_MIN_FOLD`` observed frames).
+    cv_mse : ndarray, shape (m,)
+        Each fitted channel's cross-validation mean squared error (inf elsewhere).
     """
     n_frames, m = resid.shape
     predicted = resid.copy()
     fitted = np.zeros(m, dtype=bool)
+    cv_mse = np.full(m, np.inf)
     moving = np.flatnonzero(regressors)
     turns = 2.0 * np.pi * np.outer(phase, np.arange(1, harmonics + 1))
     for a in np.flatnonzero((~observed).any(axis=0)):
@@ -292,10 +295,10 @@ def in_sequence_regression(resid, observed, phase, regressors, harmonics=REGRESS
             continue
         x = np.hstack([resid[:, moving[moving != a]], np.cos(turns), np.sin(turns)])
         x = x / np.maximum(x.std(axis=0), 1e-12)
-        w, b, _ = ridge_cv(x[ok], resid[ok, a], REGRESSION_RIDGES * ok.sum() / 100.0)
+        w, b, cv_mse[a] = ridge_cv(x[ok], resid[ok, a], REGRESSION_RIDGES * ok.sum() / 100.0)
         predicted[:, a] = x @ w + b
         fitted[a] = True
-    return predicted, fitted
+    return predicted, fitted, cv_mse
 
 
 def distance_to_observed(observed):
@@ -360,11 +363,15 @@ def regression_fill(z, estimate, pred, phase, period):
     ok = ~np.isnan(z)
     moving = _moving(z, ok)
     # two regressions whose errors differ: the residual on the residuals inherits what the
-    # model gets wrong, the value on the values does not use the model; their mean beats either
-    of_resid, fitted = in_sequence_regression(estimate - pred, ok, phase, moving)
-    of_value, _ = in_sequence_regression(estimate, ok, phase, moving)
+    # model gets wrong, the value on the values does not use the model; weighted by the
+    # inverse of their cross-validation errors, the mix beats either
+    of_resid, fitted, mse_resid = in_sequence_regression(estimate - pred, ok, phase, moving)
+    of_value, _, mse_value = in_sequence_regression(estimate, ok, phase, moving)
     target = ~ok & fitted[None, :]
-    regressed = np.where(target, 0.5 * (pred + of_resid + of_value), estimate)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        share = np.where(fitted, mse_value / (mse_resid + mse_value), 0.5)
+    share = np.where(np.isfinite(share), share, 0.5)
+    regressed = np.where(target, share * (pred + of_resid) + (1.0 - share) * of_value, estimate)
     regressed = regressed + carry_into_gaps(z, regressed, period / 8.0)
     w = regression_weight(ok, period)
     return np.where(target, w * regressed + (1.0 - w) * estimate, estimate)

@@ -116,8 +116,9 @@ def test_regression_recovers_a_known_relation_across_a_long_gap():
     observed = np.ones(data.shape, dtype=bool)
     observed[200:380, 6] = False  # 30 % of the frames, 1.5 cycles
     estimate = np.where(observed, data, 0.0)
-    predicted, fitted = in_sequence_regression(estimate, observed, phase, np.ones(7, dtype=bool))
+    predicted, fitted, cv_mse = in_sequence_regression(estimate, observed, phase, np.ones(7, dtype=bool))
     assert fitted.tolist() == [False] * 6 + [True]
+    assert np.isinf(cv_mse[:6]).all() and cv_mse[6] < 0.05**2  # the noise is 0.02
     gap = ~observed[:, 6]
     err = np.sqrt(np.mean((predicted[gap, 6] - data[gap, 6]) ** 2))
     spread = data[gap, 6].std()
@@ -132,7 +133,7 @@ def test_regression_uses_only_the_given_regressors():
     estimate = np.where(observed, data, 0.0)
     # without channel 0 the relation cannot be recovered: the error grows to the part channel 0 carries
     regressors = np.array([False, True, True, True, True, True, True])
-    predicted, _ = in_sequence_regression(estimate, observed, phase, regressors)
+    predicted, _, _ = in_sequence_regression(estimate, observed, phase, regressors)
     gap = ~observed[:, 6]
     err = np.sqrt(np.mean((predicted[gap, 6] - data[gap, 6]) ** 2))
     assert err > 0.5 * (0.8 * data[gap, 0]).std()
@@ -142,7 +143,7 @@ def test_too_few_observed_frames_get_no_regression():
     data, phase = related_channels(2, n_frames=80)
     observed = np.ones(data.shape, dtype=bool)
     observed[10:45, 6] = False  # 45 observed frames: fewer than 5 folds of 10
-    _, fitted = in_sequence_regression(np.where(observed, data, 0.0), observed, phase, np.ones(7, bool))
+    _, fitted, _ = in_sequence_regression(np.where(observed, data, 0.0), observed, phase, np.ones(7, bool))
     assert not fitted.any()
 
 
