@@ -199,5 +199,5 @@ def test_regression_sharpens_the_fill_of_long_gaps_on_cmu_walks(walk_model, name
     monkeypatch.setattr(model_module, "FILL_REGRESSION_ROUNDS", 0)
     without = walk_model.fill(gappy).angles
     ours, before, linear = (_rmse(f, seq.angles, mask) for f in (filled, without, lin))
-    assert ours < before  # the regression sharpens the fill of stages 1 + 2 (measured 0.90 / 0.76 of it)
-    assert ours < 0.3 * linear  # measured 0.27 / 0.15
+    assert ours < before  # the regression sharpens the fill of stages 1 + 2 (measured 0.86 / 0.80 of it)
+    assert ours < 0.3 * linear  # measured 0.26 / 0.16
