@@ -5,8 +5,11 @@ Run from the repository root, with the directory holding the held-out CMU walks:
     .venv/bin/python benchmarks/bench_fill.py --mocap DIR [--seeds 3]
 
 The model is learnt from the six shipped walks (sample_scenes/mocap: 07_01,
-07_02, 07_03, 07_06, 07_12, 02_01); the targets are other walks (subjects 02,
-03, 05, 07) found in DIR. In each target a third of the moving channels
+07_02, 07_03, 07_06, 07_12, 02_01), or with ``--training leave-one-out`` for each
+target from the fifteen other walks (the shipped six and the other targets), or
+with ``leave-subject-out`` from the walks of the other subjects only; the
+targets are other walks (subjects 02, 03, 05, 07) found in DIR, and a walk is
+never filled by a model that learnt it. In each target a third of the moving channels
 (chosen at random per seed) get gaps of one kind:
 
 * ``contiguous 30 %``: one gap of 30 % of the frames per channel;
@@ -45,6 +48,7 @@ from cyclic_motion.core.sequence import MotionSequence  # noqa: E402
 
 HELD_OUT = ["02_02", "03_01", "05_01", "07_04", "07_05", "07_07", "07_08", "07_09", "07_10", "07_11"]
 KINDS = ("contiguous 30 %", "isolated 0.1-0.3 s", "1-5 frames")
+TRAINING = ("shipped", "leave-one-out", "leave-subject-out")
 
 
 def _scatter(n, lengths, cover, rng):
@@ -82,22 +86,38 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--mocap", required=True, metavar="DIR", help="directory with the held-out CMU walks")
     parser.add_argument("--seeds", type=int, default=3)
+    parser.add_argument("--training", choices=TRAINING, default="shipped",
+                        help="the model: from the six shipped walks (one for all); from every other walk of the "
+                             "sixteen (leave one out); from the walks of the other subjects (leave the subject out)")
     args = parser.parse_args(argv)
-    targets = [read_sequence(p) for p in (os.path.join(args.mocap, f"{n}.bvh") for n in HELD_OUT)
-               if os.path.exists(p)]
+    names = [n for n in HELD_OUT if os.path.exists(os.path.join(args.mocap, f"{n}.bvh"))]
+    targets = [read_sequence(os.path.join(args.mocap, f"{n}.bvh")) for n in names]
     if not targets:
         sys.exit(f"no held-out walks in {args.mocap}")
-    train = [read_sequence(os.path.join(REPO, "sample_scenes", "mocap", f"{n}.bvh")) for n in SHIPPED]
-    model = CyclicMotionModel().fit(train)
+    shipped = {n: read_sequence(os.path.join(REPO, "sample_scenes", "mocap", f"{n}.bvh")) for n in SHIPPED}
+    walks = {**shipped, **dict(zip(names, targets))}
+    models, sizes = {}, set()
+    for name in names:
+        if args.training == "shipped":
+            train = list(shipped.values())
+        elif args.training == "leave-one-out":
+            train = [w for n, w in walks.items() if n != name]
+        else:
+            train = [w for n, w in walks.items() if n.split("_")[0] != name.split("_")[0]]
+        key = tuple(sorted(id(w) for w in train))
+        models[name] = models.get(key) or CyclicMotionModel().fit(train)
+        models[key] = models[name]
+        sizes.add(len(train))
     print(f"== Fill RMSE on missing entries, degrees: median over {len(targets)} held-out walks x {args.seeds} "
-          f"seeds (model: {model.n_components_} components from the {len(train)} shipped walks) ==")
+          f"seeds (model: {args.training}, from {'/'.join(str(n) for n in sorted(sizes))} walks) ==")
     print(f"{'gaps':20s} {'ours (fill)':>12s} {'linear':>10s} {'periodic':>10s} {'ours/linear':>12s}"
           f" {'median ratio':>13s} {'fill s':>8s}")
     for k, kind in enumerate(KINDS):
         res, seconds = [[], [], []], []
         for seed in range(args.seeds):
             rng = np.random.default_rng(1000 * seed + k)
-            for seq in targets:
+            for name, seq in zip(names, targets):
+                model = models[name]
                 moving = np.flatnonzero(np.ptp(seq.angles, axis=0) > 1e-6)
                 mask = gap_mask(seq.angles.shape, kind, seq.fps, rng, moving)
                 z = np.where(mask, np.nan, seq.angles)
