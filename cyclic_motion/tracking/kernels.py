@@ -460,3 +460,43 @@ def scale_about_root(linear, origin, root, scale):
                     linear[k, r, c, i] *= scale[i]
             for i in range(n):
                 origin[k, r, i] = (origin[k, r, i] - base[r, i]) * scale[i] + base[r, i]
+
+
+@_jit
+def table_angles(table, phase, coeffs, out):
+    """theta(psi; c) of N particles from a phase table: linear interpolation of ``table`` at psi, then c.
+
+    ``table[g, k]`` holds the channels' curves of the mean (k = 0) and of
+    component k at phase ``g / G`` (:class:`~.pose_batch.ModelAngles`); the
+    angles are ``T_0(psi) + sum_k c_k T_k(psi)``, each ``T_k(psi)`` the linear
+    interpolation between the two grid phases around psi. One particle costs
+    (q + 1) m_s interpolations instead of the (q + 1) n_f m_s multiply-adds of
+    the feature GEMM.
+
+    Parameters
+    ----------
+    table : ndarray, shape (G + 1, q + 1, m_s), float32
+        Row G repeats row 0 (the wrap).
+    phase : ndarray, shape (N,), float64
+        Any real value (period 1).
+    coeffs : ndarray, shape (N, q)
+    out : ndarray, shape (N, m_s), float32
+        Written.
+    """
+    G = table.shape[0] - 1
+    q, m = coeffs.shape[1], table.shape[2]
+    for i in range(phase.shape[0]):
+        x = (phase[i] - np.floor(phase[i])) * G
+        g = min(int(x), G - 1)
+        f = np.float32(x - g)
+        lo, hi = np.float32(1) - f, f
+        # Row views: the channel loops are then contiguous and vectorise.
+        o, t0, t1 = out[i], table[g, 0], table[g + 1, 0]
+        for c in range(m):
+            o[c] = lo * t0[c] + hi * t1[c]
+        for k in range(q):
+            ck = np.float32(coeffs[i, k])
+            a, b = ck * lo, ck * hi
+            t0, t1 = table[g, k + 1], table[g + 1, k + 1]
+            for c in range(m):
+                o[c] += a * t0[c] + b * t1[c]

@@ -17,6 +17,7 @@ import numpy as np
 from ..core import fourier
 from ..core.errors import TrackingError
 from ..core.sequence import split_channel
+from .kernels import table_angles
 
 
 def tracked_channels(skeleton, model_channels, joints):
@@ -61,7 +62,19 @@ def tracked_channels(skeleton, model_channels, joints):
 
 
 class ModelAngles:
-    """theta(psi; c) of the tracked channels for N particles as one matrix product.
+    """theta(psi; c) of the tracked channels for N particles, from a table of the curves over phase.
+
+    The model's angles are ``mu(psi) + sum_k c_k v_k(psi)``: q + 1 curves of
+    the tracked channels, each a Fourier series in the phase. They are
+    tabulated once on :data:`PHASES` grid phases (in float64) and each
+    particle's angles are the linear interpolation of the q + 1 curves at its
+    phase, weighed by its coefficients (:func:`~.kernels.table_angles`):
+    (q + 1) m_s interpolations per particle where the features' matrix
+    product (:meth:`exact`) costs (q + 1) n_f m_s multiply-adds, 20 times as
+    many with the paper's n_f = 20 (measured at N = 10^4: ~1 against ~8 ms).
+    The interpolation's error is at most ``max |theta''| / (8 G^2)``: 2 x 10^-6
+    rad (10^-4 degrees) for the subject-07 model, the size of the float32
+    rounding of the features' product it replaces (the tests bound both).
 
     Parameters
     ----------
@@ -70,6 +83,9 @@ class ModelAngles:
         Subset of ``model.channels_`` (e.g. from :func:`tracked_channels`).
     """
 
+    #: Grid phases of the table per cycle.
+    PHASES = 4096
+
     def __init__(self, model, channels):
         idx = [model.channels_.index(c) for c in channels]
         mean = model.mean_coef_[idx]                       # (m_s, nf)
@@ -77,7 +93,18 @@ class ModelAngles:
         self.n_fourier = mean.shape[1]
         self.n_components = comp.shape[0]
         # Rows: [b_f] then [c_k b_f] in (k, f) order, so W = [mean.T; comp as (q nf, m_s)].
-        self.weights = np.vstack([mean.T, comp.transpose(0, 2, 1).reshape(-1, len(idx))]).astype(np.float32)
+        weights = np.vstack([mean.T, comp.transpose(0, 2, 1).reshape(-1, len(idx))])
+        self.weights = weights.astype(np.float32)
+        self._curves = weights.reshape(self.n_components + 1, self.n_fourier, len(idx))   # float64
+        self._table = None
+
+    @property
+    def table(self):
+        """The curves on the grid, shape (G + 1, q + 1, m_s), float32 (row G is row 0: the wrap); made on first use."""
+        if self._table is None:
+            b = fourier.basis(np.arange(self.PHASES + 1) / self.PHASES, self.n_fourier)       # (G + 1, nf)
+            self._table = np.einsum("gf,kfm->gkm", b, self._curves).astype(np.float32)
+        return self._table
 
     def __call__(self, phase, coeffs):
         """Angles of N particles.
@@ -91,7 +118,17 @@ class ModelAngles:
         -------
         ndarray, shape (N, m_s), float32
         """
-        # float32 throughout: the angles are float32 anyway (the kinematics' dtype).
+        phase = np.ascontiguousarray(phase, dtype=np.float64).reshape(-1)
+        coeffs = np.ascontiguousarray(coeffs, dtype=np.float64).reshape(len(phase), self.n_components)
+        out = np.empty((len(phase), self.weights.shape[1]), np.float32)
+        table_angles(self.table, phase, coeffs, out)
+        return out
+
+    def exact(self, phase, coeffs):
+        """The angles as one matrix product of the features ``[b(psi), c (x) b(psi)]`` (N, (q+1) n_f), float32.
+
+        The definition :meth:`__call__` interpolates (the tests compare them).
+        """
         b = fourier.basis(phase, self.n_fourier, dtype=np.float32)
         c = np.asarray(coeffs, dtype=np.float32)
         n = len(b)
@@ -99,8 +136,6 @@ class ModelAngles:
         feats[:, 0] = b
         np.multiply(c[:, :, None], b[:, None, :], out=feats[:, 1:])
         return feats.reshape(n, -1) @ self.weights
-
-
 
 
 class SurfacePlacer:
