@@ -10,7 +10,8 @@ Machine (medians of ``--repeats``, one thread and all of them):
   ``np.sum`` of it (read only);
 * float32 arithmetic: ``a = a * b + c`` repeated over a 16 kB array (numba, in L1, vectorised,
   multiply and add unfused as in the kernels: 2 flops per element), and a 2048^3 float32 GEMM
-  (BLAS's rate, which the model's angles run at).
+  (BLAS's rate, for comparison: no stage of the step is a GEMM since the model's angles come
+  from a phase table).
 
 The step's work is counted from the tracker's own sizes (limbs L, points S, occlusion pairs, rim
 points, outline samples, the model's feature and channel counts), per particle, with the flops of
@@ -90,8 +91,7 @@ def step_work(tracker):
     N, L, S = opt.particles, geo.n_limbs, geo.n_points
     lik = tracker.term("appearance").likelihood
     sil = tracker.term("silhouette")
-    weights = tracker.dynamics.angles_of.weights                       # ((q + 1) n_f, m_s)
-    features, m_s = weights.shape
+    m_s = tracker.dynamics.angles_of.weights.shape[1]
     K = len(geo.kinematics.joints)
     feet_joints = len(tracker.dynamics.contact.kinematics.joints) if tracker.dynamics.contact is not None else 0
     rim_points = geo.rims.shape[0] * geo.rims.shape[1]
@@ -102,8 +102,8 @@ def step_work(tracker):
     # root, rotation, coefficients, phase, speed, scale (float64); cached angles and feet (float32)
     state_bytes = (3 + 9 + q + 3) * 8 + (m_s + 2 * S * 3) * f4
     work = {
-        # angles: one GEMM (N x features) @ (features x m_s); features written, angles written
-        "model angles (GEMM)": (2.0 * N * features * m_s, N * (features + m_s) * f4),
+        # angles: the q + 1 tabulated curves interpolated and weighed (4 flops each); angles written
+        "model angles (table)": (4.0 * N * (q + 1) * m_s, N * m_s * f4),
         # FK: per joint 9 multiply-adds for the head, ~12 flops per channel turn (2-3 channels)
         "kinematics (blocks + feet)": (N * (K + feet_joints) * (18 + 3 * 12), N * (K + feet_joints) * 12 * f4),
         # each surface point: K[A|o] placement 18, two divisions, facing 6, bounds 4, bilinear 10,
@@ -149,7 +149,6 @@ def main(argv=None):
         work = step_work(tracker)
     flops = sum(f for f, _ in work.values())
     traffic = sum(b for _, b in work.values())
-    gemm_flops = work["model angles (GEMM)"][0]
     print(f"machine: {hw['cores']} cores; memory {hw['copy_GBps']:.1f} GB/s copy, {hw['read_GBps']:.1f} GB/s read; "
           f"float32 {hw['vector_GFLOPs_1thread']:.1f} GFLOP/s vectorised multiply-add (one thread), "
           f"GEMM {hw['sgemm_GFLOPs_1thread']:.0f} GFLOP/s one thread, {hw['sgemm_GFLOPs_all']:.0f} all")
@@ -158,9 +157,8 @@ def main(argv=None):
         print(f"  {stage:28s} {f / 1e6:8.1f} MFLOP {b / 1e6:8.1f} MB")
     print(f"  {'total':28s} {flops / 1e6:8.1f} MFLOP {traffic / 1e6:8.1f} MB")
     cores = hw["cores"] or 1
-    # The GEMM runs at BLAS's rate, the rest at best at the vectorised multiply-add rate, on every core.
-    t_flops = gemm_flops / hw["sgemm_GFLOPs_all"] / 1e9 + (flops - gemm_flops) / (
-        cores * hw["vector_GFLOPs_1thread"] * 1e9)
+    # Every stage at best at the vectorised multiply-add rate, on every core.
+    t_flops = flops / (cores * hw["vector_GFLOPs_1thread"] * 1e9)
     t_bytes = traffic / (hw["copy_GBps"] * 1e9)
     limit = max(t_flops, t_bytes)
     print(f"limit: arithmetic {1e3 * t_flops:.1f} ms, memory {1e3 * t_bytes:.1f} ms per step "
