@@ -500,3 +500,71 @@ def table_angles(table, phase, coeffs, out):
             t0, t1 = table[g, k + 1], table[g + 1, k + 1]
             for c in range(m):
                 o[c] += a * t0[c] + b * t1[c]
+
+
+@_jit
+def limb_log_likelihood(axes, mse, counts, hidden, sigma0, slope, log_p_occluded, min_points, out, occluded):
+    """Log of eq. (5) per particle and the occlusion flags (:meth:`.likelihood.ImageLikelihood.log_likelihood`).
+
+    The numpy definition in one pass over the limbs, in its types (float32
+    for the obliqueness and sigma, float64 from the residual on), where numpy
+    made some twenty passes over (L, n) arrays, a call each. The density is
+    summed as ``log(cos a / (sqrt(2 pi) sigma) exp(-mse / (2 sigma^2)) + (1 - cos a) p_occ)``
+    (numpy's ``logaddexp`` of the two logs where the first underflows): the
+    results agree with the definition's to ~10^-7 of the total, not bit for bit.
+
+    Parameters
+    ----------
+    axes : ndarray, shape (L, 2, 3, n), float32
+        Axis start and end, camera coordinates.
+    mse : ndarray, shape (L, n), float64
+    counts : ndarray of int, shape (L, n)
+        Points visible in both frames.
+    hidden : ndarray of bool, shape (L, n)
+        Occluded by depth order (:func:`occluded_limbs`).
+    sigma0, slope : float32
+    log_p_occluded : float
+    min_points : int
+        Fewer points visible in both: occluded.
+    out : ndarray, shape (n,), float64
+        Written: the sum over limbs.
+    occluded : ndarray of bool, shape (L, n)
+        Written: ``hidden`` or too few points.
+    """
+    L, n = mse.shape
+    p_occluded = np.exp(log_p_occluded)
+    one, half, tiny = np.float32(1), np.float32(0.5), np.float32(1e-9)
+    root2pi = np.float32(np.sqrt(2.0 * np.pi))
+    two = np.float32(2)
+    out[:] = 0.0
+    for j in range(L):
+        for i in range(n):
+            dx = axes[j, 1, 0, i] - axes[j, 0, 0, i]
+            dy = axes[j, 1, 1, i] - axes[j, 0, 1, i]
+            dz = axes[j, 1, 2, i] - axes[j, 0, 2, i]
+            mx = half * (axes[j, 0, 0, i] + axes[j, 1, 0, i])
+            my = half * (axes[j, 0, 1, i] + axes[j, 1, 1, i])
+            mz = half * (axes[j, 0, 2, i] + axes[j, 1, 2, i])
+            dot = abs(dx * mx + dy * my + dz * mz)
+            norms = np.sqrt(dx * dx + dy * dy + dz * dz) * np.sqrt(mx * mx + my * my + mz * mz)
+            sin = dot / max(norms, tiny)
+            cos_a = np.sqrt(min(max(one - sin * sin, np.float32(0)), one))
+            occ = hidden[j, i] or counts[j, i] < min_points
+            occluded[j, i] = occ
+            if occ:
+                out[i] += log_p_occluded
+                continue
+            sigma = sigma0 * (one + slope * (one - cos_a))
+            # p_j itself, then one logarithm: an exponential and a logarithm per limb where the
+            # log-space form (numpy's) takes five transcendental calls; that form only where p_j
+            # underflows.
+            quad = mse[j, i] / np.float64(two * sigma * sigma)
+            scale = np.float64(cos_a / (root2pi * sigma))
+            rest = np.float64(one - cos_a) * p_occluded
+            if quad < 700.0:
+                out[i] += np.log(scale * np.exp(-quad) + rest)
+            else:
+                seen = np.log(scale) - quad
+                unseen = np.log(rest)
+                top = max(seen, unseen)
+                out[i] += top + np.log1p(np.exp(min(seen, unseen) - top))

@@ -31,7 +31,7 @@ import math
 import cv2
 import numpy as np
 
-from .kernels import occluded_limbs
+from .kernels import limb_log_likelihood, occluded_limbs
 
 #: Points along each limb axis tested for occlusion (fractions of its length).
 OCCLUSION_TESTS = (0.5,)
@@ -281,6 +281,19 @@ class ImageLikelihood:
         occluded : ndarray of bool, shape (L, N)
             Limbs that counted as occluded (by depth order or too few points).
         """
+        mse, n = self.residual(now, now_visible, prev, prev_visible) if residual is None else residual
+        axes = np.ascontiguousarray(axes, dtype=np.float32)
+        hidden = self.occluded(axes, projected_axes)
+        loglik = np.empty(axes.shape[-1])
+        occluded = np.empty(hidden.shape, dtype=bool)
+        limb_log_likelihood(axes, np.ascontiguousarray(mse, dtype=np.float64), np.ascontiguousarray(n), hidden,
+                            np.float32(self.sigma0), np.float32(self.sigma_slope), self.log_p_occluded,
+                            self.min_points, loglik, occluded)
+        return loglik, occluded
+
+    def log_likelihood_reference(self, now, now_visible, prev, prev_visible, axes, projected_axes=None,
+                                 residual=None):
+        """:meth:`log_likelihood` as numpy passes: the definition the compiled pass is tested against."""
         mse, n = self.residual(now, now_visible, prev, prev_visible) if residual is None else residual
         cos_a = self.cos_alpha(axes)
         sigma = self.sigma0 * (1.0 + self.sigma_slope * (1.0 - cos_a))

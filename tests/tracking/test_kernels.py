@@ -87,3 +87,31 @@ def test_rim_extremes_are_the_lowest_height_and_the_image_rows_over_all_groups()
     np.testing.assert_allclose(top, [-2.0, -1.0], rtol=1e-6)
     # The lowest point is the second group's, whose row is not the first group's largest.
     np.testing.assert_allclose(low, [-10.0, -10.0], rtol=1e-6)
+
+
+def test_compiled_eq5_equals_its_numpy_definition_on_random_limbs():
+    from cyclic_motion.tracking.likelihood import ImageLikelihood, adjacency
+
+    rng = np.random.default_rng(5)
+    names = ["torso", "head", "left_upper_arm", "left_lower_arm", "left_thigh", "left_shin", "left_foot",
+             "right_upper_arm", "right_lower_arm", "right_thigh", "right_shin", "right_foot"]
+    L, n = len(names), 600
+    K = np.array([[800.0, 0, 320], [0, 800, 240], [0, 0, 1]])
+    lik = ImageLikelihood(K, (640, 480), rng.uniform(0.03, 0.15, (L, 2)), adjacency(names), sigma0=0.05)
+    axes = np.empty((L, 2, 3, n), np.float32)
+    axes[:, 0] = rng.normal([0, 0, 5], [0.3, 0.5, 0.2], (L, n, 3)).transpose(0, 2, 1)
+    axes[:, 1] = axes[:, 0] + rng.normal(0, 0.25, (L, 3, n))
+    axes[3, 1, :, :5] = axes[3, 0, :, :5]                 # a zero-length axis
+    axes[4, 1, 2, 5:10] = axes[4, 0, 2, 5:10]             # in the image plane: cos a = 1
+    axes[5, 1, :2, 10:15] = axes[5, 0, :2, 10:15]         # along the ray: cos a = 0
+    mse = rng.exponential(0.003, (L, n))
+    mse[:, 15:20] = 50.0                                  # residuals whose Gaussian underflows
+    counts = rng.integers(0, 15, (L, n))                  # some limbs below min_points
+    got, got_occ = lik.log_likelihood(None, None, None, None, axes, residual=(mse, counts))
+    ref, ref_occ = lik.log_likelihood_reference(None, None, None, None, axes, residual=(mse, counts))
+    np.testing.assert_array_equal(got_occ, ref_occ)
+    assert got_occ.any() and not got_occ.all()
+    finite = np.isfinite(ref)
+    np.testing.assert_array_equal(np.isfinite(got), finite)
+    np.testing.assert_allclose(got[finite], ref[finite], rtol=1e-6, atol=1e-5)
+    assert np.all(got[15:20] < ref.max())                 # the underflow branch is taken and ranks them low
