@@ -337,7 +337,7 @@ class Kinematics:
         N, dt = angles.shape[0], self.dtype
         # Gathered along the rows, then turned N-last: indexing the transposed (strided)
         # angles directly took 18 ms at N = 10^4, more than the whole chain.
-        A = np.ascontiguousarray(angles[:, self._rows].astype(dt).T)
+        A = np.ascontiguousarray(angles[:, self._rows].astype(dt, copy=False).T)
         # All cosines and sines in two calls: the per-channel turns are short
         # N-vector operations whose cost is mostly numpy's call overhead.
         cos, sin = np.cos(A), np.sin(A)
