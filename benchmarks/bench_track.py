@@ -159,9 +159,10 @@ def speed_runs(args, work):
                                              root=root))
                     with np.load(os.path.join(out, "result.npz")) as z:
                         times[label].append(float(z["seconds_per_frame"]))
-                        limbs = len(z["limb_names"])
-                        opts = json.loads(str(z["options"]))
-                        points = opts.get("n_points", opts.get("points"))
+                        if label == "this":     # the sizes of this code's runs (REV's may differ)
+                            limbs = len(z["limb_names"])
+                            opts = json.loads(str(z["options"]))
+                            points = opts.get("n_points", opts.get("points"))
             row = {"particles": n, "frames": args.speed_frames, "repeats": args.repeats, "commit": _commit(ROOT),
                    "seconds_per_frame": float(np.median(times["this"])), "runs": times["this"],
                    "peak_rss_mb": float(np.median(rss["this"])), "limbs": limbs, "points_per_limb": points}
