@@ -70,7 +70,7 @@ class BodyGeometry:
         extreme vertices) give the body's extremes.
     """
 
-    def __init__(self, skeleton, model_channels, camera, rotation_order="ZYX", n_points=15):
+    def __init__(self, skeleton, model_channels, camera, rotation_order="ZYX", n_points=30):
         self.body = body = BodyModel(skeleton, n_points=n_points)
         self.camera = camera
         self.eval_joints = evaluation_joints(skeleton)
