@@ -46,7 +46,9 @@ class TrackerOptions:
     seed : int
         Seeds the one :class:`numpy.random.Generator` of the run.
     n_points : int
-        Surface samples per limb (n_s).
+        Surface samples per limb (n_s). 15 tracks the 640x480 benchmark clips
+        as well and faster, but loses the walker on small images (docs/TRACKING.md,
+        "Speed").
     temper : float
         Exponent of the image terms (eq. 5 and the silhouette; 1: the paper's).
         The default 0.1 flattens them against weight collapse: the effective
