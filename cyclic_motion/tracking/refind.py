@@ -44,6 +44,11 @@ class Watch:
     cooldown : int
         Frames after a search before the next (the level is kept: a search
         that did not find the walker again is followed by another).
+    backoff : int
+        Each search in a row that is not taken doubles the cooldown, up to
+        ``2**backoff`` times it: where the evidence has fallen for good (the
+        walker half hidden to the end), the searches thin out instead of
+        running every ``cooldown`` frames to the clip's end.
     """
 
     window: int = 20
@@ -51,13 +56,15 @@ class Watch:
     min_nats: float = 5.0
     patience: int = 4
     cooldown: int = 10
+    backoff: int = 5
 
     def __post_init__(self):
-        self.history, self.recent, self.low, self.wait = [], [], 0, 0
+        self.history, self.recent, self.low, self.wait, self.misses = [], [], 0, 0, 0
 
-    def searched(self):
-        """A search ran: count the low frames anew after the cooldown."""
-        self.low, self.wait = 0, self.cooldown
+    def searched(self, taken=True):
+        """A search ran (``taken``: it re-seeded the filter): count the low frames anew after the cooldown."""
+        self.misses = 0 if taken else min(self.misses + 1, self.backoff)
+        self.low, self.wait = 0, self.cooldown * 2 ** self.misses
 
     def update(self, evidence):
         """Add a frame's log-evidence; True when the filter has lost the walker."""
@@ -173,15 +180,16 @@ def follow(tracker, watch=None, search=SearchOptions()):
                 # has lately (the search's short filter looked ahead; the filter's evidence is of the last frames).
                 # A person keeps their size through a turn: a walker found at another size is someone or
                 # something else (the real clip: the woman below the man on the box, found 1.5 times too big).
-                if particles is not None and float(report["init_score"]) / int(report["init_frames"]) > \
-                        np.mean(watch.recent) and same_size(tracker, float(report["init_scale"])):
+                taken = particles is not None and float(report["init_score"]) / int(report["init_frames"]) > \
+                    np.mean(watch.recent) and same_size(tracker, float(report["init_scale"]))
+                if taken:
                     tracker.reseed(particles)
                     tracker.refinds.append((progress.frame, float(report["init_heading"])))
                 elif kept is not None:
                     # Not re-seeded: the search's lock-on must not steer the frames to come.
                     foreground.boxes = kept
                     foreground.forget()
-                watch.searched()
+                watch.searched(taken)
             yield progress
     finally:
         tracker.close()

@@ -25,6 +25,25 @@ def test_watch_flags_a_lasting_drop_not_noise():
     assert not any(watch.update(e) for e in (-40.0, -4.0, -40.0, -4.0, -40.0))
 
 
+def test_searches_not_taken_thin_out():
+    # The evidence falls for good and no search finds a better walker: the searches come after
+    # 10, 20, 40, ... frames (not every 10 to the clip's end); a search taken resets the cooldown.
+    rng = np.random.default_rng(1)
+    watch = Watch()
+    for e in -4.0 + rng.standard_normal(30):
+        watch.update(e)
+    at = []
+    for t in range(700):
+        if watch.update(-40.0):
+            at.append(t)
+            watch.searched(taken=False)
+    gaps = np.diff(at)
+    np.testing.assert_array_equal(gaps[:5], watch.cooldown * 2 ** np.arange(1, 6))
+    assert np.all(gaps[5:] == watch.cooldown * 2 ** watch.backoff)
+    watch.searched(taken=True)
+    assert watch.wait == watch.cooldown
+
+
 def test_a_window_is_the_clip_from_a_frame(problem):
     w = _Window(problem.frames, 7)
     assert len(w) == len(problem.frames) - 7 and w.shape[1:] == problem.frames.shape[1:]
