@@ -208,12 +208,10 @@ class ForegroundModel:
     def _of_frame(self, t):
         frame = self.frames.colour(t)
         box = self.boxes.get(t, self.box)
-        diff = self._difference(frame)
-        shadow = None
-        if self.shadows:
-            fg = diff > self.threshold
-            shadow = cast_shadow(fg, self.shadow(frame, fg), box)
-        return self._foreground(diff, shadow, box)
+        differs = self._difference(frame) > self.threshold
+        if self.shadows:   # the cast shadow (:func:`cast_shadow`) is not the walker
+            differs &= ~cast_shadow(differs, self.shadow(frame, differs), box)
+        return self._foreground(differs, box)
 
     def shadow(self, frame, where=None):
         """Pixels of a colour frame (H, W, 3) coloured as the background in shadow, bool (H, W).
@@ -247,12 +245,9 @@ class ForegroundModel:
             d = np.maximum(np.maximum(d[..., 0], d[..., 1]), d[..., 2])
         return d / 255.0 if np.asarray(frame).dtype == np.uint8 else d
 
-    def _foreground(self, diff, shadow=None, box=None):
-        """The :class:`Foreground` of one frame's difference image (less its shadow), or None without any."""
-        m = diff > self.threshold
-        if shadow is not None:       # the cast shadow (:func:`cast_shadow`)
-            m &= ~shadow
-        m = m.astype(np.uint8)
+    def _foreground(self, differs, box=None):
+        """The :class:`Foreground` of one frame's pixels that differ from the background (bool (H, W)), or None."""
+        m = differs.astype(np.uint8)
         k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))
         m = cv2.morphologyEx(cv2.morphologyEx(m, cv2.MORPH_OPEN, k), cv2.MORPH_CLOSE, k)
         n, labels, stats, centroids = cv2.connectedComponentsWithStats(m)
