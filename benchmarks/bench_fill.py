@@ -96,7 +96,7 @@ def main(argv=None):
         sys.exit(f"no held-out walks in {args.mocap}")
     shipped = {n: read_sequence(os.path.join(REPO, "sample_scenes", "mocap", f"{n}.bvh")) for n in SHIPPED}
     walks = {**shipped, **dict(zip(names, targets))}
-    models, sizes = {}, set()
+    models, fitted, sizes = {}, {}, set()   # per target; per training set (targets of a subject share one)
     for name in names:
         if args.training == "shipped":
             train = list(shipped.values())
@@ -105,8 +105,9 @@ def main(argv=None):
         else:
             train = [w for n, w in walks.items() if n.split("_")[0] != name.split("_")[0]]
         key = tuple(sorted(id(w) for w in train))
-        models[name] = models.get(key) or CyclicMotionModel().fit(train)
-        models[key] = models[name]
+        if key not in fitted:
+            fitted[key] = CyclicMotionModel().fit(train)
+        models[name] = fitted[key]
         sizes.add(len(train))
     print(f"== Fill RMSE on missing entries, degrees: median over {len(targets)} held-out walks x {args.seeds} "
           f"seeds (model: {args.training}, from {'/'.join(str(n) for n in sorted(sizes))} walks) ==")
