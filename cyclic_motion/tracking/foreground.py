@@ -140,7 +140,52 @@ def cast_shadow(fg, shadow, box=None):
     own = (lowest < bottom - SHADOW_FLOOR_BAND * (bottom - top)) & (own_border >= SHADOW_OWN_BORDER)
     own |= stats[:, cv2.CC_STAT_AREA] < SHADOW_MIN_FRACTION * np.count_nonzero(rest)
     own[0] = False
+    own |= _bridges(grown, lowest, border, fg & ~(s & ~own[labels]))
+    own[0] = False
     return s & ~own[labels]
+
+
+def _bridges(grown, lowest, border, rest):
+    """Which shadow-coloured patches join the walker to its foot, bool (n,).
+
+    A cast shadow lies beside the walker, so taking it away leaves the walker
+    whole. A patch that touches the walker's largest part and another part
+    (at least :data:`MIN_COMPONENT_PX` after a 3x3 opening, as the foreground
+    is cleaned) reaching lower than the patch is the walker's own: a dark
+    trouser hem between a leg and its shoe, or a shoe's upper above its sole.
+    Taken for shadow, it would cut the foot off, and the foot, now a small
+    component, would be dropped from the foreground. Specks of the floor left
+    inside a shadow lie within its rows.
+
+    Parameters
+    ----------
+    grown : ndarray, shape (H, W), float32
+        The patches' labels dilated by 3x3 (their maximum; 0: none).
+    lowest : ndarray, shape (n,), int
+        Each patch's lowest row.
+    border : ndarray, shape (H, W), bool
+        The patches' outer borders.
+    rest : ndarray, shape (H, W), bool
+        The foreground but for the patches still taken for cast shadow.
+    """
+    n = len(lowest)
+    m = cv2.morphologyEx(rest.astype(np.uint8), cv2.MORPH_OPEN,
+                         cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3)))
+    k, parts, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8)
+    if k <= 2:
+        return np.zeros(n, bool)
+    area = stats[:, cv2.CC_STAT_AREA].copy()
+    area[0] = 0
+    body = int(np.argmax(area))
+    part_lowest = stats[:, cv2.CC_STAT_TOP] + stats[:, cv2.CC_STAT_HEIGHT] - 1
+    on = border & (area >= MIN_COMPONENT_PX)[parts]
+    patch, part = grown[on].astype(np.intp), parts[on]
+    touches_body = np.zeros(n, bool)
+    touches_body[patch[part == body]] = True
+    below = (part != body) & (part_lowest[part] > lowest[patch])
+    foot = np.zeros(n, bool)
+    foot[patch[below]] = True
+    return touches_body & foot
 
 
 class ForegroundModel:
