@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from cyclic_motion.tracking.foreground import ForegroundModel
+from cyclic_motion.tracking.foreground import ForegroundModel, cast_shadow
 from cyclic_motion.tracking.frames import FrameSource
 
 
@@ -74,6 +74,23 @@ def test_shadow_coloured_parts_of_the_walker_stay_and_a_shadow_on_a_wall_goes():
         assert keep[walker[t]].mean() > 0.97 and keep[fold[t]].all()
         assert keep[wall[t]].mean() < 0.1
         assert fg.bottom(t) == 49.5                           # the sole's row is the walker's
+
+
+def test_a_shadow_coloured_hem_between_the_leg_and_its_shoe_stays():
+    # A leg ends in a hem coloured as the floor darkened, in the floor band at the feet, then a
+    # small shoe below it; the walker's cast shadow lies on the floor beside. Taken for shadow, the
+    # hem would cut the shoe off and the shoe, a small piece, would be dropped from the foreground.
+    H, W = 120, 160
+    fg, shadow = np.zeros((H, W), bool), np.zeros((H, W), bool)
+    fg[10:104, 20:40] = True                                  # body and leg
+    fg[104:108, 22:34] = shadow[104:108, 22:34] = True        # the hem
+    fg[108:111, 22:34] = True                                 # the shoe, the walker's lowest rows
+    fg[106:111, 42:70] = shadow[106:111, 42:70] = True        # the cast shadow beside the feet
+    cast = cast_shadow(fg, shadow)
+    assert not cast[104:108, 22:34].any() and cast[106:111, 42:70].all()
+    # Without the shoe the hem is the walker's lowest rows: taken for shadow (a shadow at the feet).
+    fg[108:111, 22:34] = False
+    assert cast_shadow(fg, shadow)[104:108, 22:34].all()
 
 
 def test_grey_footage_keeps_its_darker_pixels():
