@@ -11,14 +11,17 @@ foreground's background model.
 The tracker reads a clip through a :class:`FrameSource`: one pass at the start
 counts and checks the frames and keeps a bounded sample for the background
 (:data:`BACKGROUND_FRAMES`); tracking then decodes frame by frame and keeps only
-the last few, so memory does not grow with the clip's length.
+the last few, so memory does not grow with the clip's length. A read behind
+the decoder (a re-find's search has read ahead) seeks the movie to the
+frame and checks the decoded image against the first pass's checksum of
+that frame, decoding from the start only where the seek missed.
 :func:`read_frames` reads every frame into arrays (tests, small clips).
 """
 
 import collections
-import threading
-
 import os
+import threading
+import zlib
 
 import cv2
 import numpy as np
@@ -193,6 +196,8 @@ class FrameSource:
         self._cache = collections.OrderedDict()
         self._lock = threading.Lock()   # the weighing threads read frames too
         self._cap, self._next = None, 0
+        self._sums = []            # a movie's frames' checksums from the first pass (the seeks' check)
+        self.seeks = self.rewinds = 0   # reads behind the decoder: by a seek, from frame 0
         self._count, self._sample = self._scan()
 
     # ------------------------------------------------------------------ reading
@@ -210,19 +215,47 @@ class FrameSource:
                 return None
             img = cv2.imread(self._files[t], cv2.IMREAD_UNCHANGED)
             return _MISSING if img is None else img
+        if (self._cap is None or t < self._next) and 0 < t < len(self._sums):
+            if self._cap is None:
+                self._open()
+            img = self._seek(t)
+            if img is not None:
+                return img
         if self._cap is None or t < self._next:
-            self._close()
-            self._cap = cv2.VideoCapture(self._movie)
-            if not self._cap.isOpened():
-                self._close()
-                raise TrackingError(f"{self._movie}: cannot be opened as a video")
-            self._next = 0
+            self._open()
+            if t > 0 and self._sums:
+                self.rewinds += 1
         img = None
         while self._next <= t:
             ok, img = self._cap.read()
             if not ok:
                 return None
             self._next += 1
+        return img
+
+    def _open(self):
+        self._close()
+        self._cap = cv2.VideoCapture(self._movie)
+        if not self._cap.isOpened():
+            self._close()
+            raise TrackingError(f"{self._movie}: cannot be opened as a video")
+        self._next = 0
+
+    def _seek(self, t):
+        """Movie frame ``t`` by a seek, or None where the decoder did not land on it.
+
+        The image read after the seek must have the first pass's checksum of
+        frame ``t`` (a seek lands on a key frame and decodes forward; with some
+        files and backends it does not reach the frame asked for).
+        """
+        ok = self._cap.set(cv2.CAP_PROP_POS_FRAMES, t)
+        if ok:
+            ok, img = self._cap.read()
+        if not ok or _checksum(img) != self._sums[t]:
+            self._close()            # the decoder's position is unknown: the caller decodes from the start
+            return None
+        self._next = t + 1
+        self.seeks += 1
         return img
 
     def _close(self):
@@ -248,6 +281,8 @@ class FrameSource:
                                       self.expected_size)
                 if t in keep:
                     sample.append(colour)
+                if self._array is None and self._files is None:
+                    self._sums.append(_checksum(img))
                 self._remember(t, grey, colour)
                 t += 1
         finally:
@@ -318,3 +353,8 @@ class FrameSource:
 
 #: A frame file that could not be decoded (a movie's end is None).
 _MISSING = object()
+
+
+def _checksum(img):
+    """CRC-32 of a decoded image's bytes: which frame a seek landed on."""
+    return zlib.crc32(np.ascontiguousarray(img).data)

@@ -84,3 +84,31 @@ def test_an_undecodable_image_in_a_sequence_is_named(tmp_path, footage_dir):
     (tmp_path / "frame_0002.png").write_bytes(b"not a png")
     with pytest.raises(TrackingError, match="frame_0002.png: cannot be decoded"):
         read_frames(tmp_path)
+
+
+def test_a_movie_read_behind_the_decoder_seeks_to_the_same_frame(footage_dir):
+    """A re-find reads ahead; the tracker's next frame, behind the decoder, comes from a seek, not from frame 0."""
+    from cyclic_motion.tracking.frames import WINDOW, FrameSource
+
+    sequential = read_frames(footage_dir, n_frames=40)        # every frame decoded in order
+    src = FrameSource(footage_dir, n_frames=40)
+    for t in range(30):                                       # the search reads ahead to frame 29
+        src[t]
+    assert 10 < 30 - WINDOW                                   # frame 10 has left the cache
+    for t in (10, 11, 12, 25, 3):                             # behind the decoder, on in order, behind again
+        np.testing.assert_array_equal(src[t], sequential[t])
+    assert src.seeks == 2 and src.rewinds == 0                # 10 and 3 by seeks; 11, 12, 25 read on
+
+
+def test_a_seek_that_misses_its_frame_decodes_from_the_start(footage_dir):
+    """Where the image after a seek is not the frame's (its first-pass checksum differs), the decoder starts over."""
+    from cyclic_motion.tracking.frames import FrameSource
+
+    sequential = read_frames(footage_dir, n_frames=30)
+    src = FrameSource(footage_dir, n_frames=30)
+    for t in range(25):
+        src[t]
+    src._sums[8] ^= 1                                         # as if the seek had landed elsewhere
+    np.testing.assert_array_equal(src[8], sequential[8])
+    assert src.seeks == 0 and src.rewinds == 1
+    np.testing.assert_array_equal(src[9], sequential[9])
