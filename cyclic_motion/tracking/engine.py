@@ -160,6 +160,13 @@ class Tracker:
         self.model_angles = ModelAngles(problem.model, self.channels)
         self.dynamics = build_dynamics(problem, options, self.geometry, self.model_angles,
                                        self._halves if options.threads > 1 else None)
+        # Each limb's surface samples follow its image width at the last estimate (BodyGeometry.fit_points),
+        # from the start's pose on; without a start (the walker search's scoring) every limb keeps n_points.
+        self._fit_points = problem.start is not None
+        if self._fit_points:
+            angles, root, rotation, scale = self.dynamics.first_poses(problem.start)[0]
+            self.geometry.fit_points(self.geometry.axes(self.geometry.pose(angles, root, rotation, scale))[..., 0],
+                                     problem.start.scale)
         self.terms = tuple(term for term in build_terms(problem, options, self.geometry) if term.name not in skip)
         # The terms' one foreground (terms/__init__._Shared), focused on the walker after each frame.
         # A re-find's window onto another tracker's foreground (refind.py) is left as that tracker focuses it.
@@ -496,6 +503,8 @@ class Tracker:
         out["scale_spread"].append(est.get("scale_spread", 0.0))
         out["joints"].append(geo.joints(pose)[..., 0].astype(np.float64))
         out["limb_axes"].append(geo.axes(pose)[..., 0])
+        if self._fit_points:
+            geo.fit_points(out["limb_axes"][-1], scale)
         out["angles"].append(angles)
         out["root"].append(est["root"])
         out["rotation"].append(est["rotation"])

@@ -20,6 +20,10 @@ from .kernels import place_small, pose_chain, rim_extremes, scale_about_root, su
 from ..core.kinematics import place_points
 from .pose_batch import SurfacePlacer, place_facing, tracked_channels
 
+#: A limb at least this many pixels wide in the image (its mean diameter at its middle's depth,
+#: at the last estimate) is sampled with half of ``n_points`` (:meth:`BodyGeometry.fit_points`).
+WIDE_LIMB_PX = 20.0
+
 
 def world_up(R, t):
     """World Z (up) in camera coordinates and its offset: ``Z = up . p - offset`` for camera points ``p``.
@@ -54,7 +58,8 @@ class BodyGeometry:
     rotation_order : str
         Of the root rotation.
     n_points : int
-        Surface samples per limb.
+        Surface samples per limb, at most: a limb wide in the image takes
+        half of them (:meth:`fit_points`).
 
     Attributes
     ----------
@@ -89,6 +94,14 @@ class BodyGeometry:
         self.n_limbs, self.n_points = len(body.limbs), body.n_points
         self.radii = np.array([lb.radii[:, 0] for lb in body.limbs])     # lateral semi-axes (L, 2)
         self.placer = SurfacePlacer(self.slots, body.local_points, body.local_normals, self.R, self.t, camera.K)
+        # The half count's points: their own even spread over each limb (not the first half of the full set).
+        self.few_points = max(self.n_points // 2, 4)
+        few = BodyModel(skeleton, n_points=self.few_points)
+        pad = ((0, 0), (0, self.n_points - self.few_points), (0, 0))
+        few_placer = SurfacePlacer(self.slots, np.pad(few.local_points, pad), np.pad(few.local_normals, pad),
+                                   self.R, self.t, camera.K)
+        self._point_sets = ((self.placer.lp, self.placer.ln), (few_placer.lp, few_placer.ln))
+        self.fit_points(None)
         self.feet = np.array([i for i, n in enumerate(self.names) if n.endswith("foot")])
         # The feet's lowest height and image row and the head's highest row come from their rims,
         # the rendered limbs' extreme points: the lowest surface sample sits 0.6-1.4 px above the
@@ -101,6 +114,39 @@ class BodyGeometry:
         self.up = up
         # The height is linear in K p too: (K^-T up) . (K p) (the placer folds K into the points).
         self.up_K = (np.linalg.inv(np.asarray(camera.K, np.float64)).T @ up).astype(np.float32)
+
+    def fit_points(self, axes, scale=1.0):
+        """Set each limb's number of surface samples from its image width at one pose (``axes``; None: all of them).
+
+        A limb at least :data:`WIDE_LIMB_PX` wide takes :attr:`few_points`,
+        the others :attr:`n_points`. Eq. (5) reads a limb's mean squared
+        residual, so the count sets the term's noise, not its scale: on
+        640x480 footage (limbs 13-63 px wide) 15 points tracked as well as 30,
+        while on an 80x60 loop (limbs a few pixels wide) 15 for every limb lost
+        the walker (docs/TRACKING.md, Speed).
+
+        Parameters
+        ----------
+        axes : ndarray, shape (L, 2, 3), or None
+            Limb axis ends in camera coordinates (:meth:`axes` of one pose).
+        scale : float
+            That pose's body scale (the radii are S times the skeleton's).
+        """
+        if axes is None:
+            wide = np.zeros(self.n_limbs, dtype=bool)
+        else:
+            axes = np.asarray(axes, dtype=np.float64)
+            depth = 0.5 * (axes[:, 0, 2] + axes[:, 1, 2])
+            width = 2.0 * float(self.camera.K[0, 0]) * scale * self.radii.mean(axis=1) / np.maximum(depth, 1e-3)
+            wide = (width >= WIDE_LIMB_PX) & (depth > 0)
+        self.limb_points = np.where(wide, self.few_points, self.n_points).astype(np.int64)
+        (lp, ln), (few_lp, few_ln) = self._point_sets
+        self._lp = np.ascontiguousarray(np.where(wide[:, None, None], few_lp, lp))
+        self._ln = np.ascontiguousarray(np.where(wide[:, None, None], few_ln, ln))
+
+    def body_points(self, stride):
+        """Surface samples the silhouette's body side sums over: every ``stride``-th of each limb's in use."""
+        return int(sum(len(range(0, int(c), stride)) for c in self.limb_points))
 
     @property
     def has_head(self):
@@ -205,7 +251,8 @@ class BodyGeometry:
         pose : PoseBatch
             n poses.
         now : tuple of ndarray, shape (L, S, n)
-            ``(values, visible)`` to fill with the samples.
+            ``(values, visible)`` to fill with the samples (a limb's points
+            beyond :attr:`limb_points` not visible).
         prev : tuple of ndarray, shape (L, S, N_prev), optional
             The previous frame's samples to compare with, at columns ``cols`` (n,).
         cols : ndarray of int, shape (n,), optional
@@ -229,7 +276,8 @@ class BodyGeometry:
         none3 = (np.zeros((L, S, 0), np.float32), np.zeros((L, S, 0), bool))
         sq_sum, counts = np.empty((L, n)), np.empty((L, n), np.int64)
         body = np.empty(n)
-        surface_samples(pose.linear, pose.origin, pl.slots, pl.lp, pl.ln, pl.KR, pl.Kt[:, 0], pl.centre[:, 0],
+        surface_samples(pose.linear, pose.origin, pl.slots, self._lp, self._ln, self.limb_points, pl.KR, pl.Kt[:, 0],
+                        pl.centre[:, 0],
                         image, *now, *(prev if prev is not None else none3),
                         np.arange(n) if cols is None else cols, sq_sum, counts,
                         np.zeros((0, 0), np.float32) if distance is None else distance, np.float32(cap),

@@ -169,7 +169,7 @@ def rim_extremes(linear, origin, slots, points, KR, Kt, up, low, row, top):
 
 
 @_jit
-def surface_samples(linear, origin, slots, lp, ln, KR, Kt, centre, image, values, visible,
+def surface_samples(linear, origin, slots, lp, ln, n_used, KR, Kt, centre, image, values, visible,
                     prev_values, prev_visible, cols, sq_sum, counts,
                     dist, cap, stride, body, inv_s2):
     """Place, test, project and sample every limb's surface points of a block of particles.
@@ -185,6 +185,9 @@ def surface_samples(linear, origin, slots, lp, ln, KR, Kt, centre, image, values
     lp, ln : ndarray, shape (L, S, 4), float32
         Local points extended by 1, local normals extended by ``n . p``
         (:class:`~cyclic_motion.tracking.pose_batch.SurfacePlacer`).
+    n_used : ndarray of int, shape (L,)
+        Points of each limb in use, its first ``n_used[l]`` (at most S): the
+        others are written as not visible and are not read.
     KR : ndarray, shape (3, 3), float32
         Intrinsics times the world-to-camera rotation.
     Kt : ndarray, shape (3,), float32
@@ -238,6 +241,11 @@ def surface_samples(linear, origin, slots, lp, ln, KR, Kt, centre, image, values
     if not (has_image or has_dist):
         return
     for limb in range(L):
+        for s in range(n_used[limb], S):
+            for i in range(n):
+                visible[limb, s, i] = False
+                values[limb, s, i] = np.float32(0)
+    for limb in range(L):
         k = slots[limb]
         _camera_maps(linear, origin, k, KR, Kt, M)
         for i in range(n):
@@ -247,7 +255,7 @@ def surface_samples(linear, origin, slots, lp, ln, KR, Kt, centre, image, values
                     + linear[k, 2, c, i] * (origin[k, 2, i] - centre[2])
                 if scaled:
                     B[c, i] *= inv_s2[i]
-        for s in range(S):
+        for s in range(n_used[limb]):
             px, py, pz = lp[limb, s, 0], lp[limb, s, 1], lp[limb, s, 2]
             nx, ny, nz, nw = ln[limb, s, 0], ln[limb, s, 1], ln[limb, s, 2], ln[limb, s, 3]
             # Separate loops over the particles: the placement vectorises (the image reads do not).

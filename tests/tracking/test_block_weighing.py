@@ -24,6 +24,9 @@ def test_blocks_weigh_as_the_whole_array_terms(problem):
     assert parents is not None                      # resampled at frame 2
     t, K = tracker.frame, problem.camera.K
     geo, lik = tracker.geometry, tracker.term("appearance").likelihood
+    # Every limb's full set of points, the reference's (the fitted counts have their own test below).
+    assert np.any(geo.limb_points < geo.n_points)
+    geo.fit_points(None)
     silhouette, fg = tracker.term("silhouette"), tracker.term("silhouette").foreground
     particles = tracker.dynamics.propagate(tracker.particles, np.random.default_rng(1))
     ll, lg, occluded, joints, now = tracker.weigh(particles)
@@ -156,6 +159,7 @@ def test_a_scaled_body_is_the_skeleton_scaled_about_its_root(problem, truth):
 
     tracker = Tracker(problem, TrackerOptions(particles=8, scale=True))
     geo = tracker.geometry
+    geo.fit_points(None)                           # the reference's points: every limb's full set
     angles, root, rot = truth_state(tracker, truth, 4, np.zeros((3, 3)))
     scale = np.array([0.9, 1.0, 1.1])
     plain = geo.joints(geo.pose(angles.astype(np.float32), root, rot))
@@ -179,3 +183,59 @@ def test_a_scaled_body_is_the_skeleton_scaled_about_its_root(problem, truth):
     h, w = problem.frames.shape[1:]
     on_image = (u >= 0) & (v >= 0) & (u < w - 1) & (v < h - 1) & (z > 1e-3)
     assert np.mean(now[1] != (facing & on_image)) < 2e-3
+
+
+def test_limbs_wide_in_the_image_take_half_the_points_each_as_its_own_full_set(problem, truth):
+    # fit_points at the truth's pose: the limbs at least WIDE_LIMB_PX wide take few_points, the others all.
+    # The kernel's samples of a limb are then those of a geometry built with that limb's count for every
+    # limb (its first n_l points; the rest not visible), and the body side sums over body_points.
+    from cyclic_motion.tracking.geometry import WIDE_LIMB_PX, BodyGeometry
+    from tests.tracking.conftest import truth_state
+
+    tracker = Tracker(problem, TrackerOptions(particles=8, threads=1))
+    geo = tracker.geometry
+    angles, root, rot = truth_state(tracker, truth, 4, np.array([[0.0, 0.0, 0.0], [0.02, 0.0, -0.03]]))
+    pose = geo.pose(angles.astype(np.float32), root, rot)
+    axes = geo.axes(pose)[..., 0]
+    depth = axes[:, :, 2].mean(axis=1)
+    width = 2 * problem.camera.K[0, 0] * geo.radii.mean(axis=1) / depth
+    geo.fit_points(axes)
+    wide = width >= WIDE_LIMB_PX
+    assert wide.any() and (~wide).any()            # the 320x240 clip has both kinds
+    assert np.array_equal(geo.limb_points, np.where(wide, geo.few_points, geo.n_points))
+    L, S, n = geo.n_limbs, geo.n_points, 2
+    fg, sil = tracker.term("silhouette").foreground, tracker.term("silhouette")
+    frame, dist = problem.frames[4], fg.distance(4)
+
+    def samples(g, prev=None):
+        now = (np.empty((L, g.n_points, n), np.float32), np.empty((L, g.n_points, n), bool))
+        res, body = g.surface(frame, pose, now, prev, np.zeros(n, np.int64) if prev else None, dist, sil.cap,
+                              sil.stride)
+        return now, res, body
+
+    now, (mse, counts), body = samples(geo)
+    few = BodyGeometry(problem.skeleton, problem.model.channels_, problem.camera, problem.rotation_order,
+                       geo.few_points)
+    few_now, _, _ = samples(few)
+    full = BodyGeometry(problem.skeleton, problem.model.channels_, problem.camera, problem.rotation_order, S)
+    full_now, _, _ = samples(full)
+    k = geo.few_points
+    for part in (0, 1):
+        np.testing.assert_array_equal(now[part][wide, :k], few_now[part][wide])
+        np.testing.assert_array_equal(now[part][~wide], full_now[part][~wide])
+    assert not now[1][wide, k:].any() and np.all(now[0][wide, k:] == 0)
+    # The body side sums every stride-th point in use of each limb: the reference reads the distance
+    # map at those points of the two geometries (through remap, which rounds to 1/32 pixel).
+    assert geo.body_points(sil.stride) == sum(len(range(0, c, sil.stride)) for c in geo.limb_points)
+    ref = 0.0
+    for g, limbs in ((few, wide), (full, ~wide)):
+        P = g.place(angles.astype(np.float32), root, rot)[0][limbs][:, ::sil.stride]
+        u, v, _ = project(problem.camera.K, P)
+        ref = ref + sil.body_cost(4, u.reshape(-1, n), v.reshape(-1, n))
+    assert np.all(ref > 1.0)
+    np.testing.assert_allclose(body, ref, rtol=2e-2)
+    # Compared with a previous frame that is itself: every point in use counts, the padding never.
+    prev = (now[0][..., :1].copy(), now[1][..., :1].copy())
+    _, (mse2, counts2), _ = samples(geo, prev)
+    np.testing.assert_array_equal(counts2[:, 0], now[1][..., 0].sum(axis=1))
+    assert np.all(mse2[:, 0] == 0)

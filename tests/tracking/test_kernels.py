@@ -5,8 +5,11 @@ import numpy as np
 from cyclic_motion.tracking.kernels import rim_extremes, surface_samples
 
 
-def _run(points, normals, image, prev=None, cols=None, dist=None, cap=2.0, stride=1):
-    """surface_samples for one limb of one particle per point set: camera = world, K = identity."""
+def _run(points, normals, image, prev=None, cols=None, dist=None, cap=2.0, stride=1, used=None):
+    """surface_samples for one limb of one particle per point set: camera = world, K = identity.
+
+    ``used``: the limb's points in use (all by default).
+    """
     points = np.asarray(points, np.float32)            # (S, 3)
     normals = np.asarray(normals, np.float32)
     S, n = len(points), 2
@@ -19,7 +22,8 @@ def _run(points, normals, image, prev=None, cols=None, dist=None, cap=2.0, strid
     values, visible = np.empty((1, S, n), np.float32), np.empty((1, S, n), bool)
     pv, pb = prev if prev is not None else (np.zeros((1, S, 0), np.float32), np.zeros((1, S, 0), bool))
     sq, cnt, body = np.empty((1, n)), np.empty((1, n), np.int64), np.empty(n)
-    surface_samples(linear, origin, np.array([0]), lp, ln, np.eye(3, dtype=np.float32), np.zeros(3, np.float32),
+    surface_samples(linear, origin, np.array([0]), lp, ln, np.array([S if used is None else used]),
+                    np.eye(3, dtype=np.float32), np.zeros(3, np.float32),
                     np.zeros(3, np.float32), image, values, visible, pv, pb,
                     np.arange(n) if cols is None else np.asarray(cols), sq, cnt,
                     np.zeros((0, 0), np.float32) if dist is None else dist, np.float32(cap), stride, body,
@@ -69,6 +73,14 @@ def test_residual_against_the_parents_samples_and_the_body_side():
     assert cnt[0, 1] == 3
     np.testing.assert_allclose(sq[0, 1], 0.4**2 + 0.4**2 + 0.0, rtol=1e-5)
     np.testing.assert_allclose(body[1], 0.5**2 + 3.0**2, rtol=1e-6)
+
+    # The limb's first two points in use only: the others not visible, not compared, not summed.
+    values, visible, sq, cnt, body = _run(points, normals, image, (pv, pb), cols=[2, 2], dist=dist,
+                                          cap=3.0, stride=2, used=2)
+    assert not visible[0, 2:].any() and np.all(values[0, 2:] == 0) and visible[0, :2].all()
+    assert cnt[0, 0] == 2 and cnt[0, 1] == 2
+    np.testing.assert_allclose(sq[0], [0.4**2 + 0.4**2] * 2, rtol=1e-5)
+    np.testing.assert_allclose(body, [1.0**2, 0.5**2], rtol=1e-6)            # point 0 only (stride 2)
 
 
 def test_rim_extremes_are_the_lowest_height_and_the_image_rows_over_all_groups():

@@ -40,28 +40,22 @@ class SilhouetteTerm(Term):
         Pixel scale of both sides.
     stride : int
         Every ``stride``-th body surface point is read.
-    body_count : int, optional
-        Points the body side sums over per particle (the engine's kernel sums
-        them in its pass over the surface).
     """
 
     name = option = "silhouette"
     tempered = True
     needs_surface = True
 
-    def __init__(self, foreground, K, sigma_px, stride=3, body_count=None):
+    def __init__(self, foreground, K, sigma_px, stride=3):
         self.foreground = foreground
         self.K = np.asarray(K, dtype=np.float64)
         self.sigma_px = float(sigma_px)
         self.stride = int(stride)
-        self.body_count = body_count
 
     @classmethod
     def build(cls, problem, options, geometry, shared):
         width = problem.camera.resolution[0]
-        stride = 3
-        count = geometry.n_limbs * len(range(0, geometry.n_points, stride))
-        return cls(shared.foreground(), problem.camera.K, options.silhouette_px * width / 640.0, stride, count)
+        return cls(shared.foreground(), problem.camera.K, options.silhouette_px * width / 640.0)
 
     def begin_frame(self, t):
         self.foreground[t]
@@ -76,7 +70,8 @@ class SilhouetteTerm(Term):
         return self.foreground.distance(t)
 
     def __call__(self, m):
-        return self.combine(m.t, m.body, self.body_count, m.axes, m.geometry.radii, m.axes_uvz, m.scale)
+        return self.combine(m.t, m.body, m.geometry.body_points(self.stride), m.axes, m.geometry.radii, m.axes_uvz,
+                            m.scale)
 
     def of_points(self, t, points, axes, radii, projected=None, projected_axes=None):
         """Log-density per particle from whole-array geometry (the reference the engine's pass is tested against).
