@@ -36,14 +36,17 @@ from ..core.joints import JOINT_NAMES
 from ..core.rotations import matrix_to_euler
 from .foreground import ForegroundModel, focus_box
 from .geometry import BodyGeometry, check_frames
-from .halves import SplitContact
 from .kernels import pose_chain
 from .options import TrackerOptions
 from ..core.foot_contact import FootContact
 from .pose_batch import ModelAngles
 from .result import TrackingResult
-from .state import AngleDynamics, ModelDynamics
+from .state import AngleDynamics, ModelDynamics, Particles
 from .terms import Measurements, build_terms
+
+
+#: From this many particles on, the dynamics run in two fixed halves (:meth:`Tracker._propagate`).
+DYNAMICS_HALVES = 2048
 
 
 @functools.lru_cache(maxsize=1)
@@ -105,12 +108,8 @@ def systematic_resample(weights, rng):
     return np.searchsorted(cdf, pointers, side="left")
 
 
-def build_dynamics(problem, options, geometry, model_angles, halves=None):
-    """The prior of ``options``: :class:`ModelDynamics` (foot contact with ``gait``) or, for no-model, :class:`AngleDynamics`.
-
-    ``halves(fn, n)``, if given, runs the foot contact's per-particle work in parallel halves
-    (:class:`~.halves.SplitContact`).
-    """
+def build_dynamics(problem, options, geometry, model_angles):
+    """The prior of ``options``: :class:`ModelDynamics` (foot contact with ``gait``) or, for no-model, :class:`AngleDynamics`."""
     model = problem.model
     if options.baseline == "no-model":
         idx = [model.channels_.index(c) for c in geometry.channels]
@@ -118,8 +117,6 @@ def build_dynamics(problem, options, geometry, model_angles, halves=None):
     contact = None
     if options.gait:
         contact = FootContact(geometry.body, geometry.channels, problem.rotation_order, compiled=pose_chain)
-        if halves is not None:
-            contact = SplitContact(contact, halves)
     # the floor's world Z is the file's Y (BVH: Y up): the flight phase needs it
     return ModelDynamics(model, model_angles, options.noise, contact=contact, scale=options.scale,
                          floor=problem.floor, fps=problem.fps)
@@ -158,8 +155,7 @@ class Tracker:
                                      problem.rotation_order, options.n_points)
         self.channels = self.geometry.channels
         self.model_angles = ModelAngles(problem.model, self.channels)
-        self.dynamics = build_dynamics(problem, options, self.geometry, self.model_angles,
-                                       self._halves if options.threads > 1 else None)
+        self.dynamics = build_dynamics(problem, options, self.geometry, self.model_angles)
         # Each limb's surface samples follow its image width at the last estimate (BodyGeometry.fit_points),
         # from the start's pose on; without a start (the walker search's scoring) every limb keeps n_points.
         self._fit_points = problem.start is not None
@@ -233,7 +229,7 @@ class Tracker:
             # The frame's decoding and foreground do not depend on the particles: with a second
             # thread they are made while this one runs the dynamics.
             self._frame_job = (t, self._pool_executor().submit(self._frame_input, t)) if opt.threads > 1 else None
-            self.particles = self.dynamics.propagate(self.particles, self._rng)
+            self.particles = self._propagate(self.particles)
         now = self._buffers[t % 2] if self._buffers is not None else None
         ll, lg, occluded, J, _ = self.weigh(self.particles, now)
         evidence = 0.0
@@ -367,18 +363,31 @@ class Tracker:
             self._pool = ThreadPoolExecutor(self.options.threads)
         return self._pool
 
-    def _halves(self, fn, n):
-        """``[fn(slice)]`` over two halves of ``range(n)``, the second on a weighing thread (N < 2 blocks: one call).
+    def _propagate(self, particles):
+        """One step of the dynamics; from :data:`DYNAMICS_HALVES` particles on in two fixed halves.
 
-        Outside the blocks (the dynamics): BLAS on one thread per half, as in :meth:`_map_blocks`.
+        Every particle's step depends on that particle and its draws alone, so
+        the halves run in parallel (the second on a weighing thread), each with
+        its own random stream drawn from the tracker's: the result depends on
+        N, not on the threads or blocks. Below the split, one call on the
+        tracker's stream.
         """
-        if n < 2 * self.options.block:
-            return [fn(slice(0, n))]
-        h = n // 2
+        n = len(particles.root)
+        if n < DYNAMICS_HALVES:
+            return self.dynamics.propagate(particles, self._rng)
+        halves = (slice(0, n // 2), slice(n // 2, n))
+        streams = [np.random.default_rng(s) for s in self._rng.integers(0, 2**63, size=2)]
+
+        def half(k):
+            return self.dynamics.propagate(particles.take(halves[k]), streams[k])
+
+        if self.options.threads <= 1:
+            return Particles.concatenate([half(0), half(1)])
+        # BLAS on one thread per half, as in the blocks (_map_blocks).
         with blas_controller().limit(limits=1, user_api="blas"):
-            second = self._pool_executor().submit(fn, slice(h, n))
-            first = fn(slice(0, h))
-            return [first, second.result()]
+            second = self._pool_executor().submit(half, 1)
+            first = half(0)
+            return Particles.concatenate([first, second.result()])
 
     def reseed(self, particles):
         """Replace the cloud after a step (the walker found again, :mod:`.refind`): weights even, no previous samples.

@@ -87,6 +87,27 @@ def test_threads_and_blocks_do_not_change_the_result(problem, tracked):
             np.testing.assert_array_equal(other[k], tracked[k], err_msg=f"{k}, {threads} threads")
 
 
+
+def test_the_dynamics_halves_do_not_depend_on_threads_or_blocks(problem):
+    # From DYNAMICS_HALVES particles on the dynamics run in two halves with their own streams: one thread
+    # and blocks of 1024 give what two threads and blocks of 512 give, and every half's particles move.
+    from cyclic_motion.tracking.engine import DYNAMICS_HALVES
+
+    runs = []
+    for threads, block in ((1, 1024), (2, 512)):
+        tracker = Tracker(problem, TrackerOptions(particles=DYNAMICS_HALVES + 52, seed=2, threads=threads,
+                                                block=block, **BALD))
+        for _ in range(4):
+            tracker.step()
+        runs.append((tracker.result(), tracker.particles))
+    (a, pa), (b, pb) = runs
+    for k in ("joints", "angles", "phase", "spread", "ess"):
+        np.testing.assert_array_equal(a[k], b[k], err_msg=k)
+    np.testing.assert_array_equal(pa.root, pb.root)
+    np.testing.assert_array_equal(pa.feet, pb.feet)
+    half = len(pa.root) // 2
+    assert np.ptp(pa.phase[:half]) > 0 and np.ptp(pa.phase[half:]) > 0
+
 def test_baselines_run_and_no_model_is_worse(problem, truth, tracked):
     F = len(tracked["joints"])
     prior = _run(problem, seed=0, baseline="prior-only")
