@@ -41,25 +41,34 @@ _jit = numba.njit(nogil=True, cache=True, error_model="numpy")
 
 
 @_jit
-def _bilinear(img, u, v):
-    """Bilinear sample of ``img`` (H, W) at (u, v), the edge pixels repeated outside (cv2.BORDER_REPLICATE)."""
-    h, w = img.shape
+def _bilinear_clamped_flat(flat, h, w, u, v):
+    """Bilinear sample of the (h, w) image whose flat buffer is ``flat`` at (u, v), the edge pixels repeated outside.
+
+    As cv2.BORDER_REPLICATE. Unsigned indices: numba's negative-index fix-up is spared on each read.
+    """
     u = min(max(u, np.float32(0)), np.float32(w - 1))
     v = min(max(v, np.float32(0)), np.float32(h - 1))
-    x0, y0 = int(u), int(v)
-    x1, y1 = min(x0 + 1, w - 1), min(y0 + 1, h - 1)
+    x0, y0 = np.uintp(int(u)), np.uintp(int(v))
+    x1, y1 = min(x0 + np.uintp(1), np.uintp(w - 1)), min(y0 + np.uintp(1), np.uintp(h - 1))
     fx, fy = u - np.float32(x0), v - np.float32(y0)
-    top = img[y0, x0] + fx * (img[y0, x1] - img[y0, x0])
-    return top + fy * (img[y1, x0] + fx * (img[y1, x1] - img[y1, x0]) - top)
+    r0, r1 = y0 * np.uintp(w), y1 * np.uintp(w)
+    top = flat[r0 + x0] + fx * (flat[r0 + x1] - flat[r0 + x0])
+    return top + fy * (flat[r1 + x0] + fx * (flat[r1 + x1] - flat[r1 + x0]) - top)
 
 
 @_jit
-def _bilinear_inside(img, u, v):
-    """:func:`_bilinear` at a point whose four pixels are inside ``img`` (0 <= u < W - 1, 0 <= v < H - 1): no clamps."""
+def _bilinear_flat(flat, w, u, v):
+    """:func:`_bilinear_clamped_flat` where the four pixels are inside (0 <= u < W - 1, 0 <= v < H - 1): no clamps.
+
+    ``w``: the row length, unsigned.
+    """
     x0, y0 = int(u), int(v)
     fx, fy = u - np.float32(x0), v - np.float32(y0)
-    top = img[y0, x0] + fx * (img[y0, x0 + 1] - img[y0, x0])
-    return top + fy * (img[y0 + 1, x0] + fx * (img[y0 + 1, x0 + 1] - img[y0 + 1, x0]) - top)
+    p = np.uintp(y0) * w + np.uintp(x0)
+    a, b = flat[p], flat[p + np.uintp(1)]
+    c, d = flat[p + w], flat[p + w + np.uintp(1)]
+    top = a + fx * (b - a)
+    return top + fy * (c + fx * (d - c) - top)
 
 
 @_jit
@@ -230,6 +239,9 @@ def surface_samples(linear, origin, slots, lp, ln, n_used, KR, Kt, centre, image
     has_dist = dist.shape[0] > 0
     scaled = inv_s2.shape[0] > 0
     h, w = image.shape
+    flat, wu = image.ravel(), np.uintp(w)
+    dflat = dist.ravel()
+    dh, dw = dist.shape
     M = np.empty((12, n), np.float32)      # rows: K A (column-major 3 x 3), then K o + K t
     B = np.empty((3, n), np.float32)       # A^T (o - c)
     U = np.empty(n, np.float32)
@@ -271,27 +283,30 @@ def surface_samples(linear, origin, slots, lp, ln, n_used, KR, Kt, centre, image
                 vis = visible[limb, s]
                 sq = sq_sum[limb]
                 cn = counts[limb]
+                # The visibility test over the particles first: it vectorises, the reads do not.
                 for i in range(n):
                     u, v = U[i], V[i]
-                    # Only the visible points are read (about half face away).
-                    seen = (u >= 0) & (v >= 0) & (u < w - 1) & (v < h - 1) & (Zs[i] > np.float32(1e-3)) \
+                    vis[i] = (u >= 0) & (v >= 0) & (u < w - 1) & (v < h - 1) & (Zs[i] > np.float32(1e-3)) \
                         & (nx * B[0, i] + ny * B[1, i] + nz * B[2, i] + nw < 0)           # False for NaN
-                    vis[i] = seen
-                    if not seen:
+                pvis = prev_visible[limb, s] if compare else vis
+                pval = prev_values[limb, s] if compare else vals
+                for i in range(n):
+                    # Only the visible points are read (about half face away).
+                    if not vis[i]:
                         vals[i] = np.float32(0)
                         continue
-                    val = _bilinear_inside(image, u, v)
+                    val = _bilinear_flat(flat, wu, U[i], V[i])
                     vals[i] = val
                     if compare:
-                        j = cols[i]
-                        if prev_visible[limb, s, j]:
-                            d = val - prev_values[limb, s, j]
+                        j = np.uintp(cols[i])
+                        if pvis[j]:
+                            d = val - pval[j]
                             sq[i] += d * d
                             cn[i] += 1
             if has_dist and s % stride == 0:
                 for i in range(n):
                     u, v = U[i], V[i]
-                    d = min(_bilinear(dist, u, v), cap) if (u == u) & (v == v) else cap
+                    d = min(_bilinear_clamped_flat(dflat, dh, dw, u, v), cap) if (u == u) & (v == v) else cap
                     body[i] += d * d
 
 
