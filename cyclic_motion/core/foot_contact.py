@@ -130,9 +130,13 @@ class FootContact:
     rotation_order : str
     compiled : callable, optional
         The compiled chain loop of :class:`~.kinematics.Kinematics` (the tracker's).
+    place : callable, optional
+        A compiled :func:`~.kinematics.place_points` for world points,
+        ``place(linear, origin, slots, local, True, out)`` (the tracker's
+        ``place_small``); by default place_points' matrix products.
     """
 
-    def __init__(self, body, channels, rotation_order="ZYX", compiled=None):
+    def __init__(self, body, channels, rotation_order="ZYX", compiled=None, place=None):
         feet = [i for i, n in enumerate(body.names) if n.endswith("foot")]
         if len(feet) != 2:
             raise TrackingError(f"the body needs two feet to plant, it has {len(feet)}")
@@ -142,6 +146,8 @@ class FootContact:
                                      axes=np.eye(3), compiled=compiled)
         self.slots = np.array([self.kinematics.joints.index(int(j)) for j in joints])
         self.local = body.local_points[feet]                          # (2, S, 3)
+        self._place = place
+        self._local = self.local.astype(self.kinematics.dtype)
 
     def points(self, angles, rotation):
         """Feet samples relative to the root, file axes: shape (2 S, 3, N).
@@ -153,7 +159,11 @@ class FootContact:
         """
         N = len(angles)
         pose = self.kinematics(angles, np.zeros((N, 3)), root_matrix=rotation)   # root at the origin
-        return place_points(pose, self.slots, self.local).reshape(-1, 3, N)
+        if self._place is None:
+            return place_points(pose, self.slots, self.local).reshape(-1, 3, N)
+        out = np.empty(self._local.shape + (N,), dtype=pose.linear.dtype)              # (2, S, 3, N)
+        self._place(pose.linear, pose.origin, self.slots, self._local, True, out)
+        return out.reshape(-1, 3, N)
 
     @staticmethod
     def lowest(points):

@@ -25,7 +25,7 @@ import functools
 import json
 import time
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import NamedTuple
 
 import numpy as np
@@ -36,7 +36,7 @@ from ..core.joints import JOINT_NAMES
 from ..core.rotations import matrix_to_euler
 from .foreground import ForegroundModel, focus_box
 from .geometry import BodyGeometry, check_frames
-from .kernels import pose_chain
+from .kernels import place_small, pose_chain
 from .options import TrackerOptions
 from ..core.foot_contact import FootContact
 from .pose_batch import ModelAngles
@@ -116,7 +116,8 @@ def build_dynamics(problem, options, geometry, model_angles):
         return AngleDynamics(model, model_angles, idx, problem.fps, options.noise)
     contact = None
     if options.gait:
-        contact = FootContact(geometry.body, geometry.channels, problem.rotation_order, compiled=pose_chain)
+        contact = FootContact(geometry.body, geometry.channels, problem.rotation_order, compiled=pose_chain,
+                              place=place_small)
     # the floor's world Z is the file's Y (BVH: Y up): the flight phase needs it
     return ModelDynamics(model, model_angles, options.noise, contact=contact, scale=options.scale,
                          floor=problem.floor, fps=problem.fps)
@@ -252,7 +253,8 @@ class Tracker:
         if ess < opt.resample_threshold:
             # The samples stay where they are: the next frame reads each particle's at its parent's column.
             self._parents = systematic_resample(w, self._rng)
-            self.particles = self.particles.take(self._parents)
+            # Without the angles' cache: the next step's dynamics evaluate the new angles anyway.
+            self.particles = replace(self.particles, tracked=None).take(self._parents)
             self.log_weights = np.zeros(N)
         self._prev = now
         if t > 0:

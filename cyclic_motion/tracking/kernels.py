@@ -533,8 +533,11 @@ def limb_log_likelihood(axes, mse, counts, hidden, sigma0, slope, log_p_occluded
     for the obliqueness and sigma, float64 from the residual on), where numpy
     made some twenty passes over (L, n) arrays, a call each. The density is
     summed as ``log(cos a / (sqrt(2 pi) sigma) exp(-mse / (2 sigma^2)) + (1 - cos a) p_occ)``
-    (numpy's ``logaddexp`` of the two logs where the first underflows): the
-    results agree with the definition's to ~10^-7 of the total, not bit for bit.
+    (numpy's ``logaddexp`` of the two logs where the first underflows), the
+    limbs' p_j multiplied and their product's logarithm taken once (p_j is at
+    most 1 / (sqrt(2 pi) sigma_0), so a product of L stays far inside float64;
+    it is folded into the sum before it could underflow): the results agree
+    with the definition's to ~10^-7 of the total, not bit for bit.
 
     Parameters
     ----------
@@ -560,6 +563,7 @@ def limb_log_likelihood(axes, mse, counts, hidden, sigma0, slope, log_p_occluded
     root2pi = np.float32(np.sqrt(2.0 * np.pi))
     two = np.float32(2)
     out[:] = 0.0
+    prod = np.ones(n)
     for j in range(L):
         for i in range(n):
             dx = axes[j, 1, 0, i] - axes[j, 0, 0, i]
@@ -578,16 +582,21 @@ def limb_log_likelihood(axes, mse, counts, hidden, sigma0, slope, log_p_occluded
                 out[i] += log_p_occluded
                 continue
             sigma = sigma0 * (one + slope * (one - cos_a))
-            # p_j itself, then one logarithm: an exponential and a logarithm per limb where the
-            # log-space form (numpy's) takes five transcendental calls; that form only where p_j
-            # underflows.
+            # p_j itself, multiplied into the particle's product (one logarithm per particle,
+            # not per limb); the log-space form (numpy's) only where p_j underflows.
             quad = mse[j, i] / np.float64(two * sigma * sigma)
             scale = np.float64(cos_a / (root2pi * sigma))
             rest = np.float64(one - cos_a) * p_occluded
-            if quad < 700.0:
-                out[i] += np.log(scale * np.exp(-quad) + rest)
+            p_j = scale * np.exp(-quad) + rest if quad < 700.0 else 0.0
+            if p_j > 1e-280:
+                prod[i] *= p_j
+                if prod[i] < 1e-200:
+                    out[i] += np.log(prod[i])
+                    prod[i] = 1.0
             else:
                 seen = np.log(scale) - quad
                 unseen = np.log(rest)
                 top = max(seen, unseen)
                 out[i] += top + np.log1p(np.exp(min(seen, unseen) - top))
+    for i in range(n):
+        out[i] += np.log(prod[i])

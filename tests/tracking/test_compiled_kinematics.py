@@ -70,3 +70,24 @@ def test_compiled_small_groups_are_placed_as_place_points_places_them():
         place_small(pose.linear, pose.origin, slots, local, False, out)
         ref = place_points(pose, slots, local, np.eye(3), None)         # directions: no origin
         np.testing.assert_array_equal(out, ref)
+
+
+def test_the_feet_placed_by_the_compiled_loop_are_place_points_feet():
+    # FootContact's feet through place_small (the tracker's) against place_points' matrix products:
+    # the same points to float32 rounding (the products may fuse their multiply-adds).
+    from cyclic_motion.core.foot_contact import FootContact
+    from cyclic_motion.tracking.kernels import place_small
+
+    walk = read_sequence(MOCAP / "07_01.bvh")
+    rng = np.random.default_rng(8)
+    n = 300
+    pick = rng.integers(0, walk.n_frames, n)
+    body = BodyModel(walk.skeleton, n_points=30)
+    rotation = euler_to_matrix(walk.root_rotation[pick], walk.rotation_order)
+    angles = walk.angles[pick].astype(np.float32)
+    ref = FootContact(body, walk.channels, walk.rotation_order, compiled=pose_chain).points(angles, rotation)
+    got = FootContact(body, walk.channels, walk.rotation_order, compiled=pose_chain,
+                      place=place_small).points(angles, rotation)
+    assert got.shape == ref.shape == (60, 3, n) and got.dtype == ref.dtype
+    np.testing.assert_allclose(got, ref, rtol=0, atol=2e-6)
+    assert np.ptp(got[:, 1], axis=-1).min() > 0.01          # feet that move from pose to pose
