@@ -25,7 +25,7 @@ import functools
 import json
 import time
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 from typing import NamedTuple
 
 import numpy as np
@@ -41,7 +41,7 @@ from .options import TrackerOptions
 from ..core.foot_contact import FootContact
 from .pose_batch import ModelAngles
 from .result import TrackingResult
-from .state import AngleDynamics, ModelDynamics, Particles
+from .state import AngleDynamics, ModelDynamics
 from .terms import Measurements, build_terms
 
 
@@ -121,6 +121,21 @@ def build_dynamics(problem, options, geometry, model_angles):
     # the floor's world Z is the file's Y (BVH: Y up): the flight phase needs it
     return ModelDynamics(model, model_angles, options.noise, contact=contact, scale=options.scale,
                          floor=problem.floor, fps=problem.fps)
+
+
+def _halves(n):
+    """The two fixed halves of ``range(n)`` (the dynamics' and the resampling's split)."""
+    return slice(0, n // 2), slice(n // 2, n)
+
+
+def _empty_like(particles, n):
+    """Empty arrays for n particles shaped as the set fields of ``particles``: {field name: array}."""
+    out = {}
+    for f in fields(particles):
+        v = getattr(particles, f.name)
+        if v is not None:
+            out[f.name] = np.empty((n,) + v.shape[1:], v.dtype)
+    return out
 
 
 class Tracker:
@@ -254,7 +269,7 @@ class Tracker:
             # The samples stay where they are: the next frame reads each particle's at its parent's column.
             self._parents = systematic_resample(w, self._rng)
             # Without the angles' cache: the next step's dynamics evaluate the new angles anyway.
-            self.particles = replace(self.particles, tracked=None).take(self._parents)
+            self.particles = self._resampled(replace(self.particles, tracked=None), self._parents)
             self.log_weights = np.zeros(N)
         self._prev = now
         if t > 0:
@@ -377,19 +392,31 @@ class Tracker:
         n = len(particles.root)
         if n < DYNAMICS_HALVES:
             return self.dynamics.propagate(particles, self._rng)
-        halves = (slice(0, n // 2), slice(n // 2, n))
+        halves = _halves(n)
         streams = [np.random.default_rng(s) for s in self._rng.integers(0, 2**63, size=2)]
+        parts = self._in_halves(lambda k: self.dynamics.propagate(particles.take(halves[k]), streams[k]))
+        out = _empty_like(parts[0], n)
+        self._in_halves(lambda k: [np.copyto(v[halves[k]], getattr(parts[k], name)) for name, v in out.items()])
+        return replace(parts[0], **out)
 
-        def half(k):
-            return self.dynamics.propagate(particles.take(halves[k]), streams[k])
+    def _resampled(self, particles, index):
+        """``particles.take(index)``; from :data:`DYNAMICS_HALVES` particles on, each half of the copy on a thread."""
+        n = len(index)
+        if n < DYNAMICS_HALVES:
+            return particles.take(index)
+        halves = _halves(n)
+        out = _empty_like(particles, n)
+        self._in_halves(lambda k: [np.take(getattr(particles, name), index[halves[k]], axis=0, out=v[halves[k]],
+                                           mode="clip") for name, v in out.items()])
+        return replace(particles, **out)
 
+    def _in_halves(self, fn):
+        """``[fn(0), fn(1)]``, ``fn(1)`` on a weighing thread with more than one thread (BLAS on one thread each)."""
         if self.options.threads <= 1:
-            return Particles.concatenate([half(0), half(1)])
-        # BLAS on one thread per half, as in the blocks (_map_blocks).
+            return [fn(0), fn(1)]
         with blas_controller().limit(limits=1, user_api="blas"):
-            second = self._pool_executor().submit(half, 1)
-            first = half(0)
-            return Particles.concatenate([first, second.result()])
+            second = self._pool_executor().submit(fn, 1)
+            return [fn(0), second.result()]
 
     def reseed(self, particles):
         """Replace the cloud after a step (the walker found again, :mod:`.refind`): weights even, no previous samples.

@@ -142,14 +142,6 @@ class Particles:
         pick = {f.name: (None if (v := getattr(self, f.name)) is None else v[index]) for f in fields(self)}
         return replace(self, **pick)
 
-    @staticmethod
-    def concatenate(parts):
-        """The particles of ``parts`` (sequence of :class:`Particles` with the same fields set) in order."""
-        first = parts[0]
-        joined = {f.name: (None if getattr(first, f.name) is None
-                           else np.concatenate([getattr(p, f.name) for p in parts])) for f in fields(first)}
-        return Particles(**joined)
-
 
 @dataclass(frozen=True)
 class InitialState:
