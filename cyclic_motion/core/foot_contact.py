@@ -130,20 +130,22 @@ class FootContact:
     rotation_order : str
     compiled : callable, optional
         The compiled chain loop of :class:`~.kinematics.Kinematics` (the tracker's).
+    trig : callable, optional
+        The compiled cosines and sines of :class:`~.kinematics.Kinematics` (the tracker's).
     place : callable, optional
         A compiled :func:`~.kinematics.place_points` for world points,
         ``place(linear, origin, slots, local, True, out)`` (the tracker's
         ``place_small``); by default place_points' matrix products.
     """
 
-    def __init__(self, body, channels, rotation_order="ZYX", compiled=None, place=None):
+    def __init__(self, body, channels, rotation_order="ZYX", compiled=None, place=None, trig=None):
         feet = [i for i, n in enumerate(body.names) if n.endswith("foot")]
         if len(feet) != 2:
             raise TrackingError(f"the body needs two feet to plant, it has {len(feet)}")
         self.forward = forward_direction(body.skeleton)
         joints = body.joints[feet]
         self.kinematics = Kinematics(body.skeleton, channels, rotation_order, joints=set(joints.tolist()),
-                                     axes=np.eye(3), compiled=compiled)
+                                     axes=np.eye(3), compiled=compiled, trig=trig)
         self.slots = np.array([self.kinematics.joints.index(int(j)) for j in joints])
         self.local = body.local_points[feet]                          # (2, S, 3)
         self._place = place

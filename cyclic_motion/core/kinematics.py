@@ -226,6 +226,10 @@ class Kinematics:
         in place from :meth:`prepare`'s arrays with the same arithmetic as the
         numpy loop (the tracker's :func:`cyclic_motion.tracking.kernels.pose_chain`;
         core itself has no compiler). The numpy loop by default.
+    trig : callable, optional
+        ``trig(angles, cos, sin)`` fills the cosines and sines of float32
+        angles (R, N) (the tracker's :func:`cyclic_motion.tracking.kernels.sincos`);
+        numpy's by default and for other dtypes.
 
     Raises
     ------
@@ -234,7 +238,7 @@ class Kinematics:
     """
 
     def __init__(self, skeleton, channels, rotation_order="ZYX", joints=None, axes=BVH_TO_BLENDER,
-                 dtype=np.float32, compiled=None):
+                 dtype=np.float32, compiled=None, trig=None):
         self.skeleton = skeleton
         self.channels = tuple(channels)
         self.rotation_order = rotation_order
@@ -278,6 +282,7 @@ class Kinematics:
         self._rows = np.array(rows, dtype=np.intp)
         self._compiled = compiled
         self._chain = self.chain() if compiled is not None else None
+        self._trig = trig if self.dtype == np.float32 else None
 
     def __call__(self, angles, root_position=None, root_rotation=None, root_matrix=None):
         """Pose N angle vectors.
@@ -340,7 +345,11 @@ class Kinematics:
         A = np.ascontiguousarray(angles[:, self._rows].astype(dt, copy=False).T)
         # All cosines and sines in two calls: the per-channel turns are short
         # N-vector operations whose cost is mostly numpy's call overhead.
-        cos, sin = np.cos(A), np.sin(A)
+        if self._trig is None:
+            cos, sin = np.cos(A), np.sin(A)
+        else:
+            cos, sin = np.empty_like(A), np.empty_like(A)
+            self._trig(A, cos, sin)
         K = len(self.joints)
         lin = np.empty((K, 3, 3, N), dtype=dt)
         org = np.empty((K, 3, N), dtype=dt)

@@ -16,7 +16,7 @@ from ..core.body import BodyModel
 from ..core.errors import TrackingError
 from ..core.joints import evaluation_joints
 from ..core.kinematics import Kinematics
-from .kernels import place_small, pose_chain, rim_extremes, scale_about_root, surface_samples
+from .kernels import place_small, pose_chain, rim_extremes, scale_about_root, sincos, surface_samples
 from ..core.kinematics import place_points
 from .pose_batch import SurfacePlacer, place_facing, tracked_channels
 
@@ -82,7 +82,8 @@ class BodyGeometry:
         wanted = set(body.joints.tolist()) | set(self.eval_joints.joints.tolist())
         self.channels = tracked_channels(skeleton, model_channels, wanted)
         self.rotation_order = rotation_order
-        self.kinematics = Kinematics(skeleton, self.channels, rotation_order, joints=wanted, compiled=pose_chain)
+        self.kinematics = Kinematics(skeleton, self.channels, rotation_order, joints=wanted, compiled=pose_chain,
+                                     trig=sincos)
         self.R = np.asarray(camera.R, dtype=np.float64)
         self.t = np.asarray(camera.t, dtype=np.float64)
         posed = self.kinematics.joints  # the slots of a PoseBatch

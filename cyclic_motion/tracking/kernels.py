@@ -117,6 +117,38 @@ def pose_chain(linear, origin, cos, sin, slots, parents, n_axes, axes, rows, off
 
 
 @_jit
+def sincos(angles, cos, sin):
+    """Cosines and sines of float32 angles (R, N), written into ``cos`` and ``sin`` (the kinematics' tables).
+
+    Cephes' ``sinf``/``cosf``: the angle reduced by multiples of pi/2 (pi/2 in
+    three parts, exact products for the joint angles' range), minimax
+    polynomials on [-pi/4, pi/4], the quadrant's swap and signs as selects.
+    Within 1e-7 of the exact values for |angle| < 10^3 (numpy's float32 calls:
+    7e-8); one loop over both, where numpy makes a pass for each.
+    """
+    two_over_pi = np.float32(0.6366197723675814)
+    d1, d2, d3 = np.float32(1.5703125), np.float32(4.837512969970703125e-4), np.float32(7.54978995489188216e-8)
+    s1, s2, s3 = np.float32(-1.6666654611e-1), np.float32(8.3321608736e-3), np.float32(-1.9515295891e-4)
+    c1, c2, c3 = np.float32(4.166664568298827e-2), np.float32(-1.388731625493765e-3), np.float32(2.443315711809948e-5)
+    half, one = np.float32(0.5), np.float32(1)
+    for r in range(angles.shape[0]):
+        a, co, si = angles[r], cos[r], sin[r]
+        for i in range(a.shape[0]):
+            x = a[i]
+            j = np.floor(x * two_over_pi + half)
+            y = ((x - j * d1) - j * d2) - j * d3
+            z = y * y
+            sp = y + y * z * (s1 + z * (s2 + z * s3))
+            cp = one - half * z + z * z * (c1 + z * (c2 + z * c3))
+            q = np.int32(j) & 3
+            swap = (q & 1) == 1
+            sv = cp if swap else sp
+            cv = sp if swap else cp
+            si[i] = -sv if (q & 2) == 2 else sv
+            co[i] = -cv if ((q + 1) & 2) == 2 else cv
+
+
+@_jit
 def _camera_maps(linear, origin, k, KR, Kt, M):
     """Fill M (12, n) with ``K R A`` (column-major 3 x 3) and ``K R o + K t`` of bone slot ``k``'s poses."""
     for i in range(linear.shape[-1]):

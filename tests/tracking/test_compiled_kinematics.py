@@ -91,3 +91,33 @@ def test_the_feet_placed_by_the_compiled_loop_are_place_points_feet():
     assert got.shape == ref.shape == (60, 3, n) and got.dtype == ref.dtype
     np.testing.assert_allclose(got, ref, rtol=0, atol=2e-6)
     assert np.ptp(got[:, 1], axis=-1).min() > 0.01          # feet that move from pose to pose
+
+
+def test_compiled_sines_and_cosines_are_within_float32_rounding_of_the_exact_ones():
+    from cyclic_motion.tracking.kernels import sincos
+
+    rng = np.random.default_rng(4)
+    angles = np.concatenate([rng.normal(0, 1.5, 4000), rng.uniform(-300, 300, 4000),
+                             np.arange(-8, 8) * np.pi / 4]).astype(np.float32).reshape(2, -1)
+    cos, sin = np.empty_like(angles), np.empty_like(angles)
+    sincos(angles, cos, sin)
+    exact = angles.astype(np.float64)
+    assert np.abs(cos - np.cos(exact)).max() < 1.5e-7 and np.abs(sin - np.sin(exact)).max() < 1.5e-7
+    # Every quadrant and both signs are met.
+    assert (cos > 0.5).any() and (cos < -0.5).any() and (sin > 0.5).any() and (sin < -0.5).any()
+
+
+def test_the_chain_with_compiled_trigonometry_is_the_numpy_chain_to_rounding():
+    from cyclic_motion.tracking.kernels import sincos
+
+    walk = read_sequence(MOCAP / "07_01.bvh")
+    rng = np.random.default_rng(6)
+    pick = rng.integers(0, walk.n_frames, 200)
+    angles = walk.angles[pick] + 0.3 * rng.standard_normal((200, walk.angles.shape[1]))
+    body = BodyModel(walk.skeleton)
+    ref = Kinematics(walk.skeleton, walk.channels, walk.rotation_order, joints=body.joints,
+                     compiled=pose_chain)(angles, walk.root_position[pick])
+    got = Kinematics(walk.skeleton, walk.channels, walk.rotation_order, joints=body.joints,
+                     compiled=pose_chain, trig=sincos)(angles, walk.root_position[pick])
+    np.testing.assert_allclose(got.linear, ref.linear, atol=2e-6)
+    np.testing.assert_allclose(got.origin, ref.origin, atol=2e-5)
