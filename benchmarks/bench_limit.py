@@ -96,7 +96,8 @@ def step_work(tracker):
     feet_joints = len(tracker.dynamics.contact.kinematics.joints) if tracker.dynamics.contact is not None else 0
     rim_points = geo.rims.shape[0] * geo.rims.shape[1]
     n_out = sil.foreground.n_fg if sil is not None else 0
-    body_points = L * len(range(0, S, sil.stride)) if sil is not None else 0
+    body_points = geo.body_points(sil.stride) if sil is not None else 0
+    P = int(geo.limb_points.sum())          # the surface points in use (wide limbs take fewer: fit_points)
     f4 = 4
     q = tracker.dynamics.sigma.size
     # root, rotation, coefficients, phase, speed, scale (float64); cached angles and feet (float32)
@@ -108,14 +109,14 @@ def step_work(tracker):
         "kinematics (blocks + feet)": (N * (K + feet_joints) * (18 + 3 * 12), N * (K + feet_joints) * 12 * f4),
         # each surface point: K[A|o] placement 18, two divisions, facing 6, bounds 4, bilinear 10,
         # residual 3; the frame's samples written (value, flag) and the previous frame's read
-        "surface samples": (N * L * S * 43.0, N * L * S * 2 * (f4 + 1)),
+        "surface samples": (N * P * 43.0, N * P * 2 * (f4 + 1)),
         # every stride-th point: a clamped bilinear read of the distance map and its square
         "silhouette body side": (N * body_points * 14.0, 0),
         # outline: each sample against each limb's capsule, ~20 flops with a square root
         "silhouette outline": (N * n_out * L * 20.0, 0),
         # occlusion: each tested pair and axis point, ~25 flops with a division
         "occlusion": (N * len(lik.pairs[0]) * 25.0, 0),
-        # eq. (5) per limb: cos a, sigma, three logarithms and an exponential (~40 flops)
+        # eq. (5) per limb: cos a, sigma, an exponential (the logarithm once per particle)
         "likelihood per limb": (N * L * 60.0, N * L * (8 + 8)),
         # rims: placement 18 and a division per point
         "rims (ground, rows)": (N * rim_points * 22.0, 0),
