@@ -46,9 +46,9 @@ class TrackerOptions:
     seed : int
         Seeds the one :class:`numpy.random.Generator` of the run.
     n_points : int
-        Surface samples per limb (n_s). 15 tracks the 640x480 benchmark clips
-        as well and faster, but loses the walker on small images (docs/TRACKING.md,
-        "Speed").
+        Surface samples per limb (n_s), at most: a limb at least 20 px wide
+        in the image at the last estimate takes half of them
+        (:meth:`~.geometry.BodyGeometry.fit_points`; docs/TRACKING.md, "Speed").
     temper : float
         Exponent of the image terms (eq. 5 and the silhouette; 1: the paper's).
         The default 0.1 flattens them against weight collapse: the effective
@@ -110,7 +110,7 @@ class TrackerOptions:
 
     particles: int = _opt(10000, "number of particles (default 10000)")
     seed: int = _opt(0, "seeds the filter and the initialisation noise")
-    n_points: int = _opt(30, "surface points per limb (default 30)", flag="points")
+    n_points: int = _opt(30, "surface points per limb (default 30; half on a limb >= 20 px wide)", flag="points")
     temper: float = _opt(0.1, "exponent of the image terms (default 0.1; 1 = the paper's likelihood)")
     baseline: str = _opt(None, "prior-only: no image term; no-model: random walk on the joint angles")
     ground: bool = _opt(True, "feet on the known floor")
