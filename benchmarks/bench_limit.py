@@ -153,7 +153,8 @@ def main(argv=None):
     print(f"machine: {hw['cores']} cores; memory {hw['copy_GBps']:.1f} GB/s copy, {hw['read_GBps']:.1f} GB/s read; "
           f"float32 {hw['vector_GFLOPs_1thread']:.1f} GFLOP/s vectorised multiply-add (one thread), "
           f"GEMM {hw['sgemm_GFLOPs_1thread']:.0f} GFLOP/s one thread, {hw['sgemm_GFLOPs_all']:.0f} all")
-    print(f"one step at N = {args.particles}:")
+    print(f"one step at N = {args.particles}, surface points in use per limb at the last estimate: "
+          f"{tracker.geometry.limb_points.tolist()}:")
     for stage, (f, b) in work.items():
         print(f"  {stage:28s} {f / 1e6:8.1f} MFLOP {b / 1e6:8.1f} MB")
     print(f"  {'total':28s} {flops / 1e6:8.1f} MFLOP {traffic / 1e6:8.1f} MB")
