@@ -73,6 +73,10 @@ class BodyGeometry:
     rim_limbs : ndarray of int
         The feet, then the head: the limbs whose rims (the rendered mesh's
         extreme vertices) give the body's extremes.
+    few_points : int
+        A wide limb's surface samples (half of ``n_points``).
+    limb_points : ndarray of int, shape (L,)
+        Each limb's surface samples in use (:meth:`fit_points`), at most ``n_points``.
     """
 
     def __init__(self, skeleton, model_channels, camera, rotation_order="ZYX", n_points=30):
@@ -204,6 +208,8 @@ class BodyGeometry:
 
     def place(self, angles, root, rotation):
         """Camera-coordinate surface geometry of N poses, for analysis and tests (the weighing uses :meth:`surface`).
+
+        Every limb's ``n_points`` samples, whatever :attr:`limb_points` holds.
 
         Returns
         -------
