@@ -25,7 +25,7 @@ import functools
 import json
 import time
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, fields, replace
 from typing import NamedTuple
 
 import numpy as np
@@ -36,14 +36,17 @@ from ..core.joints import JOINT_NAMES
 from ..core.rotations import matrix_to_euler
 from .foreground import ForegroundModel, focus_box
 from .geometry import BodyGeometry, check_frames
-from .halves import SplitContact
-from .kernels import pose_chain
+from .kernels import place_small, pose_chain, sincos
 from .options import TrackerOptions
 from ..core.foot_contact import FootContact
 from .pose_batch import ModelAngles
 from .result import TrackingResult
 from .state import AngleDynamics, ModelDynamics
 from .terms import Measurements, build_terms
+
+
+#: From this many particles on, the dynamics run in two fixed halves (:meth:`Tracker._propagate`).
+DYNAMICS_HALVES = 2048
 
 
 @functools.lru_cache(maxsize=1)
@@ -105,24 +108,34 @@ def systematic_resample(weights, rng):
     return np.searchsorted(cdf, pointers, side="left")
 
 
-def build_dynamics(problem, options, geometry, model_angles, halves=None):
-    """The prior of ``options``: :class:`ModelDynamics` (foot contact with ``gait``) or, for no-model, :class:`AngleDynamics`.
-
-    ``halves(fn, n)``, if given, runs the foot contact's per-particle work in parallel halves
-    (:class:`~.halves.SplitContact`).
-    """
+def build_dynamics(problem, options, geometry, model_angles):
+    """The prior of ``options``: :class:`ModelDynamics` (foot contact with ``gait``) or, for no-model, :class:`AngleDynamics`."""
     model = problem.model
     if options.baseline == "no-model":
         idx = [model.channels_.index(c) for c in geometry.channels]
         return AngleDynamics(model, model_angles, idx, problem.fps, options.noise)
     contact = None
     if options.gait:
-        contact = FootContact(geometry.body, geometry.channels, problem.rotation_order, compiled=pose_chain)
-        if halves is not None:
-            contact = SplitContact(contact, halves)
+        contact = FootContact(geometry.body, geometry.channels, problem.rotation_order, compiled=pose_chain,
+                              place=place_small, trig=sincos)
     # the floor's world Z is the file's Y (BVH: Y up): the flight phase needs it
     return ModelDynamics(model, model_angles, options.noise, contact=contact, scale=options.scale,
                          floor=problem.floor, fps=problem.fps)
+
+
+def _halves(n):
+    """The two fixed halves of ``range(n)`` (the dynamics' and the resampling's split)."""
+    return slice(0, n // 2), slice(n // 2, n)
+
+
+def _empty_like(particles, n):
+    """Empty arrays for n particles shaped as the set fields of ``particles``: {field name: array}."""
+    out = {}
+    for f in fields(particles):
+        v = getattr(particles, f.name)
+        if v is not None:
+            out[f.name] = np.empty((n,) + v.shape[1:], v.dtype)
+    return out
 
 
 class Tracker:
@@ -158,8 +171,14 @@ class Tracker:
                                      problem.rotation_order, options.n_points)
         self.channels = self.geometry.channels
         self.model_angles = ModelAngles(problem.model, self.channels)
-        self.dynamics = build_dynamics(problem, options, self.geometry, self.model_angles,
-                                       self._halves if options.threads > 1 else None)
+        self.dynamics = build_dynamics(problem, options, self.geometry, self.model_angles)
+        # Each limb's surface samples follow its image width at the last estimate (BodyGeometry.fit_points),
+        # from the start's pose on; without a start (the walker search's scoring) every limb keeps n_points.
+        self._fit_points = problem.start is not None
+        if self._fit_points:
+            angles, root, rotation, scale = self.dynamics.first_poses(problem.start)[0]
+            self.geometry.fit_points(self.geometry.axes(self.geometry.pose(angles, root, rotation, scale))[..., 0],
+                                     problem.start.scale)
         self.terms = tuple(term for term in build_terms(problem, options, self.geometry) if term.name not in skip)
         # The terms' one foreground (terms/__init__._Shared), focused on the walker after each frame.
         # A re-find's window onto another tracker's foreground (refind.py) is left as that tracker focuses it.
@@ -226,7 +245,7 @@ class Tracker:
             # The frame's decoding and foreground do not depend on the particles: with a second
             # thread they are made while this one runs the dynamics.
             self._frame_job = (t, self._pool_executor().submit(self._frame_input, t)) if opt.threads > 1 else None
-            self.particles = self.dynamics.propagate(self.particles, self._rng)
+            self.particles = self._propagate(self.particles)
         now = self._buffers[t % 2] if self._buffers is not None else None
         ll, lg, occluded, J, _ = self.weigh(self.particles, now)
         evidence = 0.0
@@ -249,7 +268,8 @@ class Tracker:
         if ess < opt.resample_threshold:
             # The samples stay where they are: the next frame reads each particle's at its parent's column.
             self._parents = systematic_resample(w, self._rng)
-            self.particles = self.particles.take(self._parents)
+            # Without the angles' cache: the next step's dynamics evaluate the new angles anyway.
+            self.particles = self._resampled(replace(self.particles, tracked=None), self._parents)
             self.log_weights = np.zeros(N)
         self._prev = now
         if t > 0:
@@ -360,18 +380,43 @@ class Tracker:
             self._pool = ThreadPoolExecutor(self.options.threads)
         return self._pool
 
-    def _halves(self, fn, n):
-        """``[fn(slice)]`` over two halves of ``range(n)``, the second on a weighing thread (N < 2 blocks: one call).
+    def _propagate(self, particles):
+        """One step of the dynamics; from :data:`DYNAMICS_HALVES` particles on in two fixed halves.
 
-        Outside the blocks (the dynamics): BLAS on one thread per half, as in :meth:`_map_blocks`.
+        Every particle's step depends on that particle and its draws alone, so
+        the halves run in parallel (the second on a weighing thread), each with
+        its own random stream drawn from the tracker's: the result depends on
+        N, not on the threads or blocks. Below the split, one call on the
+        tracker's stream.
         """
-        if n < 2 * self.options.block:
-            return [fn(slice(0, n))]
-        h = n // 2
+        n = len(particles.root)
+        if n < DYNAMICS_HALVES:
+            return self.dynamics.propagate(particles, self._rng)
+        halves = _halves(n)
+        streams = [np.random.default_rng(s) for s in self._rng.integers(0, 2**63, size=2)]
+        parts = self._in_halves(lambda k: self.dynamics.propagate(particles.take(halves[k]), streams[k]))
+        out = _empty_like(parts[0], n)
+        self._in_halves(lambda k: [np.copyto(v[halves[k]], getattr(parts[k], name)) for name, v in out.items()])
+        return replace(parts[0], **out)
+
+    def _resampled(self, particles, index):
+        """``particles.take(index)``; from :data:`DYNAMICS_HALVES` particles on, each half of the copy on a thread."""
+        n = len(index)
+        if n < DYNAMICS_HALVES:
+            return particles.take(index)
+        halves = _halves(n)
+        out = _empty_like(particles, n)
+        self._in_halves(lambda k: [np.take(getattr(particles, name), index[halves[k]], axis=0, out=v[halves[k]],
+                                           mode="clip") for name, v in out.items()])
+        return replace(particles, **out)
+
+    def _in_halves(self, fn):
+        """``[fn(0), fn(1)]``, ``fn(1)`` on a weighing thread with more than one thread (BLAS on one thread each)."""
+        if self.options.threads <= 1:
+            return [fn(0), fn(1)]
         with blas_controller().limit(limits=1, user_api="blas"):
-            second = self._pool_executor().submit(fn, slice(h, n))
-            first = fn(slice(0, h))
-            return [first, second.result()]
+            second = self._pool_executor().submit(fn, 1)
+            return [fn(0), second.result()]
 
     def reseed(self, particles):
         """Replace the cloud after a step (the walker found again, :mod:`.refind`): weights even, no previous samples.
@@ -496,6 +541,8 @@ class Tracker:
         out["scale_spread"].append(est.get("scale_spread", 0.0))
         out["joints"].append(geo.joints(pose)[..., 0].astype(np.float64))
         out["limb_axes"].append(geo.axes(pose)[..., 0])
+        if self._fit_points:
+            geo.fit_points(out["limb_axes"][-1], scale)
         out["angles"].append(angles)
         out["root"].append(est["root"])
         out["rotation"].append(est["rotation"])

@@ -41,25 +41,34 @@ _jit = numba.njit(nogil=True, cache=True, error_model="numpy")
 
 
 @_jit
-def _bilinear(img, u, v):
-    """Bilinear sample of ``img`` (H, W) at (u, v), the edge pixels repeated outside (cv2.BORDER_REPLICATE)."""
-    h, w = img.shape
+def _bilinear_clamped_flat(flat, h, w, u, v):
+    """Bilinear sample of the (h, w) image whose flat buffer is ``flat`` at (u, v), the edge pixels repeated outside.
+
+    As cv2.BORDER_REPLICATE. Unsigned indices: numba's negative-index fix-up is spared on each read.
+    """
     u = min(max(u, np.float32(0)), np.float32(w - 1))
     v = min(max(v, np.float32(0)), np.float32(h - 1))
-    x0, y0 = int(u), int(v)
-    x1, y1 = min(x0 + 1, w - 1), min(y0 + 1, h - 1)
+    x0, y0 = np.uintp(int(u)), np.uintp(int(v))
+    x1, y1 = min(x0 + np.uintp(1), np.uintp(w - 1)), min(y0 + np.uintp(1), np.uintp(h - 1))
     fx, fy = u - np.float32(x0), v - np.float32(y0)
-    top = img[y0, x0] + fx * (img[y0, x1] - img[y0, x0])
-    return top + fy * (img[y1, x0] + fx * (img[y1, x1] - img[y1, x0]) - top)
+    r0, r1 = y0 * np.uintp(w), y1 * np.uintp(w)
+    top = flat[r0 + x0] + fx * (flat[r0 + x1] - flat[r0 + x0])
+    return top + fy * (flat[r1 + x0] + fx * (flat[r1 + x1] - flat[r1 + x0]) - top)
 
 
 @_jit
-def _bilinear_inside(img, u, v):
-    """:func:`_bilinear` at a point whose four pixels are inside ``img`` (0 <= u < W - 1, 0 <= v < H - 1): no clamps."""
+def _bilinear_flat(flat, w, u, v):
+    """:func:`_bilinear_clamped_flat` where the four pixels are inside (0 <= u < W - 1, 0 <= v < H - 1): no clamps.
+
+    ``w``: the row length, unsigned.
+    """
     x0, y0 = int(u), int(v)
     fx, fy = u - np.float32(x0), v - np.float32(y0)
-    top = img[y0, x0] + fx * (img[y0, x0 + 1] - img[y0, x0])
-    return top + fy * (img[y0 + 1, x0] + fx * (img[y0 + 1, x0 + 1] - img[y0 + 1, x0]) - top)
+    p = np.uintp(y0) * w + np.uintp(x0)
+    a, b = flat[p], flat[p + np.uintp(1)]
+    c, d = flat[p + w], flat[p + w + np.uintp(1)]
+    top = a + fx * (b - a)
+    return top + fy * (c + fx * (d - c) - top)
 
 
 @_jit
@@ -105,6 +114,38 @@ def pose_chain(linear, origin, cos, sin, slots, parents, n_axes, axes, rows, off
                     mj, mk = linear[k, r, j, i], linear[k, r, m, i]
                     linear[k, r, j, i] = mj * c + mk * s
                     linear[k, r, m, i] = mk * c - mj * s
+
+
+@_jit
+def sincos(angles, cos, sin):
+    """Cosines and sines of float32 angles (R, N), written into ``cos`` and ``sin`` (the kinematics' tables).
+
+    Cephes' ``sinf``/``cosf``: the angle reduced by multiples of pi/2 (pi/2 in
+    three parts, exact products for the joint angles' range), minimax
+    polynomials on [-pi/4, pi/4], the quadrant's swap and signs as selects.
+    Within 1e-7 of the exact values for |angle| < 10^3 (numpy's float32 calls:
+    7e-8); one loop over both, where numpy makes a pass for each.
+    """
+    two_over_pi = np.float32(0.6366197723675814)
+    d1, d2, d3 = np.float32(1.5703125), np.float32(4.837512969970703125e-4), np.float32(7.54978995489188216e-8)
+    s1, s2, s3 = np.float32(-1.6666654611e-1), np.float32(8.3321608736e-3), np.float32(-1.9515295891e-4)
+    c1, c2, c3 = np.float32(4.166664568298827e-2), np.float32(-1.388731625493765e-3), np.float32(2.443315711809948e-5)
+    half, one = np.float32(0.5), np.float32(1)
+    for r in range(angles.shape[0]):
+        a, co, si = angles[r], cos[r], sin[r]
+        for i in range(a.shape[0]):
+            x = a[i]
+            j = np.floor(x * two_over_pi + half)
+            y = ((x - j * d1) - j * d2) - j * d3
+            z = y * y
+            sp = y + y * z * (s1 + z * (s2 + z * s3))
+            cp = one - half * z + z * z * (c1 + z * (c2 + z * c3))
+            q = np.int32(j) & 3
+            swap = (q & 1) == 1
+            sv = cp if swap else sp
+            cv = sp if swap else cp
+            si[i] = -sv if (q & 2) == 2 else sv
+            co[i] = -cv if ((q + 1) & 2) == 2 else cv
 
 
 @_jit
@@ -169,7 +210,7 @@ def rim_extremes(linear, origin, slots, points, KR, Kt, up, low, row, top):
 
 
 @_jit
-def surface_samples(linear, origin, slots, lp, ln, KR, Kt, centre, image, values, visible,
+def surface_samples(linear, origin, slots, lp, ln, n_used, KR, Kt, centre, image, values, visible,
                     prev_values, prev_visible, cols, sq_sum, counts,
                     dist, cap, stride, body, inv_s2):
     """Place, test, project and sample every limb's surface points of a block of particles.
@@ -185,6 +226,9 @@ def surface_samples(linear, origin, slots, lp, ln, KR, Kt, centre, image, values
     lp, ln : ndarray, shape (L, S, 4), float32
         Local points extended by 1, local normals extended by ``n . p``
         (:class:`~cyclic_motion.tracking.pose_batch.SurfacePlacer`).
+    n_used : ndarray of int, shape (L,)
+        Points of each limb in use, its first ``n_used[l]`` (at most S): the
+        others are written as not visible and are not read.
     KR : ndarray, shape (3, 3), float32
         Intrinsics times the world-to-camera rotation.
     Kt : ndarray, shape (3,), float32
@@ -227,6 +271,9 @@ def surface_samples(linear, origin, slots, lp, ln, KR, Kt, centre, image, values
     has_dist = dist.shape[0] > 0
     scaled = inv_s2.shape[0] > 0
     h, w = image.shape
+    flat, wu = image.ravel(), np.uintp(w)
+    dflat = dist.ravel()
+    dh, dw = dist.shape
     M = np.empty((12, n), np.float32)      # rows: K A (column-major 3 x 3), then K o + K t
     B = np.empty((3, n), np.float32)       # A^T (o - c)
     U = np.empty(n, np.float32)
@@ -238,6 +285,11 @@ def surface_samples(linear, origin, slots, lp, ln, KR, Kt, centre, image, values
     if not (has_image or has_dist):
         return
     for limb in range(L):
+        for s in range(n_used[limb], S):
+            for i in range(n):
+                visible[limb, s, i] = False
+                values[limb, s, i] = np.float32(0)
+    for limb in range(L):
         k = slots[limb]
         _camera_maps(linear, origin, k, KR, Kt, M)
         for i in range(n):
@@ -247,7 +299,7 @@ def surface_samples(linear, origin, slots, lp, ln, KR, Kt, centre, image, values
                     + linear[k, 2, c, i] * (origin[k, 2, i] - centre[2])
                 if scaled:
                     B[c, i] *= inv_s2[i]
-        for s in range(S):
+        for s in range(n_used[limb]):
             px, py, pz = lp[limb, s, 0], lp[limb, s, 1], lp[limb, s, 2]
             nx, ny, nz, nw = ln[limb, s, 0], ln[limb, s, 1], ln[limb, s, 2], ln[limb, s, 3]
             # Separate loops over the particles: the placement vectorises (the image reads do not).
@@ -263,27 +315,30 @@ def surface_samples(linear, origin, slots, lp, ln, KR, Kt, centre, image, values
                 vis = visible[limb, s]
                 sq = sq_sum[limb]
                 cn = counts[limb]
+                # The visibility test over the particles first: it vectorises, the reads do not.
                 for i in range(n):
                     u, v = U[i], V[i]
-                    # Only the visible points are read (about half face away).
-                    seen = (u >= 0) & (v >= 0) & (u < w - 1) & (v < h - 1) & (Zs[i] > np.float32(1e-3)) \
+                    vis[i] = (u >= 0) & (v >= 0) & (u < w - 1) & (v < h - 1) & (Zs[i] > np.float32(1e-3)) \
                         & (nx * B[0, i] + ny * B[1, i] + nz * B[2, i] + nw < 0)           # False for NaN
-                    vis[i] = seen
-                    if not seen:
+                pvis = prev_visible[limb, s] if compare else vis
+                pval = prev_values[limb, s] if compare else vals
+                for i in range(n):
+                    # Only the visible points are read (about half face away).
+                    if not vis[i]:
                         vals[i] = np.float32(0)
                         continue
-                    val = _bilinear_inside(image, u, v)
+                    val = _bilinear_flat(flat, wu, U[i], V[i])
                     vals[i] = val
                     if compare:
-                        j = cols[i]
-                        if prev_visible[limb, s, j]:
-                            d = val - prev_values[limb, s, j]
+                        j = np.uintp(cols[i])
+                        if pvis[j]:
+                            d = val - pval[j]
                             sq[i] += d * d
                             cn[i] += 1
             if has_dist and s % stride == 0:
                 for i in range(n):
                     u, v = U[i], V[i]
-                    d = min(_bilinear(dist, u, v), cap) if (u == u) & (v == v) else cap
+                    d = min(_bilinear_clamped_flat(dflat, dh, dw, u, v), cap) if (u == u) & (v == v) else cap
                     body[i] += d * d
 
 
@@ -510,8 +565,11 @@ def limb_log_likelihood(axes, mse, counts, hidden, sigma0, slope, log_p_occluded
     for the obliqueness and sigma, float64 from the residual on), where numpy
     made some twenty passes over (L, n) arrays, a call each. The density is
     summed as ``log(cos a / (sqrt(2 pi) sigma) exp(-mse / (2 sigma^2)) + (1 - cos a) p_occ)``
-    (numpy's ``logaddexp`` of the two logs where the first underflows): the
-    results agree with the definition's to ~10^-7 of the total, not bit for bit.
+    (numpy's ``logaddexp`` of the two logs where the first underflows), the
+    limbs' p_j multiplied and their product's logarithm taken once (p_j is at
+    most 1 / (sqrt(2 pi) sigma_0), so a product of L stays far inside float64;
+    it is folded into the sum before it could underflow): the results agree
+    with the definition's to ~10^-7 of the total, not bit for bit.
 
     Parameters
     ----------
@@ -537,6 +595,7 @@ def limb_log_likelihood(axes, mse, counts, hidden, sigma0, slope, log_p_occluded
     root2pi = np.float32(np.sqrt(2.0 * np.pi))
     two = np.float32(2)
     out[:] = 0.0
+    prod = np.ones(n)
     for j in range(L):
         for i in range(n):
             dx = axes[j, 1, 0, i] - axes[j, 0, 0, i]
@@ -555,16 +614,21 @@ def limb_log_likelihood(axes, mse, counts, hidden, sigma0, slope, log_p_occluded
                 out[i] += log_p_occluded
                 continue
             sigma = sigma0 * (one + slope * (one - cos_a))
-            # p_j itself, then one logarithm: an exponential and a logarithm per limb where the
-            # log-space form (numpy's) takes five transcendental calls; that form only where p_j
-            # underflows.
+            # p_j itself, multiplied into the particle's product (one logarithm per particle,
+            # not per limb); the log-space form (numpy's) only where p_j underflows.
             quad = mse[j, i] / np.float64(two * sigma * sigma)
             scale = np.float64(cos_a / (root2pi * sigma))
             rest = np.float64(one - cos_a) * p_occluded
-            if quad < 700.0:
-                out[i] += np.log(scale * np.exp(-quad) + rest)
+            p_j = scale * np.exp(-quad) + rest if quad < 700.0 else 0.0
+            if p_j > 1e-280:
+                prod[i] *= p_j
+                if prod[i] < 1e-200:
+                    out[i] += np.log(prod[i])
+                    prod[i] = 1.0
             else:
                 seen = np.log(scale) - quad
                 unseen = np.log(rest)
                 top = max(seen, unseen)
                 out[i] += top + np.log1p(np.exp(min(seen, unseen) - top))
+    for i in range(n):
+        out[i] += np.log(prod[i])
