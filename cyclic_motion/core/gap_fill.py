@@ -56,8 +56,8 @@ REGRESSION_FOLDS = 5
 REGRESSION_RIDGES = np.logspace(-1, 4, 11)
 #: Fewest observed frames per fold for a channel to get a regression.
 REGRESSION_MIN_FOLD = 10
-#: Length, in cycles, over which the regression takes over from the carry inside a gap.
-REGRESSION_TAU = 1.0 / 32.0
+#: Fade length, in cycles, of the regression's error at a gap's ends carried into the gap.
+REGRESSION_FADE = 0.5
 #: Shrinkage of the residual covariance towards its diagonal.
 SHRINK = 0.1
 #: Alternations of covariance estimate and conditional fill.
@@ -142,11 +142,14 @@ def leave_one_out(filled, cov, channels):
     return out
 
 
-def carry_into_gaps(z, pred, tau):
+def carry_into_gaps(z, pred, tau, fade=None):
     """The error of ``pred`` at each gap's bordering observed frames, carried into the gap.
 
     Interpolated linearly between the two borders; on a gap with one border
     (at the start or end) it fades as ``exp(-(d / tau)**2)`` of the distance d.
+    With ``fade`` each border's share of a two-sided gap also fades, as
+    ``exp(-d / fade)`` of the distance to that border, so an error that
+    decorrelates inside the gap is not carried to its middle.
 
     Parameters
     ----------
@@ -155,6 +158,9 @@ def carry_into_gaps(z, pred, tau):
     pred : ndarray, shape (T, m)
     tau : float
         Fade length in frames for one-sided gaps.
+    fade : float or None
+        Fade length in frames of each border's error in a two-sided gap
+        (None: no fade, the error is interpolated linearly).
 
     Returns
     -------
@@ -175,7 +181,8 @@ def carry_into_gaps(z, pred, tau):
     d_n = nxt - frame[:, None]
     with np.errstate(invalid="ignore", divide="ignore"):
         lam = np.where(has_p & has_n, d_p / np.maximum(d_p + d_n, 1), 0.0)
-        both = (1 - lam) * e_p + lam * e_n
+        keep_p, keep_n = (1.0, 1.0) if fade is None else (np.exp(-d_p / fade), np.exp(-d_n / fade))
+        both = (1 - lam) * e_p * keep_p + lam * e_n * keep_n
         one = np.where(has_p, e_p * np.exp(-((d_p / tau) ** 2)), e_n * np.exp(-((d_n / tau) ** 2)))
     out = np.where(has_p & has_n, both, np.where(has_p | has_n, one, 0.0))
     return np.where(ok, 0.0, out)
@@ -301,47 +308,8 @@ def in_sequence_regression(resid, observed, phase, regressors, harmonics=REGRESS
     return predicted, fitted, cv_mse
 
 
-def distance_to_observed(observed):
-    """Frames from each entry to the nearest observed frame of its channel (0 where observed).
-
-    Parameters
-    ----------
-    observed : ndarray of bool, shape (T, m)
-
-    Returns
-    -------
-    ndarray of int, shape (T, m)
-        A channel with nothing observed gets T.
-    """
-    n_frames = observed.shape[0]
-    frame = np.arange(n_frames)[:, None]
-    prev = np.maximum.accumulate(np.where(observed, frame, -2 * n_frames), axis=0)
-    nxt = np.minimum.accumulate(np.where(observed, frame, 3 * n_frames)[::-1], axis=0)[::-1]
-    return np.minimum(np.minimum(frame - prev, nxt - frame), n_frames)
-
-
-def regression_weight(observed, period, tau=REGRESSION_TAU):
-    """Weight of the in-sequence regression against the carried fill, per entry.
-
-    Parameters
-    ----------
-    observed : ndarray of bool, shape (T, m)
-    period : float
-        Cycle length in frames.
-    tau : float
-        Take-over length in cycles.
-
-    Returns
-    -------
-    ndarray, shape (T, m)
-        ``1 - exp(-(d / (tau * period))**2)`` of the distance d to the nearest observed frame.
-    """
-    d = distance_to_observed(observed)
-    return 1.0 - np.exp(-((d / (tau * period)) ** 2))
-
-
-def regression_fill(z, estimate, pred, phase, period):
-    """Stage 3 of the module docstring: the in-sequence regression, weighted in by distance.
+def regression_fill(z, estimate, pred, phase, period, fade=REGRESSION_FADE):
+    """Stage 3 of the module docstring: the in-sequence regression, meeting the data at the gap ends.
 
     Parameters
     ----------
@@ -354,11 +322,15 @@ def regression_fill(z, estimate, pred, phase, period):
     phase : ndarray, shape (T,)
     period : float
         Cycle length in frames.
+    fade : float
+        Fade length, in cycles, of the regression's own error at a gap's
+        bordering frames as it is carried into the gap.
 
     Returns
     -------
     ndarray, shape (T, m)
-        The new estimate; observed entries unchanged.
+        The new estimate; observed entries unchanged, missing entries of
+        channels with no regression (too few observed frames) unchanged.
     """
     ok = ~np.isnan(z)
     moving = _moving(z, ok)
@@ -367,11 +339,11 @@ def regression_fill(z, estimate, pred, phase, period):
     # inverse of their cross-validation errors, the mix beats either
     of_resid, fitted, mse_resid = in_sequence_regression(estimate - pred, ok, phase, moving)
     of_value, _, mse_value = in_sequence_regression(estimate, ok, phase, moving)
-    target = ~ok & fitted[None, :]
     with np.errstate(invalid="ignore", divide="ignore"):
         share = np.where(fitted, mse_value / (mse_resid + mse_value), 0.5)
     share = np.where(np.isfinite(share), share, 0.5)
-    regressed = np.where(target, share * (pred + of_resid) + (1.0 - share) * of_value, estimate)
-    regressed = regressed + carry_into_gaps(z, regressed, period / 8.0)
-    w = regression_weight(ok, period)
-    return np.where(target, w * regressed + (1.0 - w) * estimate, estimate)
+    regressed = share * (pred + of_resid) + (1.0 - share) * of_value
+    # the regression's own error at each gap's bordering observed frames, carried in and faded:
+    # the fill meets the data at both ends, and the local error does not reach a long gap's middle
+    regressed = regressed + carry_into_gaps(z, regressed, period / 8.0, fade=fade * period)
+    return np.where(~ok & fitted[None, :], regressed, estimate)

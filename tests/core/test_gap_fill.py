@@ -9,8 +9,8 @@ import pytest
 from scipy.ndimage import gaussian_filter1d
 
 from cyclic_motion.core import model as model_module
-from cyclic_motion.core.gap_fill import (carry_into_gaps, cross_channel_conditional, distance_to_observed,
-                                         in_sequence_regression, regression_fill, regression_weight)
+from cyclic_motion.core.gap_fill import (carry_into_gaps, cross_channel_conditional, in_sequence_regression,
+                                         regression_fill)
 from cyclic_motion.core.mocap_io import read_sequence
 from cyclic_motion.core.model import CyclicMotionModel
 
@@ -147,20 +147,25 @@ def test_too_few_observed_frames_get_no_regression():
     assert not fitted.any()
 
 
-def test_distance_to_observed_and_the_weight():
-    observed = np.ones((30, 2), dtype=bool)
-    observed[10:20, 0] = False   # interior gap of 10 frames
-    observed[25:, 1] = False     # open at the end
-    d = distance_to_observed(observed)
-    assert d[10:20, 0].tolist() == [1, 2, 3, 4, 5, 5, 4, 3, 2, 1]
-    assert d[25:, 1].tolist() == [1, 2, 3, 4, 5] and (d[observed] == 0).all()
-    w = regression_weight(observed, period=64.0)  # tau = 2 frames
-    assert (w[observed] == 0).all()
-    assert w[11, 0] == pytest.approx(1 - np.exp(-1.0))
-    assert np.all(np.diff(w[10:15, 0]) > 0)
+def test_carry_with_a_fade_decays_each_border_error_with_its_distance():
+    t = np.arange(100.0)
+    truth = np.column_stack([np.sin(t / 9), np.cos(t / 7)])
+    z = truth.copy()
+    z[20:60, 0] = np.nan   # interior gap of 40 frames
+    z[90:, 1] = np.nan     # open at the end: the fade does not change the one-sided case
+    pred = truth - np.array([0.3, 0.2])
+    pred[60, 0] = truth[60, 0] + 0.1   # the two borders' errors differ: +0.3 before, -0.1 after
+    corr = carry_into_gaps(z, pred, tau=5.0, fade=10.0)
+    d_p, d_n = t[20:60] - 19, 60 - t[20:60]
+    lam = d_p / 41.0
+    expected = (1 - lam) * 0.3 * np.exp(-d_p / 10.0) - lam * 0.1 * np.exp(-d_n / 10.0)
+    np.testing.assert_allclose(corr[20:60, 0], expected, atol=1e-12)
+    assert abs(corr[40, 0]) < 0.3 * np.exp(-2.0)   # the middle keeps little of either border
+    np.testing.assert_allclose(corr[:, 1], carry_into_gaps(z, pred, tau=5.0)[:, 1])
+    assert (corr[~np.isnan(z)] == 0).all()
 
 
-def test_regression_fill_keeps_the_data_and_takes_over_inside_the_gap():
+def test_regression_fill_meets_the_data_at_the_gap_ends_and_regresses_inside():
     data, phase = related_channels(3)
     z = data.copy()
     z[200:380, 6] = np.nan
@@ -169,10 +174,12 @@ def test_regression_fill_keeps_the_data_and_takes_over_inside_the_gap():
     out = regression_fill(z, estimate, pred, phase, PERIOD)
     ok = ~np.isnan(z)
     np.testing.assert_array_equal(out[ok], z[ok])
-    mid = slice(240, 340)  # more than 10 tau from either end: the regression alone
-    assert np.sqrt(np.mean((out[mid, 6] - data[mid, 6]) ** 2)) < 0.05
-    # next to the border the estimate is kept (weight 1 - exp(-(1/3.75)^2) = 0.07 of the regression)
-    assert abs(out[200, 6] - estimate[200, 6]) < 0.1 * abs(data[200, 6] - estimate[200, 6]) + 0.05
+    gap = slice(200, 380)
+    assert np.sqrt(np.mean((out[gap, 6] - data[gap, 6]) ** 2)) < 0.05   # the noise is 0.02
+    # the regression's error at the bordering frames is carried in: next to the ends the fill
+    # is as close to the data as the neighbouring observed frame is
+    for inside, border in ((200, 199), (379, 380)):
+        assert abs(out[inside, 6] - data[inside, 6]) < abs(data[inside, 6] - data[border, 6]) + 0.05
 
 
 def contiguous_gaps(seq, seed):
