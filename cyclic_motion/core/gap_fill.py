@@ -21,8 +21,8 @@ that, both from the sequence's own observed frames:
    of the sequence fades it over an eighth of a cycle. The fill therefore
    meets the data at both ends without a jump.
 
-3. **From the sequence's own frames, in the middle of long gaps**
-   (:func:`in_sequence_regression`, :func:`regression_weight`). A gapped
+3. **From the sequence's own frames, inside the gaps**
+   (:func:`in_sequence_regression`, :func:`regression_fill`). A gapped
    channel is observed in the rest of the sequence, at frames where the other
    channels are observed too: a ridge regression of its residual on the other
    channels' residuals at the same frame and on the phase (a few Fourier
@@ -30,11 +30,11 @@ that, both from the sequence's own observed frames:
    inside the sequence), predicts the residual inside its gaps; the same
    regression of its values on the other channels' values, which does not
    inherit the model's error, predicts the values, and the two are mixed by
-   the inverse of their cross-validation errors. The mix's weight
-   against 1 + 2 grows with the distance to the nearest observed frame as
-   ``1 - exp(-(d / tau)**2)``, ``tau`` = 1/32 cycle: near a gap's end the
-   carried error is better (the residual decorrelates within a few frames),
-   further in the regression is.
+   the inverse of their cross-validation errors. The mix's own error at each
+   gap's two bordering observed frames is carried in as in 2, each border's
+   share fading as ``exp(-d / fade)`` of the distance to it (``fade`` = half
+   a cycle), so the fill meets the data at both ends while a local error is
+   not carried to a long gap's middle. The result replaces 1 + 2 in the gap.
 
 Measured on held-out CMU walks (``benchmarks/bench_fill.py``; one seed, in the
 design): on 1-5-frame gaps linear interpolation was 0.76 deg, the model with

@@ -588,9 +588,10 @@ class CyclicMotionModel:
         observed frames, so a fill meets the data without a jump. The fill
         is then projected again and re-sharpened, ``rounds`` times in all
         (each projection sees the previous fill where data are missing, the
-        way the FPCA's own imputation alternates). Last, away from the gaps'
-        ends, a regression of each gapped channel on the others, learnt from
-        this sequence's own frames, takes over (:func:`.gap_fill.regression_fill`).
+        way the FPCA's own imputation alternates). Last, a regression of each
+        gapped channel on the others, learnt from this sequence's own frames,
+        replaces the fill inside the gaps, its error at each gap's bordering
+        frames carried in so it meets the data (:func:`.gap_fill.regression_fill`).
 
         Parameters
         ----------
