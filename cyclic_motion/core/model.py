@@ -35,7 +35,7 @@ STYLE_FOURIER = 9
 #: Projections of :meth:`CyclicMotionModel.fill`, each seeing the previous fill (see there).
 FILL_ROUNDS = 3
 #: Rounds of the in-sequence regression that ends :meth:`CyclicMotionModel.fill`, each after a projection.
-FILL_REGRESSION_ROUNDS = 2
+FILL_REGRESSION_ROUNDS = 3
 #: Cycles with at least this observed fraction define the prior sigma.
 PRIOR_MIN_OBSERVED = 0.5
 
@@ -618,8 +618,8 @@ class CyclicMotionModel:
                 pred = sharpen(z, pred, proj["period"])
             out.angles[:, cols] = np.where(missing, pred, z)
             current = out
-        # the in-sequence regression learns from a complete estimate, so it comes last; a second
-        # round sees the other gapped channels (its regressors) filled by the first
+        # the in-sequence regression learns from a complete estimate, so it comes last; each
+        # further round sees the other gapped channels (its regressors) filled by the one before
         for _ in range(FILL_REGRESSION_ROUNDS if blend and missing.any() else 0):
             proj = self.project(out)
             out.angles[:, cols] = regression_fill(z, out.angles[:, cols], self._projected(proj), proj["phase"],

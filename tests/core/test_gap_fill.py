@@ -83,7 +83,7 @@ def _linear(angles, mask):
 
 
 # 1-5 frames (measured 0.38 / 0.41; 0.50 / 0.49 before the regression's own border error was
-# carried into the gaps); 0.1-0.3 s (measured 0.31 / 0.34)
+# carried into the gaps); 0.1-0.3 s (measured 0.30 / 0.33)
 @pytest.mark.parametrize("lengths, median_bound", [((1, 6), 0.45), ((12, 37), 0.45)])
 def test_fill_against_linear_interpolation_on_short_and_isolated_gaps(walk_model, lengths, median_bound):
     # gaps covering 25 % of the frames of a third of the moving channels, on two walks the model has not seen
@@ -208,5 +208,5 @@ def test_regression_sharpens_the_fill_of_long_gaps_on_cmu_walks(walk_model, name
     monkeypatch.setattr(model_module, "FILL_REGRESSION_ROUNDS", 0)
     without = walk_model.fill(gappy).angles
     ours, before, linear = (_rmse(f, seq.angles, mask) for f in (filled, without, lin))
-    assert ours < before  # the regression sharpens the fill of stages 1 + 2 (measured 0.87 / 0.79 of it)
-    assert ours < 0.3 * linear  # measured 0.26 / 0.16
+    assert ours < before  # the regression sharpens the fill of stages 1 + 2 (measured 0.87 / 0.76 of it)
+    assert ours < 0.3 * linear  # measured 0.26 / 0.15
