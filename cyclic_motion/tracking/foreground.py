@@ -47,6 +47,9 @@ SHADOW_OWN_BORDER = 0.3
 #: shoe's edge blends with the floor into a few shadow-coloured pixels, at the soles the feet row reads.
 SHADOW_MIN_FRACTION = 0.005
 
+#: The foreground's opening and closing element (and the one the shadow test's bridges are opened with).
+_CLEAN = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))
+
 #: Foreground components kept beside the largest: at least this many pixels and this fraction of it.
 MIN_COMPONENT_PX = 20
 MIN_COMPONENT_FRACTION = 0.02
@@ -139,7 +142,6 @@ def cast_shadow(fg, shadow, box=None):
                   / np.maximum(np.bincount(of, minlength=n), 1))
     own = (lowest < bottom - SHADOW_FLOOR_BAND * (bottom - top)) & (own_border >= SHADOW_OWN_BORDER)
     own |= stats[:, cv2.CC_STAT_AREA] < SHADOW_MIN_FRACTION * np.count_nonzero(rest)
-    own[0] = False
     own |= _bridges(grown, lowest, border, fg & ~(s & ~own[labels]))
     own[0] = False
     return s & ~own[labels]
@@ -169,8 +171,7 @@ def _bridges(grown, lowest, border, rest):
         The foreground but for the patches still taken for cast shadow.
     """
     n = len(lowest)
-    m = cv2.morphologyEx(rest.astype(np.uint8), cv2.MORPH_OPEN,
-                         cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3)))
+    m = cv2.morphologyEx(rest.astype(np.uint8), cv2.MORPH_OPEN, _CLEAN)
     k, parts, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8)
     if k <= 2:
         return np.zeros(n, bool)
@@ -293,8 +294,7 @@ class ForegroundModel:
     def _foreground(self, differs, box=None):
         """The :class:`Foreground` of one frame's pixels that differ from the background (bool (H, W)), or None."""
         m = differs.astype(np.uint8)
-        k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))
-        m = cv2.morphologyEx(cv2.morphologyEx(m, cv2.MORPH_OPEN, k), cv2.MORPH_CLOSE, k)
+        m = cv2.morphologyEx(cv2.morphologyEx(m, cv2.MORPH_OPEN, _CLEAN), cv2.MORPH_CLOSE, _CLEAN)
         n, labels, stats, centroids = cv2.connectedComponentsWithStats(m)
         if n <= 1:
             return None
