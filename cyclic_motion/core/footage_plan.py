@@ -71,6 +71,11 @@ class FootagePlan:
         The factor on the root's translation (S times the legs' length ratio).
     facing : ndarray, shape (3,), optional
         The walker's facing direction, as the framing used it.
+    lowest : ndarray, shape (F,), optional
+        World height of the body model's lowest point (a vertex of its rims) in
+        each frame: the cylinder body's floor is their minimum, and their mean
+        above it is the clearance the tracker's ground term expects
+        (``TrackerOptions.ground_clearance``; ``benchmarks/ground_clearance.py``).
     """
 
     sequence: object
@@ -90,6 +95,7 @@ class FootagePlan:
     proportions: np.ndarray = None
     root_scale: float = 1.0
     facing: np.ndarray = None
+    lowest: np.ndarray = None
 
     @property
     def n_frames(self):
@@ -208,9 +214,9 @@ def plan_footage(sequence, fps=30.0, frames=None, start=0, resolution=(640, 480)
                                facing=facing)
     # The feet touch the floor at their lowest: the lowest vertex of the limbs' rims (the
     # rendered meshes' extreme points; the surface samples stop short of them).
-    floor = float(body.lowest_height(pose).min())
-    return FootagePlan(sub, int(start), times, body, ev.names, joints, surface, framing, floor, transform, tilt, note,
-                       nominal, float(scale), proportions, r, facing)
+    lowest = body.lowest_height(pose)
+    return FootagePlan(sub, int(start), times, body, ev.names, joints, surface, framing, float(lowest.min()), transform,
+                       tilt, note, nominal, float(scale), proportions, r, facing, lowest)
 
 
 def _facing(joints, names):

@@ -43,6 +43,7 @@ from .pose_batch import ModelAngles
 from .result import TrackingResult
 from .state import AngleDynamics, ModelDynamics
 from .terms import Measurements, build_terms
+from .terms.ground import contact_height
 
 
 #: From this many particles on, the dynamics run in two fixed halves (:meth:`Tracker._propagate`).
@@ -118,9 +119,10 @@ def build_dynamics(problem, options, geometry, model_angles):
     if options.gait:
         contact = FootContact(geometry.body, geometry.channels, problem.rotation_order, compiled=pose_chain,
                               place=place_small, trig=sincos)
-    # the floor's world Z is the file's Y (BVH: Y up): the flight phase needs it
+    # the floor's world Z is the file's Y (BVH: Y up): the flight phase lands the lowest foot where the
+    # ground term expects it, at the floor plus the clearance
     return ModelDynamics(model, model_angles, options.noise, contact=contact, scale=options.scale,
-                         floor=problem.floor, fps=problem.fps)
+                         floor=contact_height(problem, options), fps=problem.fps)
 
 
 def _halves(n):

@@ -90,6 +90,15 @@ class TrackerOptions:
     ground_sigma : float
         Metres: the feet's lowest rim vertex varies by 5-10 mm over a walk's
         frames in the CMU walks (sd).
+    ground_clearance : float
+        Metres: how far above the floor the body model's lowest point sits
+        on average over a walk (:class:`~cyclic_motion.tracking.terms.ground.GroundTerm`).
+        0 for a person in shoes: on the clothed bodies of ``render`` the
+        cylinders' lowest point is 2-7 mm below the shoes' floor on average.
+        The cylinder body itself has heel-less feet, which touch the floor of
+        its own footage only at their lowest and hover above it by 10-25 mm
+        on average (``benchmarks/ground_clearance.py`` measures it from the
+        mocap: 25 mm for 05_01); footage of it wants that value.
     silhouette_px, feet_row_px, head_row_px : float
         Pixel scales at 640 pixels width (scaled with the width).
     hair : float
@@ -129,6 +138,9 @@ class TrackerOptions:
                         "threads weighing the particles (default: up to 2; no effect on the result)")
     sigma_slope: float = 1.0
     ground_sigma: float = 0.01
+    ground_clearance: float = _opt(0.0, "metres: the body model's lowest point's mean height above the floor over a "
+                                        "walk (default 0 for a person in shoes; the cylinder body of render's "
+                                        "footage hovers 0.01-0.025 above its floor)")
     silhouette_px: float = 6.0
     feet_row_px: float = 2.0
     head_row_px: float = 2.0
@@ -152,6 +164,8 @@ class TrackerOptions:
             raise TrackingError(f"temper must be positive, got {self.temper}")
         if not (0.0 <= self.hair <= 0.1):
             raise TrackingError(f"hair must be between 0 and 0.1 of the body's image height, got {self.hair}")
+        if not (0.0 <= self.ground_clearance <= 0.1):
+            raise TrackingError(f"ground clearance must be between 0 and 0.1 m, got {self.ground_clearance}")
         if not (0 < self.resample_threshold <= 1):
             raise TrackingError(f"resample_threshold must be in (0, 1], got {self.resample_threshold}")
         return self

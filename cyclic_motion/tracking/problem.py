@@ -75,6 +75,10 @@ class Problem:
     rotation_order : str
     floor : float or None
         World Z of the floor (needed by the ground term).
+    floor_is_lowest : bool
+        ``floor`` is the frame-0 pose's lowest point (the init has no floor):
+        the body's own lowest point, with no clearance above it
+        (:func:`~.terms.ground.contact_height`).
     source : str
         For messages.
     foreground : ForegroundModel, optional
@@ -93,6 +97,7 @@ class Problem:
     fps: float
     rotation_order: str = "ZYX"
     floor: float = None
+    floor_is_lowest: bool = False
     source: str = ""
     foreground: object = None
 
@@ -326,4 +331,4 @@ def build_problem(frames, init, model, noise=None, seed=0, pyramid=0, source="fr
     channels_tracked = tracked_channels(skeleton, model.channels_, wanted)
     start = initial_state(model, pose, root, euler_to_matrix(root_rot, order), fps, noise, rng, channels_tracked)
     return Problem(frames=frames, camera=camera, skeleton=skeleton, model=model, start=start, fps=fps,
-                   rotation_order=order, floor=floor, source=source)
+                   rotation_order=order, floor=floor, floor_is_lowest="floor" not in init, source=source)
