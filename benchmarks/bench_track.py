@@ -34,6 +34,7 @@ no-model, the model floor and the mismatch floor:
 import argparse
 import json
 import os
+import shlex
 import subprocess
 import sys
 import tempfile
@@ -242,6 +243,8 @@ def main(argv=None):
     ap.add_argument("--repeats", type=int, default=3, help="speed runs per N (the median is reported)")
     ap.add_argument("--compare", metavar="REV", help="also time this git revision, alternating with this code")
     ap.add_argument("--configs", default="", help="comma-separated indices into CONFIGS (default all)")
+    ap.add_argument("--track-args", default="", metavar="ARGS",
+                    help="more track arguments for every accuracy run, shell-quoted (e.g. '--ground-clearance 0.025')")
     ap.add_argument("--json", help="write (and update) the results here")
     ap.add_argument("--table", nargs="+", metavar="JSON",
                     help="only print the tables of saved results (later files' rows win)")
@@ -285,7 +288,8 @@ def main(argv=None):
     data = {"footage": os.path.abspath(args.footage), "source": str(truth["source"]), "commit": _commit(ROOT),
             "command": " ".join(["benchmarks/bench_track.py", *(argv if argv is not None else sys.argv[1:])]),
             "frames": int(len(truth["joints"])), "resolution": [int(v) for v in truth["resolution"]],
-            "particles": args.particles, "seeds": args.seeds, "speed": [], "accuracy": {}}
+            "particles": args.particles, "seeds": args.seeds, "track_args": args.track_args, "speed": [],
+            "accuracy": {}}
     work = tempfile.mkdtemp(prefix="bench_track_")
     data["speed"] = speed_runs(args, work)
     if data["speed"]:
@@ -295,7 +299,7 @@ def main(argv=None):
         rows = []
         for seed in range(args.seeds):
             out = os.path.join(work, f"acc_{len(data['accuracy'])}_{seed}")
-            _track(args.footage, args.model, out, args.particles, seed, extra)
+            _track(args.footage, args.model, out, args.particles, seed, extra + shlex.split(args.track_args))
             rows.append(_evaluate(out, args.footage))
             print(f"{label.strip()} seed {seed}: " + ", ".join(f"{k} {rows[-1][k]:.1f}" for k in METRICS[:3]),
                   flush=True)

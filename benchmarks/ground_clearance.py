@@ -1,0 +1,53 @@
+"""How high the body model's lowest point sits above the floor over a walk: the ground term's clearance.
+
+Each walk is planned as footage is (``render``: resampled to 30 fps and
+levelled), on the cylinder body of its own skeleton. The floor of cylinder
+footage is the lowest rim vertex over the frames; in each frame the lowest
+rim vertex lies above it by the clearance, because the cylinder feet have no
+heel and a walker's two feet do not sit equally low:
+
+    .venv/bin/python benchmarks/ground_clearance.py FILE.bvh [FILE.bvh ...]
+
+Printed per walk: frames, mean and sd of the clearance, its 5th, 50th and
+95th percentiles (mm); then the median of the walks' means, the value
+``TrackerOptions.ground_clearance`` takes from the training walks.
+"""
+
+import argparse
+import os
+import sys
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+from cyclic_motion.core.footage_plan import plan_footage  # noqa: E402
+from cyclic_motion.core.mocap_io import read_sequence  # noqa: E402
+from cyclic_motion.tracking.options import TrackerOptions  # noqa: E402
+
+
+def clearance_mm(path, fps=30.0):
+    """The body model's lowest point above the footage floor in each frame of a walk, mm, shape (F,)."""
+    plan = plan_footage(read_sequence(path), fps=fps)
+    return 1000.0 * (plan.lowest - plan.floor)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("files", nargs="+", metavar="FILE.bvh")
+    args = ap.parse_args(argv)
+    means = []
+    print("| walk | frames | mean | sd | p5 | p50 | p95 |")
+    print("|---|---|---|---|---|---|---|")
+    for path in args.files:
+        c = clearance_mm(path)
+        means.append(c.mean())
+        p5, p50, p95 = np.percentile(c, [5, 50, 95])
+        print(f"| {os.path.basename(path)} | {len(c)} | {c.mean():.1f} | {c.std():.1f} | {p5:.1f} | {p50:.1f} | {p95:.1f} |")
+    print(f"median of the walks' means: {np.median(means):.1f} mm "
+          f"(TrackerOptions.ground_clearance: {1000 * TrackerOptions().ground_clearance:.1f} mm)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
