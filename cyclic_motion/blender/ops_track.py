@@ -108,6 +108,10 @@ class _TrackPanel:
         layout.prop(s, "overlay")
         layout.prop(s, "keep_partial")
         layout.prop(s, "floor")
+        # What the body model lacks of the person: hair above its head, and the feet's hover over the floor.
+        body = layout.column(heading="Person", align=True)
+        body.prop(s, "hair")
+        body.prop(s, "ground_clearance")
         layout.operator("cyclic_motion.find_walker", icon="VIEWZOOM")
         layout.prop(s, "find_walker")
         if not s.find_walker:
