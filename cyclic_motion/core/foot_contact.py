@@ -216,15 +216,51 @@ class FootContact:
         d, foot = self._candidates(before, after, rotation)
         return foot, d[foot, np.arange(d.shape[1])]
 
+    @staticmethod
+    def candidates(points):
+        """Each foot's contact candidate, its lowest sample: its row in ``points`` and the sample.
+
+        All that :meth:`displacement` reads of the frame before (the tracker
+        keeps these instead of the 2 S samples).
+
+        Parameters
+        ----------
+        points : ndarray, shape (2 S, 3, N)
+            :meth:`points`.
+
+        Returns
+        -------
+        rows : ndarray of int, shape (2, N)
+            Row of ``points`` of each foot's lowest sample (the first of equals).
+        lowest : ndarray, shape (2, N, 3), dtype of ``points``
+            That sample.
+        """
+        n = np.arange(points.shape[-1])
+        S = points.shape[0] // 2
+        low = np.argmin(points[:, 1].reshape(2, S, -1), axis=1)             # heights (Y up), (2, S, N)
+        rows = low + np.array([[0], [S]])
+        return rows, np.stack([points[i, :, n] for i in rows])
+
+    @staticmethod
+    def lowest_candidate(lowest):
+        """:meth:`lowest` from :meth:`candidates`' samples ``lowest`` (2, N, 3), shape (N,)."""
+        return lowest[..., 1].min(axis=0).astype(np.float64)
+
+    def displacement_from(self, candidates, after, rotation):
+        """:meth:`displacement` from the frame before's :meth:`candidates`."""
+        d, foot = self._choose(candidates, after, rotation)
+        return d[foot, np.arange(d.shape[1])]
+
     def _candidates(self, before, after, rotation):
         """Each foot's implied displacement (2, N, 3) and the planted foot (N,)."""
-        n = np.arange(before.shape[-1])
-        S = before.shape[0] // 2
-        h = before[:, 1].reshape(2, S, -1)                                  # heights (Y up), (2, S, N)
-        low = np.argmin(h, axis=1)                                          # (2, N)
-        height = np.take_along_axis(h, low[:, None], axis=1)[:, 0]          # (2, N)
-        idx = low + np.array([[0], [S]])
-        d = np.stack([before[i, :, n] - after[i, :, n] for i in idx]).astype(np.float64)   # (2, N, 3)
+        return self._choose(self.candidates(before), after, rotation)
+
+    def _choose(self, candidates, after, rotation):
+        """:meth:`_candidates` from the frame before's :meth:`candidates`."""
+        rows, lowest = candidates
+        n = np.arange(after.shape[-1])
+        height = lowest[..., 1]                                             # (2, N)
+        d = (lowest - np.stack([after[i, :, n] for i in rows])).astype(np.float64)   # (2, N, 3)
         d[..., 1] = 0.0
         forward = rotation @ self.forward                                   # (N, 3)
         ahead = np.einsum("fnk,nk->fn", d, forward)

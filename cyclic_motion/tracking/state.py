@@ -115,11 +115,15 @@ class Particles:
         the ballistic) speed.
     airborne : ndarray of bool, shape (N,), optional
         No foot down (the flight phase), with ``velocity``.
-    feet : ndarray, shape (N, 2 S, 3), optional
-        Cache, not state: :meth:`FootContact.points
-        <cyclic_motion.core.foot_contact.FootContact.points>` of these
-        particles, N first (so that :meth:`take` carries it), so that the next
-        frame's foot contact need not redo this frame's feet kinematics.
+    feet : ndarray, shape (N, 2, 3), float32, optional
+        Cache, not state: each foot's lowest sample of :meth:`FootContact.points
+        <cyclic_motion.core.foot_contact.FootContact.points>` for these
+        particles (:meth:`~cyclic_motion.core.foot_contact.FootContact.candidates`),
+        N first (so that :meth:`take` carries it), so that the next frame's foot
+        contact need not redo this frame's feet kinematics. All the next frame
+        reads of the 2 S samples: resampling copies 2 of them, not 2 S.
+    feet_rows : ndarray of int, shape (N, 2), optional
+        With ``feet``: those samples' rows among the 2 S.
 
     The caches are trusted as they are: a copy with another pose (``replace``
     of ``phase``, ``coeffs`` or ``rotation``) must drop them.
@@ -136,6 +140,7 @@ class Particles:
     airborne: np.ndarray = None
     tracked: np.ndarray = None
     feet: np.ndarray = None
+    feet_rows: np.ndarray = None
 
     def take(self, index):
         """The particles at ``index`` (resampling, blocks): every field is N first."""
@@ -353,9 +358,16 @@ class ModelDynamics:
 
     def _cached(self, p):
         """``p`` with its caches (``tracked``, and ``feet`` with foot contact) filled."""
+        return self._cached_points(p)[0]
+
+    def _cached_points(self, p):
+        """:meth:`_cached` and the feet's samples it took the candidates from, (2 S, 3, N) (None without foot contact)."""
         tracked = self.angles_of(p.phase, p.coeffs)
-        feet = None if self.contact is None else np.moveaxis(self.contact.points(tracked, p.rotation), -1, 0)
-        return replace(p, tracked=tracked, feet=feet)
+        if self.contact is None:
+            return replace(p, tracked=tracked), None
+        points = self.contact.points(tracked, p.rotation)
+        rows, lowest = self.contact.candidates(points)
+        return replace(p, tracked=tracked, feet=np.moveaxis(lowest, 1, 0), feet_rows=rows.T), points
 
     def propagate(self, p, rng):
         """One frame of the prior: new :class:`Particles`, caches filled (see :meth:`init`)."""
@@ -367,15 +379,16 @@ class ModelDynamics:
         speed = p.speed + nz.speed_reversion * (self.speed0 - p.speed) + nz.speed_step * rng.standard_normal(n)
         rotation = small_rotations(rng, n, nz.rotation_step) @ p.rotation
         # The root is still p's: with foot contact the new root depends on the new feet, which do not depend on it.
-        new = self._cached(Particles(root=p.root, rotation=rotation, coeffs=coeffs, phase=phase, speed=speed))
+        new, after = self._cached_points(Particles(root=p.root, rotation=rotation, coeffs=coeffs, phase=phase,
+                                                   speed=speed))
         scale = None
         if self.scaled:
             scale = p.scale * (1.0 + nz.scale_step * rng.standard_normal(n))
         if self.contact is None:
             root = p.root + nz.root_step * rng.standard_normal((n, 3))
             return replace(new, root=root, scale=scale)
-        before, after = self.feet(p), self.feet(new)
-        step = self.contact.displacement(before, after, new.rotation)
+        before = self.candidates(p)
+        step = self.contact.displacement_from(before, after, new.rotation)
         if scale is not None:
             step = step * scale[:, None]      # a bigger body's stance foot carries it farther
         root = p.root + step + nz.gait_root_step * rng.standard_normal((n, 3))
@@ -383,7 +396,7 @@ class ModelDynamics:
             return replace(new, root=root, scale=scale)
         # the flight phase: the root heights that put the lowest foot on the floor, before and now
         size = np.ones(n) if scale is None else scale
-        stance0 = self.floor - size * self.contact.lowest(before)
+        stance0 = self.floor - size * self.contact.lowest_candidate(before[1])
         stance1 = self.floor - size * self.contact.lowest(after)
         known = np.nan_to_num(p.velocity)
         airborne, height, vy = flight_step(p.airborne, p.root[:, 1], known[:, 1], stance0, stance1, self.fps)
@@ -412,13 +425,17 @@ class ModelDynamics:
         -------
         ndarray, shape (N, 3)
         """
-        return self.contact.displacement(self.feet(p0), self.feet(p1), p1.rotation)
+        return self.contact.displacement_from(self.candidates(p0), self.feet(p1), p1.rotation)
 
     def feet(self, p):
-        """:meth:`FootContact.points` of each particle (cached or computed), shape (2 S, 3, N)."""
-        if p.feet is not None:
-            return np.moveaxis(p.feet, 0, -1)
+        """:meth:`FootContact.points` of each particle (computed), shape (2 S, 3, N)."""
         return self.contact.points(self.angles(p), p.rotation)
+
+    def candidates(self, p):
+        """:meth:`FootContact.candidates` of each particle (cached or computed): rows (2, N), samples (2, N, 3)."""
+        if p.feet is not None:
+            return p.feet_rows.T, np.moveaxis(p.feet, 0, 1)
+        return self.contact.candidates(self.feet(p))
 
     def angles(self, p):
         """Tracked-channel angles of each particle (cached or computed), shape (N, m_s), float32."""

@@ -219,3 +219,22 @@ def test_result_records_the_options_used(tracked):
     assert opts["particles"] == N and opts["seed"] == 0 and opts["temper"] == 0.1
     assert opts["noise"]["root_step"] == 0.04 and opts["gait"] is True
     assert list(tracked["terms"]) == ["appearance", "silhouette", "ground", "feet_row", "head_row"]
+
+
+def test_the_feet_cache_gives_the_dynamics_of_the_full_feet(problem):
+    # The cache keeps each foot's lowest sample and its row (FootContact.candidates): the same
+    # step, bit for bit, as the feet's 2 S samples recomputed from the pose; and those samples are
+    # each foot's lowest (the flight phase's stance heights read them).
+    dyn = Tracker(problem, TrackerOptions(particles=300)).dynamics
+    p = dyn.init(problem.start, 300, np.random.default_rng(2))
+    full = dyn.feet(p)                                                        # (2 S, 3, N)
+    S = full.shape[0] // 2
+    heights = full[:, 1].reshape(2, S, -1)
+    np.testing.assert_array_equal(p.feet_rows.T, heights.argmin(axis=1) + np.array([[0], [S]]))
+    np.testing.assert_array_equal(p.feet[..., 1].T, heights.min(axis=1))
+    assert np.array_equal(dyn.contact.lowest_candidate(np.moveaxis(p.feet, 0, 1)), dyn.contact.lowest(full))
+    cached = dyn.propagate(p, np.random.default_rng(3))
+    fresh = dyn.propagate(dataclasses.replace(p, feet=None, feet_rows=None), np.random.default_rng(3))
+    for f in dataclasses.fields(cached):
+        a, b = getattr(cached, f.name), getattr(fresh, f.name)
+        assert (a is None and b is None) or np.array_equal(a, b, equal_nan=a.dtype.kind == "f"), f.name
