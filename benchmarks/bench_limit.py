@@ -17,7 +17,7 @@ The step's work is counted from the tracker's own sizes (limbs L, points S, occl
 points, outline samples, the model's feature and channel counts), per particle, with the flops of
 the arithmetic as the kernels and numpy do it and the bytes every stage must move through memory
 at least once (the frame's per-point samples and the previous frame's, the particle state, the
-cache of the feet); see docs/TRACKING.md "Speed". The measured step is the tracker's own
+feet's samples of the foot contact); see docs/TRACKING.md "Speed". The measured step is the tracker's own
 ``seconds_per_frame`` (threads as the defaults) over ``--frames`` frames.
 """
 
@@ -100,8 +100,10 @@ def step_work(tracker):
     P = int(geo.limb_points.sum())          # the surface points in use (wide limbs take fewer: fit_points)
     f4 = 4
     q = tracker.dynamics.sigma.size
-    # root, rotation, coefficients, phase, speed, scale (float64); cached angles and feet (float32)
-    state_bytes = (3 + 9 + q + 3) * 8 + (m_s + 2 * S * 3) * f4
+    # root, rotation, coefficients, phase, speed, scale (float64); cached angles and the feet's two
+    # contact candidates (float32) and their rows (int64)
+    state_bytes = (3 + 9 + q + 3) * 8 + (m_s + 2 * 3) * f4 + 2 * 8
+    feet_points = 2 * S if tracker.dynamics.contact is not None else 0
     work = {
         # angles: the q + 1 tabulated curves interpolated and weighed (4 flops each); angles written
         "model angles (table)": (4.0 * N * (q + 1) * m_s, N * m_s * f4),
@@ -120,6 +122,8 @@ def step_work(tracker):
         "likelihood per limb": (N * L * 60.0, N * L * (8 + 8)),
         # rims: placement 18 and a division per point
         "rims (ground, rows)": (N * rim_points * 22.0, 0),
+        # foot contact: the feet's 2 S samples placed (18 flops) and written, read once for their lowest
+        "feet samples (foot contact)": (N * feet_points * 18.0, N * feet_points * 3 * f4 * 2),
         # the state: read, written and copied on resampling
         "state, resampling": (N * 200.0, N * 3 * state_bytes),
     }

@@ -39,6 +39,9 @@ import numpy as np
 
 _jit = numba.njit(nogil=True, cache=True, error_model="numpy")
 
+#: Particles per tile of :func:`surface_samples` (its per-tile arrays stay in the first-level cache).
+SURFACE_TILE = 256
+
 
 @_jit
 def _bilinear_clamped_flat(flat, h, w, u, v):
@@ -149,14 +152,16 @@ def sincos(angles, cos, sin):
 
 
 @_jit
-def _camera_maps(linear, origin, k, KR, Kt, M):
-    """Fill M (12, n) with ``K R A`` (column-major 3 x 3) and ``K R o + K t`` of bone slot ``k``'s poses."""
-    for i in range(linear.shape[-1]):
+def _camera_maps(linear, origin, k, KR, Kt, M, start, count):
+    """Fill M[:, :count] (12, >= count) with ``K R A`` (column-major 3 x 3) and ``K R o + K t`` of bone slot
+    ``k``'s poses ``start`` to ``start + count``."""
+    for j in range(count):
+        i = start + j
         for r in range(3):
             for c in range(3):
-                M[3 * c + r, i] = KR[r, 0] * linear[k, 0, c, i] + KR[r, 1] * linear[k, 1, c, i] \
+                M[3 * c + r, j] = KR[r, 0] * linear[k, 0, c, i] + KR[r, 1] * linear[k, 1, c, i] \
                     + KR[r, 2] * linear[k, 2, c, i]
-            M[9 + r, i] = KR[r, 0] * origin[k, 0, i] + KR[r, 1] * origin[k, 1, i] \
+            M[9 + r, j] = KR[r, 0] * origin[k, 0, i] + KR[r, 1] * origin[k, 1, i] \
                 + KR[r, 2] * origin[k, 2, i] + Kt[r]
 
 
@@ -189,7 +194,7 @@ def rim_extremes(linear, origin, slots, points, KR, Kt, up, low, row, top):
     acc[1] = -np.inf
     acc[2] = np.inf
     for f in range(points.shape[0]):
-        _camera_maps(linear, origin, slots[f], KR, Kt, M)
+        _camera_maps(linear, origin, slots[f], KR, Kt, M, 0, n)
         for q in range(points.shape[1]):
             px, py, pz = points[f, q, 0], points[f, q, 1], points[f, q, 2]
             for i in range(n):
@@ -274,11 +279,15 @@ def surface_samples(linear, origin, slots, lp, ln, n_used, KR, Kt, centre, image
     flat, wu = image.ravel(), np.uintp(w)
     dflat = dist.ravel()
     dh, dw = dist.shape
-    M = np.empty((12, n), np.float32)      # rows: K A (column-major 3 x 3), then K o + K t
-    B = np.empty((3, n), np.float32)       # A^T (o - c)
-    U = np.empty(n, np.float32)
-    V = np.empty(n, np.float32)
-    Zs = np.empty(n, np.float32)
+    # The particles in tiles of SURFACE_TILE: a tile's maps and projections (~20 kB) stay in the first-level
+    # cache across its points (a block's were ~75 kB per point). Each particle's sums still run over
+    # the limbs, then the points, in order: the same numbers.
+    T = min(SURFACE_TILE, n)
+    M = np.empty((12, T), np.float32)      # rows: K A (column-major 3 x 3), then K o + K t
+    B = np.empty((3, T), np.float32)       # A^T (o - c)
+    U = np.empty(T, np.float32)
+    V = np.empty(T, np.float32)
+    Zs = np.empty(T, np.float32)
     body[:] = 0.0
     sq_sum[:] = 0.0
     counts[:] = 0
@@ -291,55 +300,58 @@ def surface_samples(linear, origin, slots, lp, ln, n_used, KR, Kt, centre, image
                 values[limb, s, i] = np.float32(0)
     for limb in range(L):
         k = slots[limb]
-        _camera_maps(linear, origin, k, KR, Kt, M)
-        for i in range(n):
-            for c in range(3):
-                B[c, i] = linear[k, 0, c, i] * (origin[k, 0, i] - centre[0]) \
-                    + linear[k, 1, c, i] * (origin[k, 1, i] - centre[1]) \
-                    + linear[k, 2, c, i] * (origin[k, 2, i] - centre[2])
-                if scaled:
-                    B[c, i] *= inv_s2[i]
-        for s in range(n_used[limb]):
-            px, py, pz = lp[limb, s, 0], lp[limb, s, 1], lp[limb, s, 2]
-            nx, ny, nz, nw = ln[limb, s, 0], ln[limb, s, 1], ln[limb, s, 2], ln[limb, s, 3]
-            # Separate loops over the particles: the placement vectorises (the image reads do not).
-            for i in range(n):
-                X = M[0, i] * px + M[3, i] * py + M[6, i] * pz + M[9, i]
-                Y = M[1, i] * px + M[4, i] * py + M[7, i] * pz + M[10, i]
-                Z = M[2, i] * px + M[5, i] * py + M[8, i] * pz + M[11, i]
-                U[i] = X / Z
-                V[i] = Y / Z
-                Zs[i] = Z
-            if has_image:
-                vals = values[limb, s]
-                vis = visible[limb, s]
-                sq = sq_sum[limb]
-                cn = counts[limb]
-                # The visibility test over the particles first: it vectorises, the reads do not.
-                for i in range(n):
-                    u, v = U[i], V[i]
-                    vis[i] = (u >= 0) & (v >= 0) & (u < w - 1) & (v < h - 1) & (Zs[i] > np.float32(1e-3)) \
-                        & (nx * B[0, i] + ny * B[1, i] + nz * B[2, i] + nw < 0)           # False for NaN
-                pvis = prev_visible[limb, s] if compare else vis
-                pval = prev_values[limb, s] if compare else vals
-                for i in range(n):
-                    # Only the visible points are read (about half face away).
-                    if not vis[i]:
-                        vals[i] = np.float32(0)
-                        continue
-                    val = _bilinear_flat(flat, wu, U[i], V[i])
-                    vals[i] = val
-                    if compare:
-                        j = np.uintp(cols[i])
-                        if pvis[j]:
-                            d = val - pval[j]
-                            sq[i] += d * d
-                            cn[i] += 1
-            if has_dist and s % stride == 0:
-                for i in range(n):
-                    u, v = U[i], V[i]
-                    d = min(_bilinear_clamped_flat(dflat, dh, dw, u, v), cap) if (u == u) & (v == v) else cap
-                    body[i] += d * d
+        for a in range(0, n, T):
+            m = min(T, n - a)
+            _camera_maps(linear, origin, k, KR, Kt, M, a, m)
+            for j in range(m):
+                i = a + j
+                for c in range(3):
+                    B[c, j] = linear[k, 0, c, i] * (origin[k, 0, i] - centre[0]) \
+                        + linear[k, 1, c, i] * (origin[k, 1, i] - centre[1]) \
+                        + linear[k, 2, c, i] * (origin[k, 2, i] - centre[2])
+                    if scaled:
+                        B[c, j] *= inv_s2[i]
+            for s in range(n_used[limb]):
+                px, py, pz = lp[limb, s, 0], lp[limb, s, 1], lp[limb, s, 2]
+                nx, ny, nz, nw = ln[limb, s, 0], ln[limb, s, 1], ln[limb, s, 2], ln[limb, s, 3]
+                # Separate loops over the particles: the placement vectorises (the image reads do not).
+                for j in range(m):
+                    X = M[0, j] * px + M[3, j] * py + M[6, j] * pz + M[9, j]
+                    Y = M[1, j] * px + M[4, j] * py + M[7, j] * pz + M[10, j]
+                    Z = M[2, j] * px + M[5, j] * py + M[8, j] * pz + M[11, j]
+                    U[j] = X / Z
+                    V[j] = Y / Z
+                    Zs[j] = Z
+                if has_image:
+                    vals = values[limb, s, a:a + m]
+                    vis = visible[limb, s, a:a + m]
+                    sq = sq_sum[limb, a:a + m]
+                    cn = counts[limb, a:a + m]
+                    # The visibility test over the particles first: it vectorises, the reads do not.
+                    for j in range(m):
+                        u, v = U[j], V[j]
+                        vis[j] = (u >= 0) & (v >= 0) & (u < w - 1) & (v < h - 1) & (Zs[j] > np.float32(1e-3)) \
+                            & (nx * B[0, j] + ny * B[1, j] + nz * B[2, j] + nw < 0)           # False for NaN
+                    pvis = prev_visible[limb, s] if compare else visible[limb, s]
+                    pval = prev_values[limb, s] if compare else values[limb, s]
+                    for j in range(m):
+                        # Only the visible points are read (about half face away).
+                        if not vis[j]:
+                            vals[j] = np.float32(0)
+                            continue
+                        val = _bilinear_flat(flat, wu, U[j], V[j])
+                        vals[j] = val
+                        if compare:
+                            q = np.uintp(cols[a + j])
+                            if pvis[q]:
+                                d = val - pval[q]
+                                sq[j] += d * d
+                                cn[j] += 1
+                if has_dist and s % stride == 0:
+                    for j in range(m):
+                        u, v = U[j], V[j]
+                        d = min(_bilinear_clamped_flat(dflat, dh, dw, u, v), cap) if (u == u) & (v == v) else cap
+                        body[a + j] += d * d
 
 
 @_jit

@@ -127,3 +127,41 @@ def test_compiled_eq5_equals_its_numpy_definition_on_random_limbs():
     np.testing.assert_array_equal(np.isfinite(got), finite)
     np.testing.assert_allclose(got[finite], ref[finite], rtol=1e-6, atol=1e-5)
     assert np.all(got[15:20] < ref.max())                 # the underflow branch is taken and ranks them low
+
+
+def test_surface_samples_in_tiles_equal_each_particle_alone():
+    # The kernel runs the particles in tiles of SURFACE_TILE: on random poses over two full tiles
+    # and a partial one, every output equals, bit for bit, that particle's run on its own.
+    from cyclic_motion.tracking.kernels import SURFACE_TILE
+
+    rng = np.random.default_rng(5)
+    L, S, n, J = 3, 6, 2 * SURFACE_TILE + 37, 4
+    h, w = 40, 50
+    linear = (np.eye(3)[None, :, :, None] + 0.2 * rng.standard_normal((J, 3, 3, n))).astype(np.float32)
+    origin = (np.array([0.0, 0.0, 3.0])[None, :, None] + 0.3 * rng.standard_normal((J, 3, n))).astype(np.float32)
+    lp = np.concatenate([0.2 * rng.standard_normal((L, S, 3)), np.ones((L, S, 1))], axis=2).astype(np.float32)
+    ln = rng.standard_normal((L, S, 4)).astype(np.float32)
+    K = np.array([[20.0, 0, w / 2], [0, 20.0, h / 2], [0, 0, 1]], np.float32)
+    Kt = np.zeros(3, np.float32)
+    image, dist = rng.random((h, w), dtype=np.float32), 5 * rng.random((h, w), dtype=np.float32)
+    n_prev = 50
+    prev = (rng.random((L, S, n_prev), dtype=np.float32), rng.random((L, S, n_prev)) < 0.7)
+    cols = rng.integers(0, n_prev, n)
+    inv_s2 = (1.0 / rng.uniform(0.9, 1.1, n) ** 2).astype(np.float32)
+    used = np.array([S, S - 2, 3])
+
+    def run(sl):
+        m = len(range(n)[sl])
+        values, visible = np.empty((L, S, m), np.float32), np.empty((L, S, m), bool)
+        sq, cnt, body = np.empty((L, m)), np.empty((L, m), np.int64), np.empty(m)
+        surface_samples(np.ascontiguousarray(linear[..., sl]), np.ascontiguousarray(origin[..., sl]),
+                        np.array([1, 2, 3]), lp, ln, used, K, Kt, np.zeros(3, np.float32), image, values, visible,
+                        *prev, cols[sl], sq, cnt, dist, np.float32(2.0), 2, body, inv_s2[sl])
+        return values, visible, sq, cnt, body
+
+    whole = run(slice(None))
+    assert 0.1 < whole[1].mean() < 0.9 and whole[3].sum() > 0            # the test reads and compares
+    for i in (0, 1, SURFACE_TILE - 1, SURFACE_TILE, 2 * SURFACE_TILE + 5, n - 1):
+        alone = run(slice(i, i + 1))
+        for a, b in zip(whole, alone):
+            assert np.array_equal(a[..., i:i + 1], b)
