@@ -39,8 +39,9 @@ import numpy as np
 
 _jit = numba.njit(nogil=True, cache=True, error_model="numpy")
 
-#: Particles per tile of :func:`surface_samples` (its per-tile arrays stay in the first-level cache).
-SURFACE_TILE = 256
+#: Particles per tile of :func:`surface_samples` and :func:`rim_extremes` (their per-tile arrays stay in
+#: the first-level cache).
+SURFACE_TILE = RIM_TILE = 256
 
 
 @_jit
@@ -187,31 +188,35 @@ def rim_extremes(linear, origin, slots, points, KR, Kt, up, low, row, top):
         Written: the smallest image row v over the points (the highest in the image).
     """
     n = linear.shape[-1]
-    M = np.empty((12, n), np.float32)
+    # In tiles of RIM_TILE particles (their maps stay in the first-level cache, as in surface_samples).
+    T = min(RIM_TILE, n)
+    M = np.empty((12, T), np.float32)
     # float32 accumulators: the particle loop vectorises (with the float64 outputs in it, it did not).
-    acc = np.empty((3, n), np.float32)
-    acc[0] = np.inf
-    acc[1] = -np.inf
-    acc[2] = np.inf
-    for f in range(points.shape[0]):
-        _camera_maps(linear, origin, slots[f], KR, Kt, M, 0, n)
-        for q in range(points.shape[1]):
-            px, py, pz = points[f, q, 0], points[f, q, 1], points[f, q, 2]
-            for i in range(n):
-                X = M[0, i] * px + M[3, i] * py + M[6, i] * pz + M[9, i]
-                Y = M[1, i] * px + M[4, i] * py + M[7, i] * pz + M[10, i]
-                Z = M[2, i] * px + M[5, i] * py + M[8, i] * pz + M[11, i]
-                hgt = up[0] * X + up[1] * Y + up[2] * Z
-                r = Y / Z
-                a0, a1, a2 = acc[0, i], acc[1, i], acc[2, i]
-                # Python's min and max (the first unless the second is strictly beyond it) written
-                # as selects: with the builtins the loop ran at half the speed.
-                acc[0, i] = hgt if hgt < a0 else a0
-                acc[1, i] = r if r > a1 else a1
-                acc[2, i] = r if r < a2 else a2
-    low[:] = acc[0]
-    row[:] = acc[1]
-    top[:] = acc[2]
+    acc = np.empty((3, T), np.float32)
+    for a in range(0, n, T):
+        m = min(T, n - a)
+        acc[0] = np.inf
+        acc[1] = -np.inf
+        acc[2] = np.inf
+        for f in range(points.shape[0]):
+            _camera_maps(linear, origin, slots[f], KR, Kt, M, a, m)
+            for q in range(points.shape[1]):
+                px, py, pz = points[f, q, 0], points[f, q, 1], points[f, q, 2]
+                for j in range(m):
+                    X = M[0, j] * px + M[3, j] * py + M[6, j] * pz + M[9, j]
+                    Y = M[1, j] * px + M[4, j] * py + M[7, j] * pz + M[10, j]
+                    Z = M[2, j] * px + M[5, j] * py + M[8, j] * pz + M[11, j]
+                    hgt = up[0] * X + up[1] * Y + up[2] * Z
+                    r = Y / Z
+                    a0, a1, a2 = acc[0, j], acc[1, j], acc[2, j]
+                    # Python's min and max (the first unless the second is strictly beyond it) written
+                    # as selects: with the builtins the loop ran at half the speed.
+                    acc[0, j] = hgt if hgt < a0 else a0
+                    acc[1, j] = r if r > a1 else a1
+                    acc[2, j] = r if r < a2 else a2
+        low[a:a + m] = acc[0, :m]
+        row[a:a + m] = acc[1, :m]
+        top[a:a + m] = acc[2, :m]
 
 
 @_jit

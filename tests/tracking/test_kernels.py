@@ -165,3 +165,27 @@ def test_surface_samples_in_tiles_equal_each_particle_alone():
         alone = run(slice(i, i + 1))
         for a, b in zip(whole, alone):
             assert np.array_equal(a[..., i:i + 1], b)
+
+
+def test_rim_extremes_in_tiles_equal_each_particle_alone():
+    from cyclic_motion.tracking.kernels import RIM_TILE
+
+    rng = np.random.default_rng(6)
+    n, J = RIM_TILE + 77, 3
+    linear = (np.eye(3)[None, :, :, None] + 0.2 * rng.standard_normal((J, 3, 3, n))).astype(np.float32)
+    origin = (np.array([0.0, 0.0, 3.0])[None, :, None] + 0.3 * rng.standard_normal((J, 3, n))).astype(np.float32)
+    points = (0.1 * rng.standard_normal((2, 9, 3))).astype(np.float32)
+    KR, Kt = np.diag([20.0, 20.0, 1.0]).astype(np.float32), np.array([25.0, 20.0, 0.0], np.float32)
+    up = np.array([0.0, -1.0, 0.0], np.float32)
+
+    def run(sl):
+        m = len(range(n)[sl])
+        out = np.empty(m), np.empty(m), np.empty(m)
+        rim_extremes(np.ascontiguousarray(linear[..., sl]), np.ascontiguousarray(origin[..., sl]), np.array([2, 0]),
+                     points, KR, Kt, up, *out)
+        return out
+
+    whole = run(slice(None))
+    for i in (0, RIM_TILE - 1, RIM_TILE, n - 1):
+        for a, b in zip(whole, run(slice(i, i + 1))):
+            assert np.array_equal(a[i:i + 1], b)
