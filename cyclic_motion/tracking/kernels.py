@@ -446,18 +446,25 @@ def occluded_limbs(axes, au, av, az, fx, fy, cx, cy, radii, hidden_limb, hider, 
     L, n = au.shape[0], au.shape[-1]
     T = tests.shape[0]
     covered = np.zeros((L, T, n), np.bool_)
-    qu, qv, qz = np.empty(n, np.float32), np.empty(n, np.float32), np.empty(n, np.float32)
+    # The test points of limb j, placed once for all its pairs (the pairs come grouped by j).
+    QU, QV, QZ = np.empty((T, n), np.float32), np.empty((T, n), np.float32), np.empty((T, n), np.float32)
+    placed = -1
     for p in range(hidden_limb.shape[0]):
         j, k = hidden_limb[p], hider[p]
         r0, dr = radii[k, 0], radii[k, 1] - radii[k, 0]
+        if j != placed:
+            placed = j
+            for a in range(T):
+                t = tests[a]
+                qu, qv, qz = QU[a], QV[a], QZ[a]
+                for i in range(n):
+                    x = axes[j, 0, 0, i] + t * (axes[j, 1, 0, i] - axes[j, 0, 0, i])
+                    y = axes[j, 0, 1, i] + t * (axes[j, 1, 1, i] - axes[j, 0, 1, i])
+                    qz[i] = axes[j, 0, 2, i] + t * (axes[j, 1, 2, i] - axes[j, 0, 2, i])
+                    qu[i] = fx * x / qz[i] + cx
+                    qv[i] = fy * y / qz[i] + cy
         for a in range(T):
-            t = tests[a]
-            for i in range(n):
-                x = axes[j, 0, 0, i] + t * (axes[j, 1, 0, i] - axes[j, 0, 0, i])
-                y = axes[j, 0, 1, i] + t * (axes[j, 1, 1, i] - axes[j, 0, 1, i])
-                qz[i] = axes[j, 0, 2, i] + t * (axes[j, 1, 2, i] - axes[j, 0, 2, i])
-                qu[i] = fx * x / qz[i] + cx
-                qv[i] = fy * y / qz[i] + cy
+            qu, qv, qz = QU[a], QV[a], QZ[a]
             hit = covered[j, a]
             for i in range(n):   # vectorises over the particles
                 du, dv, dz = au[k, 1, i] - au[k, 0, i], av[k, 1, i] - av[k, 0, i], az[k, 1, i] - az[k, 0, i]
