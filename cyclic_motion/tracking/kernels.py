@@ -620,7 +620,9 @@ def limb_log_likelihood(axes, mse, counts, hidden, sigma0, slope, log_p_occluded
     two = np.float32(2)
     out[:] = 0.0
     prod = np.ones(n)
+    cos_all = np.empty(n, np.float32)
     for j in range(L):
+        # The obliqueness in a loop of its own: without the branches below it vectorises.
         for i in range(n):
             dx = axes[j, 1, 0, i] - axes[j, 0, 0, i]
             dy = axes[j, 1, 1, i] - axes[j, 0, 1, i]
@@ -631,7 +633,9 @@ def limb_log_likelihood(axes, mse, counts, hidden, sigma0, slope, log_p_occluded
             dot = abs(dx * mx + dy * my + dz * mz)
             norms = np.sqrt(dx * dx + dy * dy + dz * dz) * np.sqrt(mx * mx + my * my + mz * mz)
             sin = dot / max(norms, tiny)
-            cos_a = np.sqrt(min(max(one - sin * sin, np.float32(0)), one))
+            cos_all[i] = np.sqrt(min(max(one - sin * sin, np.float32(0)), one))
+        for i in range(n):
+            cos_a = cos_all[i]
             occ = hidden[j, i] or counts[j, i] < min_points
             occluded[j, i] = occ
             if occ:
