@@ -22,7 +22,10 @@ analysis on a few poses; the tests compare the two.
 
 :func:`rim_extremes` places the feet's and the head's rims (the extreme
 points of the rendered limbs, which the surface samples stop short of) for
-the ground term, the feet row and the head row.
+the ground term, the feet row and the head row. These two run a block's
+particles in tiles (:data:`SURFACE_TILE`) whose arrays stay in the
+first-level cache; each particle's sums keep their order, so the tiles change
+no number.
 
 :func:`pose_chain` is the forward kinematics of
 :class:`~cyclic_motion.core.kinematics.Kinematics` (its numpy loop's arithmetic, bit for bit),
