@@ -22,7 +22,10 @@ analysis on a few poses; the tests compare the two.
 
 :func:`rim_extremes` places the feet's and the head's rims (the extreme
 points of the rendered limbs, which the surface samples stop short of) for
-the ground term, the feet row and the head row.
+the ground term, the feet row and the head row. These two run a block's
+particles in tiles (:data:`SURFACE_TILE`) whose arrays stay in the
+first-level cache; each particle's sums keep their order, so the tiles change
+no number.
 
 :func:`pose_chain` is the forward kinematics of
 :class:`~cyclic_motion.core.kinematics.Kinematics` (its numpy loop's arithmetic, bit for bit),
@@ -38,6 +41,10 @@ import numba
 import numpy as np
 
 _jit = numba.njit(nogil=True, cache=True, error_model="numpy")
+
+#: Particles per tile of :func:`surface_samples` and :func:`rim_extremes` (their per-tile arrays stay in
+#: the first-level cache).
+SURFACE_TILE = RIM_TILE = 256
 
 
 @_jit
@@ -149,14 +156,16 @@ def sincos(angles, cos, sin):
 
 
 @_jit
-def _camera_maps(linear, origin, k, KR, Kt, M):
-    """Fill M (12, n) with ``K R A`` (column-major 3 x 3) and ``K R o + K t`` of bone slot ``k``'s poses."""
-    for i in range(linear.shape[-1]):
+def _camera_maps(linear, origin, k, KR, Kt, M, start, count):
+    """Fill M[:, :count] (12, >= count) with ``K R A`` (column-major 3 x 3) and ``K R o + K t`` of bone slot
+    ``k``'s poses ``start`` to ``start + count``."""
+    for j in range(count):
+        i = start + j
         for r in range(3):
             for c in range(3):
-                M[3 * c + r, i] = KR[r, 0] * linear[k, 0, c, i] + KR[r, 1] * linear[k, 1, c, i] \
+                M[3 * c + r, j] = KR[r, 0] * linear[k, 0, c, i] + KR[r, 1] * linear[k, 1, c, i] \
                     + KR[r, 2] * linear[k, 2, c, i]
-            M[9 + r, i] = KR[r, 0] * origin[k, 0, i] + KR[r, 1] * origin[k, 1, i] \
+            M[9 + r, j] = KR[r, 0] * origin[k, 0, i] + KR[r, 1] * origin[k, 1, i] \
                 + KR[r, 2] * origin[k, 2, i] + Kt[r]
 
 
@@ -182,31 +191,35 @@ def rim_extremes(linear, origin, slots, points, KR, Kt, up, low, row, top):
         Written: the smallest image row v over the points (the highest in the image).
     """
     n = linear.shape[-1]
-    M = np.empty((12, n), np.float32)
+    # In tiles of RIM_TILE particles (their maps stay in the first-level cache, as in surface_samples).
+    T = min(RIM_TILE, n)
+    M = np.empty((12, T), np.float32)
     # float32 accumulators: the particle loop vectorises (with the float64 outputs in it, it did not).
-    acc = np.empty((3, n), np.float32)
-    acc[0] = np.inf
-    acc[1] = -np.inf
-    acc[2] = np.inf
-    for f in range(points.shape[0]):
-        _camera_maps(linear, origin, slots[f], KR, Kt, M)
-        for q in range(points.shape[1]):
-            px, py, pz = points[f, q, 0], points[f, q, 1], points[f, q, 2]
-            for i in range(n):
-                X = M[0, i] * px + M[3, i] * py + M[6, i] * pz + M[9, i]
-                Y = M[1, i] * px + M[4, i] * py + M[7, i] * pz + M[10, i]
-                Z = M[2, i] * px + M[5, i] * py + M[8, i] * pz + M[11, i]
-                hgt = up[0] * X + up[1] * Y + up[2] * Z
-                r = Y / Z
-                a0, a1, a2 = acc[0, i], acc[1, i], acc[2, i]
-                # Python's min and max (the first unless the second is strictly beyond it) written
-                # as selects: with the builtins the loop ran at half the speed.
-                acc[0, i] = hgt if hgt < a0 else a0
-                acc[1, i] = r if r > a1 else a1
-                acc[2, i] = r if r < a2 else a2
-    low[:] = acc[0]
-    row[:] = acc[1]
-    top[:] = acc[2]
+    acc = np.empty((3, T), np.float32)
+    for a in range(0, n, T):
+        m = min(T, n - a)
+        acc[0] = np.inf
+        acc[1] = -np.inf
+        acc[2] = np.inf
+        for f in range(points.shape[0]):
+            _camera_maps(linear, origin, slots[f], KR, Kt, M, a, m)
+            for q in range(points.shape[1]):
+                px, py, pz = points[f, q, 0], points[f, q, 1], points[f, q, 2]
+                for j in range(m):
+                    X = M[0, j] * px + M[3, j] * py + M[6, j] * pz + M[9, j]
+                    Y = M[1, j] * px + M[4, j] * py + M[7, j] * pz + M[10, j]
+                    Z = M[2, j] * px + M[5, j] * py + M[8, j] * pz + M[11, j]
+                    hgt = up[0] * X + up[1] * Y + up[2] * Z
+                    r = Y / Z
+                    a0, a1, a2 = acc[0, j], acc[1, j], acc[2, j]
+                    # Python's min and max (the first unless the second is strictly beyond it) written
+                    # as selects: with the builtins the loop ran at half the speed.
+                    acc[0, j] = hgt if hgt < a0 else a0
+                    acc[1, j] = r if r > a1 else a1
+                    acc[2, j] = r if r < a2 else a2
+        low[a:a + m] = acc[0, :m]
+        row[a:a + m] = acc[1, :m]
+        top[a:a + m] = acc[2, :m]
 
 
 @_jit
@@ -274,11 +287,15 @@ def surface_samples(linear, origin, slots, lp, ln, n_used, KR, Kt, centre, image
     flat, wu = image.ravel(), np.uintp(w)
     dflat = dist.ravel()
     dh, dw = dist.shape
-    M = np.empty((12, n), np.float32)      # rows: K A (column-major 3 x 3), then K o + K t
-    B = np.empty((3, n), np.float32)       # A^T (o - c)
-    U = np.empty(n, np.float32)
-    V = np.empty(n, np.float32)
-    Zs = np.empty(n, np.float32)
+    # The particles in tiles of SURFACE_TILE: a tile's maps and projections (~20 kB) stay in the first-level
+    # cache across its points (a block's were ~75 kB per point). Each particle's sums still run over
+    # the limbs, then the points, in order: the same numbers.
+    T = min(SURFACE_TILE, n)
+    M = np.empty((12, T), np.float32)      # rows: K A (column-major 3 x 3), then K o + K t
+    B = np.empty((3, T), np.float32)       # A^T (o - c)
+    U = np.empty(T, np.float32)
+    V = np.empty(T, np.float32)
+    Zs = np.empty(T, np.float32)
     body[:] = 0.0
     sq_sum[:] = 0.0
     counts[:] = 0
@@ -291,55 +308,58 @@ def surface_samples(linear, origin, slots, lp, ln, n_used, KR, Kt, centre, image
                 values[limb, s, i] = np.float32(0)
     for limb in range(L):
         k = slots[limb]
-        _camera_maps(linear, origin, k, KR, Kt, M)
-        for i in range(n):
-            for c in range(3):
-                B[c, i] = linear[k, 0, c, i] * (origin[k, 0, i] - centre[0]) \
-                    + linear[k, 1, c, i] * (origin[k, 1, i] - centre[1]) \
-                    + linear[k, 2, c, i] * (origin[k, 2, i] - centre[2])
-                if scaled:
-                    B[c, i] *= inv_s2[i]
-        for s in range(n_used[limb]):
-            px, py, pz = lp[limb, s, 0], lp[limb, s, 1], lp[limb, s, 2]
-            nx, ny, nz, nw = ln[limb, s, 0], ln[limb, s, 1], ln[limb, s, 2], ln[limb, s, 3]
-            # Separate loops over the particles: the placement vectorises (the image reads do not).
-            for i in range(n):
-                X = M[0, i] * px + M[3, i] * py + M[6, i] * pz + M[9, i]
-                Y = M[1, i] * px + M[4, i] * py + M[7, i] * pz + M[10, i]
-                Z = M[2, i] * px + M[5, i] * py + M[8, i] * pz + M[11, i]
-                U[i] = X / Z
-                V[i] = Y / Z
-                Zs[i] = Z
-            if has_image:
-                vals = values[limb, s]
-                vis = visible[limb, s]
-                sq = sq_sum[limb]
-                cn = counts[limb]
-                # The visibility test over the particles first: it vectorises, the reads do not.
-                for i in range(n):
-                    u, v = U[i], V[i]
-                    vis[i] = (u >= 0) & (v >= 0) & (u < w - 1) & (v < h - 1) & (Zs[i] > np.float32(1e-3)) \
-                        & (nx * B[0, i] + ny * B[1, i] + nz * B[2, i] + nw < 0)           # False for NaN
-                pvis = prev_visible[limb, s] if compare else vis
-                pval = prev_values[limb, s] if compare else vals
-                for i in range(n):
-                    # Only the visible points are read (about half face away).
-                    if not vis[i]:
-                        vals[i] = np.float32(0)
-                        continue
-                    val = _bilinear_flat(flat, wu, U[i], V[i])
-                    vals[i] = val
-                    if compare:
-                        j = np.uintp(cols[i])
-                        if pvis[j]:
-                            d = val - pval[j]
-                            sq[i] += d * d
-                            cn[i] += 1
-            if has_dist and s % stride == 0:
-                for i in range(n):
-                    u, v = U[i], V[i]
-                    d = min(_bilinear_clamped_flat(dflat, dh, dw, u, v), cap) if (u == u) & (v == v) else cap
-                    body[i] += d * d
+        for a in range(0, n, T):
+            m = min(T, n - a)
+            _camera_maps(linear, origin, k, KR, Kt, M, a, m)
+            for j in range(m):
+                i = a + j
+                for c in range(3):
+                    B[c, j] = linear[k, 0, c, i] * (origin[k, 0, i] - centre[0]) \
+                        + linear[k, 1, c, i] * (origin[k, 1, i] - centre[1]) \
+                        + linear[k, 2, c, i] * (origin[k, 2, i] - centre[2])
+                    if scaled:
+                        B[c, j] *= inv_s2[i]
+            for s in range(n_used[limb]):
+                px, py, pz = lp[limb, s, 0], lp[limb, s, 1], lp[limb, s, 2]
+                nx, ny, nz, nw = ln[limb, s, 0], ln[limb, s, 1], ln[limb, s, 2], ln[limb, s, 3]
+                # Separate loops over the particles: the placement vectorises (the image reads do not).
+                for j in range(m):
+                    X = M[0, j] * px + M[3, j] * py + M[6, j] * pz + M[9, j]
+                    Y = M[1, j] * px + M[4, j] * py + M[7, j] * pz + M[10, j]
+                    Z = M[2, j] * px + M[5, j] * py + M[8, j] * pz + M[11, j]
+                    U[j] = X / Z
+                    V[j] = Y / Z
+                    Zs[j] = Z
+                if has_image:
+                    vals = values[limb, s, a:a + m]
+                    vis = visible[limb, s, a:a + m]
+                    sq = sq_sum[limb, a:a + m]
+                    cn = counts[limb, a:a + m]
+                    # The visibility test over the particles first: it vectorises, the reads do not.
+                    for j in range(m):
+                        u, v = U[j], V[j]
+                        vis[j] = (u >= 0) & (v >= 0) & (u < w - 1) & (v < h - 1) & (Zs[j] > np.float32(1e-3)) \
+                            & (nx * B[0, j] + ny * B[1, j] + nz * B[2, j] + nw < 0)           # False for NaN
+                    pvis = prev_visible[limb, s] if compare else visible[limb, s]
+                    pval = prev_values[limb, s] if compare else values[limb, s]
+                    for j in range(m):
+                        # Only the visible points are read (about half face away).
+                        if not vis[j]:
+                            vals[j] = np.float32(0)
+                            continue
+                        val = _bilinear_flat(flat, wu, U[j], V[j])
+                        vals[j] = val
+                        if compare:
+                            q = np.uintp(cols[a + j])
+                            if pvis[q]:
+                                d = val - pval[q]
+                                sq[j] += d * d
+                                cn[j] += 1
+                if has_dist and s % stride == 0:
+                    for j in range(m):
+                        u, v = U[j], V[j]
+                        d = min(_bilinear_clamped_flat(dflat, dh, dw, u, v), cap) if (u == u) & (v == v) else cap
+                        body[a + j] += d * d
 
 
 @_jit
@@ -429,18 +449,25 @@ def occluded_limbs(axes, au, av, az, fx, fy, cx, cy, radii, hidden_limb, hider, 
     L, n = au.shape[0], au.shape[-1]
     T = tests.shape[0]
     covered = np.zeros((L, T, n), np.bool_)
-    qu, qv, qz = np.empty(n, np.float32), np.empty(n, np.float32), np.empty(n, np.float32)
+    # The test points of limb j, placed once for all its pairs (the pairs come grouped by j).
+    QU, QV, QZ = np.empty((T, n), np.float32), np.empty((T, n), np.float32), np.empty((T, n), np.float32)
+    placed = -1
     for p in range(hidden_limb.shape[0]):
         j, k = hidden_limb[p], hider[p]
         r0, dr = radii[k, 0], radii[k, 1] - radii[k, 0]
+        if j != placed:
+            placed = j
+            for a in range(T):
+                t = tests[a]
+                qu, qv, qz = QU[a], QV[a], QZ[a]
+                for i in range(n):
+                    x = axes[j, 0, 0, i] + t * (axes[j, 1, 0, i] - axes[j, 0, 0, i])
+                    y = axes[j, 0, 1, i] + t * (axes[j, 1, 1, i] - axes[j, 0, 1, i])
+                    qz[i] = axes[j, 0, 2, i] + t * (axes[j, 1, 2, i] - axes[j, 0, 2, i])
+                    qu[i] = fx * x / qz[i] + cx
+                    qv[i] = fy * y / qz[i] + cy
         for a in range(T):
-            t = tests[a]
-            for i in range(n):
-                x = axes[j, 0, 0, i] + t * (axes[j, 1, 0, i] - axes[j, 0, 0, i])
-                y = axes[j, 0, 1, i] + t * (axes[j, 1, 1, i] - axes[j, 0, 1, i])
-                qz[i] = axes[j, 0, 2, i] + t * (axes[j, 1, 2, i] - axes[j, 0, 2, i])
-                qu[i] = fx * x / qz[i] + cx
-                qv[i] = fy * y / qz[i] + cy
+            qu, qv, qz = QU[a], QV[a], QZ[a]
             hit = covered[j, a]
             for i in range(n):   # vectorises over the particles
                 du, dv, dz = au[k, 1, i] - au[k, 0, i], av[k, 1, i] - av[k, 0, i], az[k, 1, i] - az[k, 0, i]
@@ -596,7 +623,9 @@ def limb_log_likelihood(axes, mse, counts, hidden, sigma0, slope, log_p_occluded
     two = np.float32(2)
     out[:] = 0.0
     prod = np.ones(n)
+    cos_all = np.empty(n, np.float32)
     for j in range(L):
+        # The obliqueness in a loop of its own: without the branches below it vectorises.
         for i in range(n):
             dx = axes[j, 1, 0, i] - axes[j, 0, 0, i]
             dy = axes[j, 1, 1, i] - axes[j, 0, 1, i]
@@ -607,7 +636,9 @@ def limb_log_likelihood(axes, mse, counts, hidden, sigma0, slope, log_p_occluded
             dot = abs(dx * mx + dy * my + dz * mz)
             norms = np.sqrt(dx * dx + dy * dy + dz * dz) * np.sqrt(mx * mx + my * my + mz * mz)
             sin = dot / max(norms, tiny)
-            cos_a = np.sqrt(min(max(one - sin * sin, np.float32(0)), one))
+            cos_all[i] = np.sqrt(min(max(one - sin * sin, np.float32(0)), one))
+        for i in range(n):
+            cos_a = cos_all[i]
             occ = hidden[j, i] or counts[j, i] < min_points
             occluded[j, i] = occ
             if occ:
