@@ -76,6 +76,8 @@ class FootagePlan:
         each frame: the cylinder body's floor is their minimum, and their mean
         above it is the clearance the tracker's ground term expects
         (``TrackerOptions.ground_clearance``; ``benchmarks/ground_clearance.py``).
+        :func:`reframe` keeps them: for a clothed body they stay the cylinders'
+        while ``floor`` becomes the person's.
     """
 
     sequence: object
