@@ -195,8 +195,7 @@ class FootContact:
         rotation : ndarray, shape (N, 3, 3)
             Root rotations at t (file axes): the forward direction.
         """
-        d, foot = self._candidates(before, after, rotation)
-        return d[foot, np.arange(d.shape[1])]
+        return self.displacement_from(self.candidates(before), after, rotation)
 
     def stance(self, before, after, rotation):
         """Which foot :meth:`displacement` plants, and that displacement.
@@ -213,7 +212,7 @@ class FootContact:
         step : ndarray, shape (N, 3)
             :meth:`displacement`.
         """
-        d, foot = self._candidates(before, after, rotation)
+        d, foot = self._choose(self.candidates(before), after, rotation)
         return foot, d[foot, np.arange(d.shape[1])]
 
     @staticmethod
@@ -251,12 +250,11 @@ class FootContact:
         d, foot = self._choose(candidates, after, rotation)
         return d[foot, np.arange(d.shape[1])]
 
-    def _candidates(self, before, after, rotation):
-        """Each foot's implied displacement (2, N, 3) and the planted foot (N,)."""
-        return self._choose(self.candidates(before), after, rotation)
-
     def _choose(self, candidates, after, rotation):
-        """:meth:`_candidates` from the frame before's :meth:`candidates`."""
+        """Each foot's implied displacement (2, N, 3) and the planted foot (N,).
+
+        From the frame before's :meth:`candidates`.
+        """
         rows, lowest = candidates
         n = np.arange(after.shape[-1])
         height = lowest[..., 1]                                             # (2, N)
