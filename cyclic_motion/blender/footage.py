@@ -64,7 +64,7 @@ class FootageOptions:
         Replace a non-empty output directory.
     samples : int
         Cycles samples per pixel.
-    body : {"cylinders", "casual", "dress"}
+    body : {"cylinders", "casual", "dress", "coat"}
         The tracker's own body model, or a clothed skinned body
         (:mod:`~cyclic_motion.core.outfits`).
     scale : float

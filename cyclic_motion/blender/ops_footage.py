@@ -44,7 +44,8 @@ class CYCLIC_MOTION_OT_render_footage(bpy.types.Operator):
     body: EnumProperty(name="Body", default="cylinders", items=[
         ("cylinders", "Cylinders", "The tracker's own body model"),
         ("casual", "Casual", "Skinned: loose shirt, wide trousers, shoes, hair"),
-        ("dress", "Dress", "Skinned: short-sleeved dress with a skirt, shoes, long hair")])
+        ("dress", "Dress", "Skinned: short-sleeved dress with a skirt, shoes, long hair"),
+        ("coat", "Coat", "Skinned: padded coat to above the knee, trousers, boots, knitted hat")])
     scale: FloatProperty(name="Scale", default=1.0, min=0.9, max=1.1,
                          description="The person's size relative to the file's skeleton (truth.npz keeps the file's)")
     proportion_jitter: FloatProperty(name="Proportion Jitter", default=0.0, min=0.0, max=0.15,

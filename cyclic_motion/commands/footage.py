@@ -39,7 +39,8 @@ def add_parser(subparsers):
     p.add_argument("--noise", type=float, default=0.0, metavar="SIGMA", help="Gaussian noise, 8-bit grey levels")
     p.add_argument("--body", default="cylinders", metavar="NAME",
                    help="the walker's body: cylinders (the tracker's own body model), casual (loose shirt, wide "
-                        "trousers, shoes, hair) or dress (short sleeves, skirt, long hair); default cylinders")
+                        "trousers, shoes, hair), dress (short sleeves, skirt, long hair) or coat (padded coat to above the "
+                        "knee, trousers, boots, knitted hat); default cylinders")
     p.add_argument("--scale", type=float, default=1.0, metavar="S",
                    help="the person is S times the file's skeleton, 0.9-1.1 (default 1); truth.npz keeps the "
                         "file's skeleton")

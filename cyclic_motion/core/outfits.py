@@ -21,7 +21,7 @@ from .errors import CyclicMotionError
 from .joints import bone_point, canonical_names, resolve_joint
 
 #: Bodies ``render`` can dress the armature in; "cylinders" is the tracker's own body model.
-BODIES = ("cylinders", "casual", "dress")
+BODIES = ("cylinders", "casual", "dress", "coat")
 
 
 @dataclass(frozen=True)
@@ -57,14 +57,14 @@ def _n(name, parent, anchor, radius, region, offset=(0.0, 0.0, 0.0)):
     return Node(name, parent, tuple(anchor), tuple(offset), radius, region)
 
 
-def _trunk(top, neck_region="skin"):
-    """Pelvis, waist, chest, shoulders' line, neck and head: a rounded torso."""
+def _trunk(top, neck_region="skin", girth=1.0):
+    """Pelvis, waist, chest, shoulders' line, neck and head: a rounded torso (``girth`` widens its four trunk nodes)."""
     hips = (("LeftUpLeg", 0.0), ("RightUpLeg", 0.0))
     return (
-        _n("pelvis", None, hips, 0.078, "bottom", (0.0, 0.01, -0.005)),
-        _n("waist", "pelvis", "Spine", 0.068, top),
-        _n("chest", "waist", "Spine1", 0.078, top, (0.0, 0.0, 0.008)),
-        _n("upper_chest", "chest", (("LeftArm", 0.0), ("RightArm", 0.0)), 0.066, top, (0.0, -0.012, 0.0)),
+        _n("pelvis", None, hips, 0.078 * girth, "bottom", (0.0, 0.01, -0.005)),
+        _n("waist", "pelvis", "Spine", 0.068 * girth, top),
+        _n("chest", "waist", "Spine1", 0.078 * girth, top, (0.0, 0.0, 0.008)),
+        _n("upper_chest", "chest", (("LeftArm", 0.0), ("RightArm", 0.0)), 0.066 * girth, top, (0.0, -0.012, 0.0)),
         _n("neck", "upper_chest", "Neck1", 0.028, neck_region),
         _n("head", "neck", (("Head", 0.45),), 0.058, "skin", (0.0, 0.0, 0.006)),
         _n("crown", "head", (("Head", 1.0),), 0.044, "skin", (0.0, -0.03, -0.004)),
@@ -135,6 +135,16 @@ OUTFITS = {
         hair=(((0.6, -0.014, 0.01), (0.066, 0.06, 0.068)), ((0.05, -0.04, -0.05), (0.07, 0.1, 0.04))),
         skirt=(-0.03, 0.3, 0.112, 0.19, 0.75),
         regions={"top": "dress", "bottom": "dress", "skin": "skin", "shoes": "shoes", "hair": "hair"}),
+    # A padded winter coat to above the knee (a wider trunk, thick sleeves), trousers, boots with a
+    # thicker sole and heel, a knitted hat. Made as a held-out appearance: the tracker's defaults were
+    # chosen on casual and dress clips, never on this one.
+    "coat": Outfit(
+        "coat",
+        _trunk("top", girth=1.22) + _arm(0.05, 0.05, 0.05, "top", "top") + _leg(0.056, 0.05, 0.05, "legs", 0.036),
+        hair=(((0.6, -0.008, 0.018), (0.07, 0.07, 0.074)),),
+        skirt=(-0.03, 0.21, 0.118, 0.142, 0.82),
+        regions={"top": "coat", "bottom": "coat", "legs": "trousers", "skin": "skin", "shoes": "shoes",
+                 "hair": "knit"}),
 }
 
 

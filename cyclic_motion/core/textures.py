@@ -83,7 +83,7 @@ def clutter_texture(rng, size=128, kind="wall"):
 
 
 #: Texture kinds of clothed bodies (:mod:`~cyclic_motion.core.outfits`).
-OUTFIT_KINDS = ("shirt", "trousers", "dress", "skin", "hair", "shoes")
+OUTFIT_KINDS = ("shirt", "trousers", "dress", "skin", "hair", "shoes", "coat", "knit")
 
 
 def _streaks(rng, size, along_rows, sigma_long, sigma_short):
@@ -100,11 +100,13 @@ def outfit_texture(rng, kind, size=128):
     ----------
     rng : numpy.random.Generator
         Colours and patterns differ between seeds.
-    kind : {"shirt", "trousers", "dress", "skin", "hair", "shoes"}
+    kind : {"shirt", "trousers", "dress", "skin", "hair", "shoes", "coat", "knit"}
         ``shirt``: a check of two stripe sets; ``trousers``: twill (diagonal
         weave) in denim blue, khaki or grey; ``dress``: a print of blobs on a
         plain ground; ``skin``: a tone with faint blotches; ``hair``: strands;
-        ``shoes``: dark leather with a light sole band.
+        ``shoes``: dark leather with a light sole band; ``coat``: a quilted
+        padded fabric (a plain colour, darker seams across); ``knit``: a
+        knitted hat's ribs and a contrasting band.
     size : int
 
     Returns
@@ -138,6 +140,16 @@ def outfit_texture(rng, kind, size=128):
     elif kind == "hair":
         tone = _hsv(rng.uniform(0.05, 0.11), rng.uniform(0.3, 0.8), rng.uniform(0.08, 0.6))
         img = tone * (1 + 0.35 * _streaks(rng, size, True, 8.0, 0.7))[..., None]
+    elif kind == "coat":
+        base = _hsv(rng.uniform(), rng.uniform(0.3, 0.8), rng.uniform(0.15, 0.6))
+        seams = np.abs(np.sin(np.pi * rng.integers(3, 6) * y)) ** 0.5   # dark at each seam, full between
+        img = base * (0.55 + 0.45 * seams + 0.04 * _noise(rng, size, 1.0))[..., None]
+    elif kind == "knit":
+        wool = _hsv(rng.uniform(), rng.uniform(0.4, 0.9), rng.uniform(0.3, 0.9))
+        band = _hsv(rng.uniform(), rng.uniform(0.0, 0.4), rng.uniform(0.7, 1.0))
+        ribs = np.sin(2 * np.pi * 16 * x)
+        img = wool * (1 + 0.15 * ribs + 0.08 * _streaks(rng, size, True, 3.0, 0.7))[..., None]
+        img = np.where((y > 0.8)[..., None], band, img)
     else:  # shoes
         leather = _hsv(rng.uniform(), rng.uniform(0.0, 0.5), rng.uniform(0.1, 0.35))
         sole = _hsv(0.1, 0.05, 0.85)

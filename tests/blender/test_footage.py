@@ -328,7 +328,7 @@ def _silhouette_measures(truth, masks, tips):
 
 def test_clothed_bodies_show_hair_and_loose_clothes_the_cylinders_lack(empty_scene, tmp_path):
     measures = {}
-    for body in ("cylinders", "casual", "dress"):
+    for body in ("cylinders", "casual", "dress", "coat"):
         truth, _, _, masks, tips = _rendered(empty_scene, tmp_path, body, body=body, azimuth=45)
         assert str(truth["body"]) == body
         measures[body] = _silhouette_measures(truth, masks, tips)
@@ -339,11 +339,11 @@ def test_clothed_bodies_show_hair_and_loose_clothes_the_cylinders_lack(empty_sce
     # The cylinders end at the head's End Site (their cap's rim stands 1-2 px above it) and their
     # silhouette is the body model's.
     assert np.all(above < 0.03) and np.all(extra < 0.001)
-    for body in ("casual", "dress"):
+    for body in ("casual", "dress", "coat"):
         a, e = measures[body]
         assert np.all(a > above + 0.03), f"{body}: no hair above the head"
         # Wide trousers, a skirt: foreground around the legs that the body model does not explain
-        # (measured 180-210 cm² for casual, 340-410 for the dress, none for the cylinders).
+        # (measured 180-210 cm² for casual, 340-410 for the dress, 190-270 for the coat, none for the cylinders).
         assert np.all(e > 0.01), f"{body}: {e * 1e4} cm² outside the cylinders around the legs"
 
 

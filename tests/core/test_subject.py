@@ -75,7 +75,7 @@ def test_bad_subject_options_are_refused(scale, jitter, match):
 
 
 def test_unknown_body_is_refused_by_name():
-    with pytest.raises(CyclicMotionError, match="body must be one of cylinders, casual, dress, got 'robot'"):
+    with pytest.raises(CyclicMotionError, match="body must be one of cylinders, casual, dress, coat, got 'robot'"):
         check_body("robot")
     for name in BODIES:
         check_body(name)
