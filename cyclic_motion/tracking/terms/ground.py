@@ -44,14 +44,15 @@ class GroundTerm(Term):
         World Z of the lowest point's mean height, metres: the floor plus
         ``TrackerOptions.ground_clearance``.
     sigma : float
-        Metres (the spread of the feet's lowest point over a walk's frames:
-        5-10 mm, sd, in the CMU walks).
+        Metres: ``TrackerOptions.ground_sigma``, the spread of the lowest
+        point in the model's poses (the true feet's 5-10 mm and the model
+        fit's 24-29 mm RMS on held-out walks).
     """
 
     name = option = "ground"
     image = False
 
-    def __init__(self, floor, sigma=0.01):
+    def __init__(self, floor, sigma=0.03):
         self.floor = float(floor)
         self.sigma = float(sigma)
 
