@@ -513,10 +513,11 @@ class Tracker:
             # Resampling leaves the previous samples in place: the kernel reads each particle's parent's column.
             cols = np.arange(sl.start, sl.stop) if self._parents is None else self._parents[sl]
             sil = self._silhouette
-            m.residual, m.body = geo.surface(out["image"], pose, m.now, self._prev if t > 0 else None, cols,
+            m.residual, m.body = geo.surface(out["image"], pose, out["now"], self._prev if t > 0 else None, cols,
                                              distance=sil.distance(t) if sil is not None else None,
                                              cap=sil.cap if sil is not None else 0.0,
-                                             stride=sil.stride if sil is not None else 1, scale=part.scale)
+                                             stride=sil.stride if sil is not None else 1, scale=part.scale,
+                                             at=sl.start)
         if t == 0:
             return
         for term in self.terms:

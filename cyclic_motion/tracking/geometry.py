@@ -249,7 +249,7 @@ class BodyGeometry:
         low -= self.up_offset
         return low, row, top
 
-    def surface(self, image, pose, now, prev=None, cols=None, distance=None, cap=0.0, stride=1, scale=None):
+    def surface(self, image, pose, now, prev=None, cols=None, distance=None, cap=0.0, stride=1, scale=None, at=0):
         """The surface samples of ``pose`` in ``image``: :func:`~.kernels.surface_samples`.
 
         Parameters
@@ -257,9 +257,10 @@ class BodyGeometry:
         image : ndarray, shape (H, W), float32
         pose : PoseBatch
             n poses.
-        now : tuple of ndarray, shape (L, S, n)
-            ``(values, visible)`` to fill with the samples (a limb's points
-            beyond :attr:`limb_points` not visible).
+        now : tuple of ndarray, shape (L, S, N_all)
+            ``(values, visible)`` to fill with the samples at columns ``at``
+            to ``at + n`` (a limb's points beyond :attr:`limb_points` not
+            visible): a block's particles write into the frame's arrays.
         prev : tuple of ndarray, shape (L, S, N_prev), optional
             The previous frame's samples to compare with, at columns ``cols`` (n,).
         cols : ndarray of int, shape (n,), optional
@@ -269,6 +270,8 @@ class BodyGeometry:
             in the same pass over the points.
         scale : ndarray, shape (n,), optional
             The poses' scales (:meth:`pose`), for the facing test.
+        at : int
+            Column of ``now`` of the first pose.
 
         Returns
         -------
@@ -285,7 +288,7 @@ class BodyGeometry:
         body = np.empty(n)
         surface_samples(pose.linear, pose.origin, pl.slots, self._lp, self._ln, self.limb_points, pl.KR, pl.Kt[:, 0],
                         pl.centre[:, 0],
-                        image, *now, *(prev if prev is not None else none3),
+                        image, *now, int(at), *(prev if prev is not None else none3),
                         np.arange(n) if cols is None else cols, sq_sum, counts,
                         np.zeros((0, 0), np.float32) if distance is None else distance, np.float32(cap),
                         int(stride), body,

@@ -223,7 +223,7 @@ def rim_extremes(linear, origin, slots, points, KR, Kt, up, low, row, top):
 
 
 @_jit
-def surface_samples(linear, origin, slots, lp, ln, n_used, KR, Kt, centre, image, values, visible,
+def surface_samples(linear, origin, slots, lp, ln, n_used, KR, Kt, centre, image, values, visible, start,
                     prev_values, prev_visible, cols, sq_sum, counts,
                     dist, cap, stride, body, inv_s2):
     """Place, test, project and sample every limb's surface points of a block of particles.
@@ -250,11 +250,17 @@ def surface_samples(linear, origin, slots, lp, ln, n_used, KR, Kt, centre, image
         Camera centre, world.
     image : ndarray, shape (H, W), float32
         The frame; shape (0, 0) to skip sampling (prior-only).
-    values : ndarray, shape (L, S, n), float32
-        Written: the frame at each visible point, 0 at the others.
-    visible : ndarray of bool, shape (L, S, n)
-        Written: in front of the camera (z > 1 mm), inside the image (all
-        four pixels of the bilinear sample) and facing the camera.
+    values : ndarray, shape (L, S, N_all), float32
+        Written at columns ``start`` to ``start + n``: the frame at each
+        visible point, 0 at the others.
+    visible : ndarray of bool, shape (L, S, N_all)
+        Written at the same columns: in front of the camera (z > 1 mm), inside
+        the image (all four pixels of the bilinear sample) and facing the camera.
+    start : int
+        Column of ``values`` and ``visible`` of the block's first particle: the
+        kernel writes into the whole frame's arrays, whose rows are contiguous
+        (a block's column slice is not, and its stores did not vectorise:
+        ~10 % of the kernel's time).
     prev_values, prev_visible : ndarray, shape (L, S, N_prev)
         The previous frame's samples; N_prev = 0 to skip the comparison.
     cols : ndarray of int, shape (n,)
@@ -303,7 +309,7 @@ def surface_samples(linear, origin, slots, lp, ln, n_used, KR, Kt, centre, image
         return
     for limb in range(L):
         for s in range(n_used[limb], S):
-            for i in range(n):
+            for i in range(start, start + n):
                 visible[limb, s, i] = False
                 values[limb, s, i] = np.float32(0)
     for limb in range(L):
@@ -331,8 +337,8 @@ def surface_samples(linear, origin, slots, lp, ln, n_used, KR, Kt, centre, image
                     V[j] = Y / Z
                     Zs[j] = Z
                 if has_image:
-                    vals = values[limb, s, a:a + m]
-                    vis = visible[limb, s, a:a + m]
+                    vals = values[limb, s, start + a:start + a + m]
+                    vis = visible[limb, s, start + a:start + a + m]
                     sq = sq_sum[limb, a:a + m]
                     cn = counts[limb, a:a + m]
                     # The visibility test over the particles first: it vectorises, the reads do not.

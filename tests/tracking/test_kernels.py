@@ -24,7 +24,7 @@ def _run(points, normals, image, prev=None, cols=None, dist=None, cap=2.0, strid
     sq, cnt, body = np.empty((1, n)), np.empty((1, n), np.int64), np.empty(n)
     surface_samples(linear, origin, np.array([0]), lp, ln, np.array([S if used is None else used]),
                     np.eye(3, dtype=np.float32), np.zeros(3, np.float32),
-                    np.zeros(3, np.float32), image, values, visible, pv, pb,
+                    np.zeros(3, np.float32), image, values, visible, 0, pv, pb,
                     np.arange(n) if cols is None else np.asarray(cols), sq, cnt,
                     np.zeros((0, 0), np.float32) if dist is None else dist, np.float32(cap), stride, body,
                     np.zeros(0, np.float32))
@@ -131,7 +131,8 @@ def test_compiled_eq5_equals_its_numpy_definition_on_random_limbs():
 
 def test_surface_samples_in_tiles_equal_each_particle_alone():
     # The kernel runs the particles in tiles of SURFACE_TILE: on random poses over two full tiles
-    # and a partial one, every output equals, bit for bit, that particle's run on its own.
+    # and a partial one, every output equals, bit for bit, that particle's run on its own, written
+    # into the whole set's arrays at its column (the other columns untouched) or into its own.
     from cyclic_motion.tracking.kernels import SURFACE_TILE
 
     rng = np.random.default_rng(5)
@@ -150,13 +151,16 @@ def test_surface_samples_in_tiles_equal_each_particle_alone():
     inv_s2 = (1.0 / rng.uniform(0.9, 1.1, n) ** 2).astype(np.float32)
     used = np.array([S, S - 2, 3])
 
-    def run(sl):
+    def run(sl, now=None):
         m = len(range(n)[sl])
-        values, visible = np.empty((L, S, m), np.float32), np.empty((L, S, m), bool)
+        if now is None:
+            values, visible, start = np.empty((L, S, m), np.float32), np.empty((L, S, m), bool), 0
+        else:
+            (values, visible), start = now, sl.start
         sq, cnt, body = np.empty((L, m)), np.empty((L, m), np.int64), np.empty(m)
         surface_samples(np.ascontiguousarray(linear[..., sl]), np.ascontiguousarray(origin[..., sl]),
                         np.array([1, 2, 3]), lp, ln, used, K, Kt, np.zeros(3, np.float32), image, values, visible,
-                        *prev, cols[sl], sq, cnt, dist, np.float32(2.0), 2, body, inv_s2[sl])
+                        start, *prev, cols[sl], sq, cnt, dist, np.float32(2.0), 2, body, inv_s2[sl])
         return values, visible, sq, cnt, body
 
     whole = run(slice(None))
@@ -165,6 +169,14 @@ def test_surface_samples_in_tiles_equal_each_particle_alone():
         alone = run(slice(i, i + 1))
         for a, b in zip(whole, alone):
             assert np.array_equal(a[..., i:i + 1], b)
+        marked = (np.full((L, S, n), -1.0, np.float32), np.zeros((L, S, n), bool))
+        into = run(slice(i, i + 1), marked)
+        for a, b in zip(whole[2:], into[2:]):
+            assert np.array_equal(a[..., i:i + 1], b)
+        for a, b in zip(whole[:2], marked):
+            assert np.array_equal(a[..., i], b[..., i])
+        others = np.arange(n) != i
+        assert np.all(marked[0][..., others] == -1.0) and not marked[1][..., others].any()
 
 
 def test_rim_extremes_in_tiles_equal_each_particle_alone():
