@@ -28,6 +28,7 @@ import cv2
 import numpy as np
 
 from .background import static_background
+from .kernels import difference_shadow
 
 #: A cast shadow is the background darkened by a factor in this range, its colour kept (the
 #: brightness-and-chromaticity test of Prati, Mikic, Trivedi and Cucchiara, PAMI 2003, which
@@ -254,10 +255,31 @@ class ForegroundModel:
     def _of_frame(self, t):
         frame = self.frames.colour(t)
         box = self.boxes.get(t, self.box)
-        differs = self._difference(frame) > self.threshold
+        differs, shadow = self.differs(frame)
         if self.shadows:   # the cast shadow (:func:`cast_shadow`) is not the walker
-            differs &= ~cast_shadow(differs, self.shadow(frame, differs), box)
+            differs &= ~cast_shadow(differs, shadow, box)
         return self._foreground(differs, box)
+
+    def differs(self, frame):
+        """The pixels of ``frame`` that differ from the background, and those of them shadow-coloured.
+
+        ``_difference(frame) > threshold`` and, with :attr:`shadows`,
+        :meth:`shadow` of those pixels (else none), both bool (H, W). A colour
+        uint8 frame takes one compiled pass (:func:`~.kernels.difference_shadow`,
+        the same booleans).
+        """
+        frame = np.asarray(frame)
+        if frame.dtype == np.uint8 and frame.ndim == 3 and self.background.shape == frame.shape \
+                and self.background.dtype == np.float32:
+            differs = np.empty(frame.shape[:2], bool)
+            shadow = np.empty(frame.shape[:2], bool)
+            difference_shadow(np.ascontiguousarray(frame), np.ascontiguousarray(self.background),
+                              np.float32(self.threshold), self.shadows,
+                              (np.float32(SHADOW_DARKENING[0]), np.float32(SHADOW_DARKENING[1])),
+                              np.float32(SHADOW_DISTORTION), differs, shadow)
+            return differs, shadow
+        differs = self._difference(frame) > self.threshold
+        return differs, (self.shadow(frame, differs) if self.shadows else np.zeros_like(differs))
 
     def shadow(self, frame, where=None):
         """Pixels of a colour frame (H, W, 3) coloured as the background in shadow, bool (H, W).

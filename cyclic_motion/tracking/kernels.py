@@ -35,6 +35,11 @@ one pass per joint instead of some twenty numpy calls per tree level.
 :func:`occluded_limbs` (the likelihood's occlusion test) are the only
 implementations of theirs: loops with the particles innermost, which
 vectorise.
+
+:func:`difference_shadow` is the foreground's per-pixel tests (the
+difference from the background, the shadow colour) in one pass over a frame,
+:func:`table_angles` the model's angles from a phase table; each does its
+numpy definition's float32 operations in order (the same numbers).
 """
 
 import numba
@@ -669,3 +674,56 @@ def limb_log_likelihood(axes, mse, counts, hidden, sigma0, slope, log_p_occluded
                 out[i] += top + np.log1p(np.exp(min(seen, unseen) - top))
     for i in range(n):
         out[i] += np.log(prod[i])
+
+
+@_jit
+def difference_shadow(frame, background, threshold, shadows, darkening, distortion, differs, shadow):
+    """The foreground's per-pixel tests in one pass (:meth:`.foreground.ForegroundModel.differs`).
+
+    A pixel differs when its largest channel difference ``|I - B| / 255``
+    exceeds ``threshold``; with ``shadows``, a differing pixel is
+    shadow-coloured when its brightness along the background's colour, ``a =
+    I . B / max(|B|^2, 1)``, lies in ``darkening`` and its colour distortion
+    ``sqrt(max(|I|^2 - a^2 |B|^2, 0) / |B|^2) / max(a, 10^-3)`` is at most
+    ``distortion``. numpy's float32 operations in their order
+    (:meth:`~.foreground.ForegroundModel.difference` and
+    :meth:`~.foreground.ForegroundModel.shadow` are the definition, and the
+    tests compare them): the same booleans, in one pass where numpy made some
+    twenty over the frame and the gathered foreground.
+
+    Parameters
+    ----------
+    frame : ndarray, shape (H, W, 3), uint8
+    background : ndarray, shape (H, W, 3), float32
+    threshold : float32
+    shadows : bool
+    darkening : tuple of float32
+        (lowest, highest) brightness of a shadow.
+    distortion : float32
+    differs, shadow : ndarray of bool, shape (H, W)
+        Written (``shadow`` False where the pixel does not differ, and everywhere without ``shadows``).
+    """
+    H, W = differs.shape
+    lo, hi = darkening
+    scale, one, floor_a, zero = np.float32(255.0), np.float32(1.0), np.float32(1e-3), np.float32(0.0)
+    for y in range(H):
+        # The difference over a row first (it vectorises), then the shadow test at the pixels that differ.
+        f, b, on = frame[y], background[y], differs[y]
+        for x in range(W):
+            d = max(max(abs(np.float32(f[x, 0]) - b[x, 0]), abs(np.float32(f[x, 1]) - b[x, 1])),
+                    abs(np.float32(f[x, 2]) - b[x, 2])) / scale
+            on[x] = d > threshold
+        sh = shadow[y]
+        for x in range(W):
+            sh[x] = False
+        if not shadows:
+            continue
+        for x in range(W):
+            if not on[x]:
+                continue
+            i0, i1, i2 = np.float32(f[x, 0]), np.float32(f[x, 1]), np.float32(f[x, 2])
+            b0, b1, b2 = b[x, 0], b[x, 1], b[x, 2]
+            bb = max(b0 * b0 + b1 * b1 + b2 * b2, one)
+            a = (i0 * b0 + i1 * b1 + i2 * b2) / bb
+            dist = np.sqrt(max(i0 * i0 + i1 * i1 + i2 * i2 - a * a * bb, zero) / bb) / max(a, floor_a)
+            sh[x] = (a >= lo) & (a <= hi) & (dist <= distortion)
