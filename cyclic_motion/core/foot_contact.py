@@ -136,9 +136,15 @@ class FootContact:
         A compiled :func:`~.kinematics.place_points` for world points,
         ``place(linear, origin, slots, local, True, out)`` (the tracker's
         ``place_small``); by default place_points' matrix products.
+    lowest, planted : callable, optional
+        Compiled :meth:`candidates` (``lowest(points, rows, samples)``) and
+        :meth:`displacement_from` (``planted(rows, samples, after, forward,
+        clearance, out)``) for float32 samples, the same numbers (the
+        tracker's ``lowest_samples`` and ``planted_step``); numpy's by default.
     """
 
-    def __init__(self, body, channels, rotation_order="ZYX", compiled=None, place=None, trig=None):
+    def __init__(self, body, channels, rotation_order="ZYX", compiled=None, place=None, trig=None, lowest=None,
+                 planted=None):
         feet = [i for i, n in enumerate(body.names) if n.endswith("foot")]
         if len(feet) != 2:
             raise TrackingError(f"the body needs two feet to plant, it has {len(feet)}")
@@ -150,6 +156,7 @@ class FootContact:
         self.local = body.local_points[feet]                          # (2, S, 3)
         self._place = place
         self._local = self.local.astype(self.kinematics.dtype)
+        self._lowest, self._planted = lowest, planted
 
     def points(self, angles, rotation):
         """Feet samples relative to the root, file axes: shape (2 S, 3, N).
@@ -215,8 +222,7 @@ class FootContact:
         d, foot = self._choose(self.candidates(before), after, rotation)
         return foot, d[foot, np.arange(d.shape[1])]
 
-    @staticmethod
-    def candidates(points):
+    def candidates(self, points):
         """Each foot's contact candidate, its lowest sample: its row in ``points`` and the sample.
 
         All that :meth:`displacement` reads of the frame before (the tracker
@@ -234,6 +240,11 @@ class FootContact:
         lowest : ndarray, shape (2, N, 3), dtype of ``points``
             That sample.
         """
+        if self._lowest is not None and points.dtype == np.float32:
+            rows = np.empty((2, points.shape[-1]), np.intp)
+            lowest = np.empty((2, points.shape[-1], 3), points.dtype)
+            self._lowest(np.ascontiguousarray(points), rows, lowest)
+            return rows, lowest
         n = np.arange(points.shape[-1])
         S = points.shape[0] // 2
         low = np.argmin(points[:, 1].reshape(2, S, -1), axis=1)             # heights (Y up), (2, S, N)
@@ -247,6 +258,13 @@ class FootContact:
 
     def displacement_from(self, candidates, after, rotation):
         """:meth:`displacement` from the frame before's :meth:`candidates`."""
+        rows, lowest = candidates
+        if self._planted is not None and lowest.dtype == np.float32 and after.dtype == np.float32:
+            out = np.empty((after.shape[-1], 3))
+            self._planted(np.ascontiguousarray(rows, dtype=np.intp), np.ascontiguousarray(lowest),
+                          np.ascontiguousarray(after), np.ascontiguousarray(rotation @ self.forward),
+                          np.float32(STANCE_CLEARANCE), out)
+            return out
         d, foot = self._choose(candidates, after, rotation)
         return d[foot, np.arange(d.shape[1])]
 

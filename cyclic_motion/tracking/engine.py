@@ -36,7 +36,7 @@ from ..core.joints import JOINT_NAMES
 from ..core.rotations import matrix_to_euler
 from .foreground import ForegroundModel, focus_box
 from .geometry import BodyGeometry, check_frames
-from .kernels import place_small, pose_chain, sincos
+from .kernels import lowest_samples, place_small, planted_step, pose_chain, sincos
 from .options import TrackerOptions
 from ..core.foot_contact import FootContact
 from .pose_batch import ModelAngles
@@ -118,7 +118,7 @@ def build_dynamics(problem, options, geometry, model_angles):
     contact = None
     if options.gait:
         contact = FootContact(geometry.body, geometry.channels, problem.rotation_order, compiled=pose_chain,
-                              place=place_small, trig=sincos)
+                              place=place_small, trig=sincos, lowest=lowest_samples, planted=planted_step)
     # the floor's world Z is the file's Y (BVH: Y up): the flight phase lands the lowest foot where the
     # ground term expects it, at the floor plus the clearance
     return ModelDynamics(model, model_angles, options.noise, contact=contact, scale=options.scale,

@@ -727,3 +727,87 @@ def difference_shadow(frame, background, threshold, shadows, darkening, distorti
             a = (i0 * b0 + i1 * b1 + i2 * b2) / bb
             dist = np.sqrt(max(i0 * i0 + i1 * i1 + i2 * i2 - a * a * bb, zero) / bb) / max(a, floor_a)
             sh[x] = (a >= lo) & (a <= hi) & (dist <= distortion)
+
+
+@_jit
+def lowest_samples(points, rows, lowest):
+    """Each foot's lowest sample (:meth:`~cyclic_motion.core.foot_contact.FootContact.candidates`).
+
+    np.argmin's choice (the first of equal heights, the first NaN if any) and
+    the sample it picks, without the (2, S, N) view's strided reduction and
+    the gathers' temporaries.
+
+    Parameters
+    ----------
+    points : ndarray, shape (2 S, 3, N)
+        The two feet's samples, foot by foot (heights in row 1, Y up).
+    rows : ndarray of int, shape (2, N)
+        Written: each foot's row of its lowest sample.
+    lowest : ndarray, shape (2, N, 3), the dtype of ``points``
+        Written: that sample.
+    """
+    S, n = points.shape[0] // 2, points.shape[-1]
+    best = np.empty(n, points.dtype)
+    for f in range(2):
+        r = rows[f]
+        base = f * S
+        for i in range(n):
+            best[i] = points[base, 1, i]
+            r[i] = base
+        for s in range(base + 1, base + S):
+            for i in range(n):   # vectorises over the particles
+                v = points[s, 1, i]
+                take = (v < best[i]) | ((v != v) & (best[i] == best[i]))
+                best[i] = v if take else best[i]
+                r[i] = s if take else r[i]
+        for i in range(n):
+            for c in range(3):
+                lowest[f, i, c] = points[r[i], c, i]
+
+
+@_jit
+def planted_step(rows, lowest, after, forward, clearance, out):
+    """The root displacement that keeps the stance foot planted (:meth:`~cyclic_motion.core.foot_contact.FootContact.displacement_from`).
+
+    Its numpy arithmetic in one pass: each foot's implied displacement, the
+    candidate minus its sample now (float32, then float64, the vertical set
+    to 0), its forward component ``d . forward`` (the sum in order; with the
+    vertical 0 any order gives the same number), the feet more than
+    ``clearance`` above the lower one excluded, the foot with the larger
+    forward component (np.argmax: the first of equals, the first NaN).
+
+    Parameters
+    ----------
+    rows : ndarray of int, shape (2, N)
+    lowest : ndarray, shape (2, N, 3), float32
+        The frame before's candidates (:func:`lowest_samples`).
+    after : ndarray, shape (2 S, 3, N), float32
+        The feet's samples now.
+    forward : ndarray, shape (N, 3), float64
+        The forward direction of each particle's root rotation now.
+    clearance : float32
+        :data:`~cyclic_motion.core.foot_contact.STANCE_CLEARANCE`.
+    out : ndarray, shape (N, 3), float64
+        Written: the displacement.
+    """
+    n = after.shape[-1]
+    for i in range(n):
+        h0, h1 = lowest[0, i, 1], lowest[1, i, 1]
+        low = h0 if h0 <= h1 else h1
+        if (h0 != h0) | (h1 != h1):
+            low = np.float32(np.nan)
+        limit = low + clearance
+        d00 = np.float64(lowest[0, i, 0] - after[rows[0, i], 0, i])
+        d02 = np.float64(lowest[0, i, 2] - after[rows[0, i], 2, i])
+        d10 = np.float64(lowest[1, i, 0] - after[rows[1, i], 0, i])
+        d12 = np.float64(lowest[1, i, 2] - after[rows[1, i], 2, i])
+        a0 = d00 * forward[i, 0] + 0.0 * forward[i, 1] + d02 * forward[i, 2]
+        a1 = d10 * forward[i, 0] + 0.0 * forward[i, 1] + d12 * forward[i, 2]
+        if h0 > limit:
+            a0 = -np.inf
+        if h1 > limit:
+            a1 = -np.inf
+        second = (a0 == a0) & ((a1 != a1) | (a1 > a0))
+        out[i, 0] = d10 if second else d00
+        out[i, 1] = 0.0
+        out[i, 2] = d12 if second else d02

@@ -121,3 +121,41 @@ def test_the_chain_with_compiled_trigonometry_is_the_numpy_chain_to_rounding():
                      compiled=pose_chain, trig=sincos)(angles, walk.root_position[pick])
     np.testing.assert_allclose(got.linear, ref.linear, atol=2e-6)
     np.testing.assert_allclose(got.origin, ref.origin, atol=2e-5)
+
+
+def test_the_compiled_foot_contact_is_numpys_bit_for_bit():
+    # FootContact.candidates and displacement_from through lowest_samples and planted_step (the
+    # tracker's) against their numpy definitions, on the feet of walk poses jittered from frame to
+    # frame, with equal heights (argmin's first), feet both within the clearance or one above it,
+    # and a NaN sample (argmin's and argmax's first NaN).
+    from cyclic_motion.core.foot_contact import STANCE_CLEARANCE, FootContact
+    from cyclic_motion.tracking.kernels import lowest_samples, place_small, planted_step
+
+    walk = read_sequence(MOCAP / "07_01.bvh")
+    rng = np.random.default_rng(9)
+    n = 700
+    pick = rng.integers(0, walk.n_frames - 1, n)
+    body = BodyModel(walk.skeleton, n_points=30)
+    rotation = euler_to_matrix(walk.root_rotation[pick], walk.rotation_order)
+    plain = FootContact(body, walk.channels, walk.rotation_order, compiled=pose_chain, place=place_small)
+    fast = FootContact(body, walk.channels, walk.rotation_order, compiled=pose_chain, place=place_small,
+                       lowest=lowest_samples, planted=planted_step)
+    before = plain.points(walk.angles[pick].astype(np.float32), rotation)
+    after = plain.points((walk.angles[pick + 1] + 0.02 * rng.standard_normal((n, walk.angles.shape[1])))
+                         .astype(np.float32), rotation)
+    before[3, 1, :20] = before[2, 1, :20]               # equal lowest heights: the first row wins
+    before[5, 1, 20:25] = np.nan                        # NaN: argmin's first NaN
+    before[35, 1, 25:30] = np.nan
+    for points in (before, after):
+        rows, low = plain.candidates(points)
+        got_rows, got_low = fast.candidates(points)
+        assert np.array_equal(got_rows, rows) and np.array_equal(got_low, low, equal_nan=True)
+    cand = plain.candidates(before)
+    ref = plain.displacement_from(cand, after, rotation)
+    got = fast.displacement_from(cand, after, rotation)
+    assert np.array_equal(got, ref, equal_nan=True)
+    # The test meets both feet planted, and feet excluded by the clearance.
+    height = cand[1][..., 1]
+    apart = np.abs(height[0] - height[1]) > STANCE_CLEARANCE
+    foot, _ = plain.stance(before, after, rotation)
+    assert apart.any() and (~apart).any() and (foot == 0).any() and (foot == 1).any()
