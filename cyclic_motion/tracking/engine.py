@@ -36,7 +36,7 @@ from ..core.joints import JOINT_NAMES
 from ..core.rotations import matrix_to_euler
 from .foreground import ForegroundModel, focus_box
 from .geometry import BodyGeometry, check_frames
-from .kernels import lowest_samples, place_small, planted_step, pose_chain, sincos
+from .kernels import flight_update, lowest_samples, place_small, planted_step, pose_chain, sincos
 from .options import TrackerOptions
 from ..core.foot_contact import FootContact
 from .pose_batch import ModelAngles
@@ -122,7 +122,7 @@ def build_dynamics(problem, options, geometry, model_angles):
     # the floor's world Z is the file's Y (BVH: Y up): the flight phase lands the lowest foot where the
     # ground term expects it, at the floor plus the clearance
     return ModelDynamics(model, model_angles, options.noise, contact=contact, scale=options.scale,
-                         floor=contact_height(problem, options), fps=problem.fps)
+                         floor=contact_height(problem, options), fps=problem.fps, flight=flight_update)
 
 
 def _halves(n):

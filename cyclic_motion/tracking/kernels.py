@@ -811,3 +811,67 @@ def planted_step(rows, lowest, after, forward, clearance, out):
         out[i, 0] = d10 if second else d00
         out[i, 1] = 0.0
         out[i, 2] = d12 if second else d02
+
+
+@_jit
+def flight_update(airborne, root_y, velocity, size, floor, before_low, after_low, step, fps, fall, lift,
+                  take_off_speed, speed_blend, velocity_blend, up, height, new_velocity):
+    """One frame of the flight phase with the velocity's update (:meth:`.state.ModelDynamics.propagate`).
+
+    The stance heights ``floor - size * lowest`` before and now, then
+    :func:`~cyclic_motion.core.foot_contact.flight_step` on the NaN-free
+    velocity (``np.nan_to_num``), then on the ground the horizontal velocity
+    blended towards the planted step (the step itself while it is unknown)
+    and the vertical speed set: numpy's float64 operations in their order,
+    one pass over the particles.
+
+    Parameters
+    ----------
+    airborne : ndarray of bool, shape (N,)
+    root_y : ndarray, shape (N,)
+        Root heights at the frame before.
+    velocity : ndarray, shape (N, 3)
+        At the frame before (NaN: unknown).
+    size : ndarray, shape (N,)
+        The body's scale (ones without it).
+    floor : float
+    before_low, after_low : ndarray, shape (N,)
+        The lowest foot sample's height relative to the root, the frame before and now.
+    step : ndarray, shape (N, 3)
+        The planted foot's displacement (scaled).
+    fps, take_off_speed, speed_blend, velocity_blend : float
+        As :func:`~cyclic_motion.core.foot_contact.flight_step` and
+        :attr:`~.state.ModelDynamics.VELOCITY_BLEND`.
+    fall, lift : float
+        Gravity per frame squared and ``take_off_g`` times it, as flight_step computes them.
+    up : ndarray of bool, shape (N,)
+        Written: in the air now.
+    height : ndarray, shape (N,)
+        Written: the ballistic root height in the air (NaN on the ground).
+    new_velocity : ndarray, shape (N, 3)
+        Written.
+    """
+    big = np.finfo(np.float64).max
+    for i in range(airborne.shape[0]):
+        s0 = floor - size[i] * before_low[i]
+        s1 = floor - size[i] * after_low[i]
+        v = velocity[i, 1]
+        v = 0.0 if v != v else (big if v > big else (-big if v < -big else v))        # np.nan_to_num
+        air = airborne[i]
+        take_off = (not air) & (v * fps > take_off_speed) & (s0 + v - lift > s1)
+        v_air = v - fall
+        ballistic = root_y[i] + v_air
+        u = (take_off | air) & (ballistic > s1)
+        up[i] = u
+        height[i] = ballistic if u else np.nan
+        ground = (1.0 - speed_blend) * v + speed_blend * (s1 - s0)
+        vy = v_air if (u | air) else ground
+        for c in range(3):
+            pv = velocity[i, c]
+            if u:
+                new_velocity[i, c] = pv
+            elif pv != pv:
+                new_velocity[i, c] = step[i, c]
+            else:
+                new_velocity[i, c] = (1.0 - velocity_blend) * pv + velocity_blend * step[i, c]
+        new_velocity[i, 1] = vy

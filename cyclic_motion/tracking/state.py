@@ -40,7 +40,7 @@ from scipy.spatial.transform import Rotation
 
 from ..core import fourier
 from ..core.errors import TrackingError
-from ..core.foot_contact import flight_step
+from ..core.foot_contact import GRAVITY, SPEED_BLEND, TAKE_OFF_G, TAKE_OFF_SPEED, flight_step
 
 
 @dataclass(frozen=True)
@@ -286,12 +286,17 @@ class ModelDynamics:
         ``contact`` and ``fps``, the flight phase (module docstring).
     fps : float, optional
         Video frames per second (gravity per frame).
+    flight : callable, optional
+        The flight phase's update compiled (the tracker's
+        :func:`~cyclic_motion.tracking.kernels.flight_update`, the same
+        numbers); by default :func:`~cyclic_motion.core.foot_contact.flight_step`
+        and numpy.
     """
 
     #: Weight of the newest planted step in the horizontal velocity kept for the flight phase.
     VELOCITY_BLEND = 0.3
 
-    def __init__(self, model, angles, noise, contact=None, scale=False, floor=None, fps=None):
+    def __init__(self, model, angles, noise, contact=None, scale=False, floor=None, fps=None, flight=None):
         self.model = model
         self.angles_of = angles
         self.noise = noise
@@ -300,6 +305,7 @@ class ModelDynamics:
         self.floor = None if floor is None or not np.isfinite(floor) else float(floor)
         self.fps = fps
         self.flight = contact is not None and self.floor is not None and fps is not None and fps > 0
+        self.compiled_flight = flight
         self.sigma = np.asarray(model.sigma_, dtype=np.float64)
         self.speed0 = None
 
@@ -396,20 +402,31 @@ class ModelDynamics:
             return replace(new, root=root, scale=scale)
         # the flight phase: the root heights that put the lowest foot on the floor, before and now
         size = np.ones(n) if scale is None else scale
-        stance0 = self.floor - size * self.contact.lowest_candidate(before[1])
-        stance1 = self.floor - size * self.contact.lowest(after)
-        known = np.nan_to_num(p.velocity)
-        airborne, height, vy = flight_step(p.airborne, p.root[:, 1], known[:, 1], stance0, stance1, self.fps)
-        velocity = p.velocity.copy()
-        ground = ~airborne
-        b = self.VELOCITY_BLEND
-        velocity[ground] = np.where(np.isnan(p.velocity[ground]), step[ground],
-                                    (1.0 - b) * p.velocity[ground] + b * step[ground])
-        velocity[:, 1] = vy
+        before_low, after_low = self.contact.lowest_candidate(before[1]), self.contact.lowest(after)
+        if self.compiled_flight is not None:
+            airborne, height, velocity = np.empty(n, bool), np.empty(n), np.empty((n, 3))
+            fall = GRAVITY / float(self.fps) ** 2
+            self.compiled_flight(np.ascontiguousarray(p.airborne), np.ascontiguousarray(p.root[:, 1]),
+                                 np.ascontiguousarray(p.velocity), np.ascontiguousarray(size), self.floor,
+                                 before_low, after_low, np.ascontiguousarray(step), float(self.fps), fall,
+                                 TAKE_OFF_G * fall, TAKE_OFF_SPEED, SPEED_BLEND, self.VELOCITY_BLEND,
+                                 airborne, height, velocity)
+        else:
+            stance0 = self.floor - size * before_low
+            stance1 = self.floor - size * after_low
+            known = np.nan_to_num(p.velocity)
+            airborne, height, vy = flight_step(p.airborne, p.root[:, 1], known[:, 1], stance0, stance1, self.fps)
+            velocity = p.velocity.copy()
+            ground = ~airborne
+            b = self.VELOCITY_BLEND
+            velocity[ground] = np.where(np.isnan(p.velocity[ground]), step[ground],
+                                        (1.0 - b) * p.velocity[ground] + b * step[ground])
+            velocity[:, 1] = vy
         # in the air: the kept horizontal velocity and the ballistic height (no foot to plant)
         air = airborne
         drift = nz.gait_root_step * rng.standard_normal((int(air.sum()), 3))
-        root[air] = p.root[air] + np.column_stack([known[air, 0], np.zeros(air.sum()), known[air, 2]]) + drift
+        known = np.nan_to_num(p.velocity[air])
+        root[air] = p.root[air] + np.column_stack([known[:, 0], np.zeros(air.sum()), known[:, 2]]) + drift
         root[air, 1] = height[air] + drift[:, 1]
         return replace(new, root=root, scale=scale, velocity=velocity, airborne=airborne)
 
