@@ -28,7 +28,7 @@ import cv2
 import numpy as np
 
 from .background import static_background
-from .kernels import difference_shadow
+from .kernels import difference_shadow, label_flags
 
 #: A cast shadow is the background darkened by a factor in this range, its colour kept (the
 #: brightness-and-chromaticity test of Prati, Mikic, Trivedi and Cucchiara, PAMI 2003, which
@@ -143,9 +143,16 @@ def cast_shadow(fg, shadow, box=None):
                   / np.maximum(np.bincount(of, minlength=n), 1))
     own = (lowest < bottom - SHADOW_FLOOR_BAND * (bottom - top)) & (own_border >= SHADOW_OWN_BORDER)
     own |= stats[:, cv2.CC_STAT_AREA] < SHADOW_MIN_FRACTION * np.count_nonzero(rest)
-    own |= _bridges(grown, lowest, border, fg & ~(s & ~own[labels]))
+    own |= _bridges(grown, lowest, border, fg & ~(s & ~_flagged(labels, own)))
     own[0] = False
-    return s & ~own[labels]
+    return s & ~_flagged(labels, own)
+
+
+def _flagged(labels, flags):
+    """``flags[labels]``, bool (H, W), of a cv2 label image (compiled: :func:`~.kernels.label_flags`)."""
+    out = np.empty(labels.shape, bool)
+    label_flags(np.ascontiguousarray(labels), np.ascontiguousarray(flags, dtype=bool), out)
+    return out
 
 
 def _bridges(grown, lowest, border, rest):
@@ -180,7 +187,7 @@ def _bridges(grown, lowest, border, rest):
     area[0] = 0
     body = int(np.argmax(area))
     part_lowest = stats[:, cv2.CC_STAT_TOP] + stats[:, cv2.CC_STAT_HEIGHT] - 1
-    on = border & (area >= MIN_COMPONENT_PX)[parts]
+    on = border & _flagged(parts, area >= MIN_COMPONENT_PX)
     patch, part = grown[on].astype(np.intp), parts[on]
     touches_body = np.zeros(n, bool)
     touches_body[patch[part == body]] = True
@@ -330,7 +337,9 @@ class ForegroundModel:
         keep = 1 + np.nonzero(area >= max(MIN_COMPONENT_PX, MIN_COMPONENT_FRACTION * area.max()))[0]
         if keep.size == 0:   # only specks (in the focus)
             return None
-        fg = np.isin(labels, keep)
+        kept = np.zeros(n, bool)
+        kept[keep] = True
+        fg = _flagged(labels, kept)
         dist = cv2.distanceTransform((~fg).astype(np.uint8), cv2.DIST_L2, 3)
         # The foreground's outline, sampled evenly along its length: where the body
         # leaves foreground uncovered, some of the outline lies outside the body.

@@ -875,3 +875,24 @@ def flight_update(airborne, root_y, velocity, size, floor, before_low, after_low
             else:
                 new_velocity[i, c] = (1.0 - velocity_blend) * pv + velocity_blend * step[i, c]
         new_velocity[i, 1] = vy
+
+
+@_jit
+def label_flags(labels, flags, out):
+    """``flags[labels]`` for a label image: the pixels of the flagged components, bool (H, W).
+
+    numpy's gather converts the int32 labels to int64 first and took ~0.8 ms
+    a 640x480 frame, three times a frame in the foreground.
+
+    Parameters
+    ----------
+    labels : ndarray of int, shape (H, W)
+        Component labels (:func:`cv2.connectedComponentsWithStats`), each < len(flags).
+    flags : ndarray of bool, shape (n,)
+    out : ndarray of bool, shape (H, W)
+        Written.
+    """
+    H, W = labels.shape
+    for y in range(H):
+        for x in range(W):
+            out[y, x] = flags[labels[y, x]]

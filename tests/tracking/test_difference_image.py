@@ -1,4 +1,4 @@
-"""The foreground's difference image equals its numpy definition on random frames."""
+"""The foreground's per-pixel work (difference image, shadow colour, flagged components) equals its numpy definition."""
 
 import numpy as np
 
@@ -58,3 +58,17 @@ def test_the_compiled_pixel_tests_equal_their_numpy_definition():
     differs, shadow = fg.differs(frame)
     # Both tests take some pixels and leave others (the comparison above is not vacuous).
     assert 0.05 < differs.mean() < 0.95 and 0.05 < shadow[dark].mean() < 0.95 and not shadow[~differs].any()
+
+
+def test_flagged_components_are_numpys_gather():
+    import cv2
+
+    from cyclic_motion.tracking.foreground import _flagged
+
+    rng = np.random.default_rng(4)
+    mask = (rng.random((48, 64)) < 0.3).astype(np.uint8)
+    n, labels, _, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
+    flags = rng.random(n) < 0.5
+    got = _flagged(labels, flags)
+    assert n > 20 and got.any() and not got.all()
+    np.testing.assert_array_equal(got, flags[labels])
