@@ -36,7 +36,7 @@ from ..core.joints import JOINT_NAMES
 from ..core.rotations import matrix_to_euler
 from .foreground import ForegroundModel, focus_box
 from .geometry import BodyGeometry, check_frames
-from .kernels import flight_update, lowest_samples, place_small, planted_step, pose_chain, sincos
+from .kernels import flight_update, joint_spread_terms, lowest_samples, place_small, planted_step, pose_chain, sincos
 from .options import TrackerOptions
 from ..core.foot_contact import FootContact
 from .pose_batch import ModelAngles
@@ -107,6 +107,20 @@ def systematic_resample(weights, rng):
     cdf = np.cumsum(weights)
     cdf[-1] = 1.0
     return np.searchsorted(cdf, pointers, side="left")
+
+
+def joint_spread(J, mean):
+    """``((J - mean[..., None]) ** 2).sum(axis=1).mean(axis=0)`` (N,) of joints J (15, 3, N) float32, compiled.
+
+    :func:`~.kernels.joint_spread_terms` (the same numbers; numpy's
+    float64 temporaries of (15, 3, N) took ~0.9 ms at N = 10^4, on the step's
+    serial path). Other dtypes take the numpy expression.
+    """
+    if J.dtype != np.float32 or J.ndim != 3:
+        return ((J - mean[..., None]) ** 2).sum(axis=1).mean(axis=0)
+    out = np.empty(J.shape[-1])
+    joint_spread_terms(np.ascontiguousarray(J), np.ascontiguousarray(mean, dtype=np.float64), out)
+    return out
 
 
 def build_dynamics(problem, options, geometry, model_angles):
@@ -264,7 +278,7 @@ class Tracker:
         ess = 1.0 / (w @ w) / N
         est = self.dynamics.estimate(self.particles, w)
         mean_j = J @ w
-        spread = float(np.sqrt(w @ ((J - mean_j[..., None]) ** 2).sum(axis=1).mean(axis=0)))
+        spread = float(np.sqrt(w @ joint_spread(J, mean_j)))
         occ = occluded.astype(np.float64) @ w
         self._parents = None
         if ess < opt.resample_threshold:

@@ -767,7 +767,7 @@ def lowest_samples(points, rows, lowest):
 
 @_jit
 def planted_step(rows, lowest, after, forward, clearance, out):
-    """The root displacement that keeps the stance foot planted (:meth:`~cyclic_motion.core.foot_contact.FootContact.displacement_from`).
+    """The root displacement that keeps the stance foot planted (:meth:`.FootContact.displacement_from`).
 
     Its numpy arithmetic in one pass: each foot's implied displacement, the
     candidate minus its sample now (float32, then float64, the vertical set
@@ -896,3 +896,51 @@ def label_flags(labels, flags, out):
     for y in range(H):
         for x in range(W):
             out[y, x] = flags[labels[y, x]]
+
+
+@_jit
+def pixels(points, fx, cx, fy, cy, u, v):
+    """``u = (f_x x) (1 / z) + c_x`` and ``v`` likewise for points (G, 3, N), float32 (:func:`.likelihood.project`).
+
+    numpy's float32 operations in its order (the reciprocal, then the
+    products and the offset), one pass instead of seven calls.
+
+    Parameters
+    ----------
+    points : ndarray, shape (G, 3, N), float32
+    fx, cx, fy, cy : float32
+    u, v : ndarray, shape (G, N), float32
+        Written.
+    """
+    one = np.float32(1.0)
+    for g in range(points.shape[0]):
+        for i in range(points.shape[2]):
+            iz = one / points[g, 2, i]
+            u[g, i] = fx * points[g, 0, i] * iz + cx
+            v[g, i] = fy * points[g, 1, i] * iz + cy
+
+
+@_jit
+def joint_spread_terms(joints, mean, out):
+    """Each particle's mean squared joint distance from the mean pose, ``((J - m)^2).sum(axis=1).mean(axis=0)``.
+
+    numpy's float64 operations and its reductions' order (the three axes,
+    then the joints, added in turn, divided by their count).
+
+    Parameters
+    ----------
+    joints : ndarray, shape (J, 3, N), float32
+    mean : ndarray, shape (J, 3), float64
+    out : ndarray, shape (N,), float64
+        Written.
+    """
+    n_joints, n = joints.shape[0], joints.shape[2]
+    for i in range(n):
+        total = 0.0
+        for j in range(n_joints):
+            d0 = np.float64(joints[j, 0, i]) - mean[j, 0]
+            d1 = np.float64(joints[j, 1, i]) - mean[j, 1]
+            d2 = np.float64(joints[j, 2, i]) - mean[j, 2]
+            r = d0 * d0 + d1 * d1 + d2 * d2
+            total = r if j == 0 else total + r
+        out[i] = total / n_joints

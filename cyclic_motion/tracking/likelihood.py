@@ -31,7 +31,7 @@ import math
 import cv2
 import numpy as np
 
-from .kernels import limb_log_likelihood, occluded_limbs
+from .kernels import limb_log_likelihood, occluded_limbs, pixels
 
 #: Points along each limb axis tested for occlusion (fractions of its length).
 OCCLUSION_TESTS = (0.5,)
@@ -61,6 +61,12 @@ def project(K, P):
     are megabytes).
     """
     x, y, z = P[..., 0, :], P[..., 1, :], P[..., 2, :]
+    if P.dtype == np.float32 and P.ndim >= 2 and P.flags.c_contiguous:
+        # The tracker's case: compiled (kernels.pixels), the same float32 operations in one pass.
+        flat = P.reshape((-1,) + P.shape[-2:])
+        u, v = np.empty(flat[:, 0].shape, np.float32), np.empty(flat[:, 0].shape, np.float32)
+        pixels(flat, np.float32(K[0, 0]), np.float32(K[0, 2]), np.float32(K[1, 1]), np.float32(K[1, 2]), u, v)
+        return u.reshape(z.shape), v.reshape(z.shape), z
     with np.errstate(divide="ignore", invalid="ignore"):
         iz = 1.0 / z
     out = []

@@ -1,4 +1,4 @@
-"""The tracker's dynamics with their compiled parts equal the numpy definitions bit for bit."""
+"""The tracker's compiled dynamics, pixels and joint spread equal their numpy definitions bit for bit."""
 
 from dataclasses import fields, replace
 
@@ -41,3 +41,30 @@ def test_compiled_foot_contact_and_flight_give_numpys_particles(problem):
     # The step met take-offs, landings, runners staying up and walkers staying down.
     assert (plain.airborne & ~airborne).any() and (~plain.airborne & airborne).any()
     assert (plain.airborne & airborne).any() and (~plain.airborne & ~airborne).any()
+
+
+def test_compiled_pixels_and_joint_spread_are_numpys():
+    # likelihood.project of float32 points (compiled) and the engine's joint spread against their
+    # numpy expressions, bit for bit, on random points including some behind or at the camera.
+    from cyclic_motion.tracking.engine import joint_spread
+    from cyclic_motion.tracking.likelihood import project
+
+    rng = np.random.default_rng(12)
+    K = np.array([[800.0, 0.0, 321.5], [0.0, 790.0, 243.25], [0.0, 0.0, 1.0]])
+    P = rng.normal(0.0, 1.0, (12, 2, 3, 333)).astype(np.float32)
+    P[:, :, 2] += 4.0
+    P[0, 0, 2, :5] = [0.0, -0.0, -1.0, 1e-30, np.inf]
+    u, v, z = project(K, P)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        iz = np.float32(1.0) / P[..., 2, :]
+    for got, c, f, k in ((u, P[..., 0, :], K[0, 0], K[0, 2]), (v, P[..., 1, :], K[1, 1], K[1, 2])):
+        want = np.multiply(np.float32(f), c)
+        want *= iz
+        want += np.float32(k)
+        assert got.dtype == np.float32 and np.array_equal(got, want, equal_nan=True)
+    assert np.array_equal(z, P[..., 2, :])
+
+    J = rng.normal(0.0, 1.0, (15, 3, 1001)).astype(np.float32)
+    mean = J.astype(np.float64).mean(axis=2) + 0.01
+    want = ((J - mean[..., None]) ** 2).sum(axis=1).mean(axis=0)
+    assert np.array_equal(joint_spread(J, mean), want)
