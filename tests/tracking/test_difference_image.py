@@ -5,16 +5,18 @@ import numpy as np
 from cyclic_motion.tracking.foreground import ForegroundModel
 
 
+class Source:
+    """Frames whose background sample is all of them."""
+
+    def __init__(self, frames):
+        self.frames = frames
+
+    def background_sample(self):
+        return self.frames
+
+
 def test_difference_image_is_the_largest_channel_difference():
     rng = np.random.default_rng(2)
-
-    class Source:
-        def __init__(self, frames):
-            self.frames = frames
-
-        def background_sample(self):
-            return self.frames
-
     for frames in (rng.integers(0, 256, (5, 24, 32, 3), dtype=np.uint8),            # colour
                    rng.integers(0, 256, (5, 24, 32), dtype=np.uint8)):             # grey
         fg = ForegroundModel(Source(frames), shadows=False)
@@ -29,13 +31,6 @@ def test_the_compiled_pixel_tests_equal_their_numpy_definition():
     # differs() of a colour uint8 frame is one compiled pass; on random frames and backgrounds, with
     # pixels placed at the shadow test's bounds, it gives the numpy definition's booleans exactly.
     rng = np.random.default_rng(3)
-
-    class Source:
-        def __init__(self, frames):
-            self.frames = frames
-
-        def background_sample(self):
-            return self.frames
 
     frames = rng.integers(0, 256, (5, 60, 80, 3), dtype=np.uint8)
     fg = ForegroundModel(Source(frames), shadows=True)
