@@ -202,6 +202,11 @@ class Tracker:
                                 None) if options.focus else None
         if not isinstance(self._foreground, ForegroundModel):
             self._foreground = None
+        # The terms' own foreground (not a re-find's window onto another's), whose next frame's
+        # box-free work is made while a step finishes (step).
+        self._ahead_of = next((t.foreground for t in self.terms
+                               if isinstance(getattr(t, "foreground", None), ForegroundModel)), None)
+        self._ahead = None          # (t, future of the foreground's prefetch(t))
         self._surface_terms = any(term.needs_surface for term in self.terms)
         self._silhouette = self.term("silhouette")
         self.frame = 0
@@ -264,6 +269,10 @@ class Tracker:
             self.particles = self._propagate(self.particles)
         now = self._buffers[t % 2] if self._buffers is not None else None
         ll, lg, occluded, J, _ = self.weigh(self.particles, now)
+        if opt.threads > 1 and self._ahead_of is not None and t + 1 < self.n_frames:
+            # The next frame's decoding and pixel tests do not depend on this frame's estimate (its focus
+            # box does): a weighing thread makes them while this one finishes the frame.
+            self._ahead = (t + 1, self._pool_executor().submit(self._ahead_of.prefetch, t + 1))
         evidence = 0.0
         if t > 0:
             gain = opt.temper * ll + lg
@@ -356,7 +365,7 @@ class Tracker:
         if self._pool is not None:
             self._pool.shutdown()
             self._pool = None
-        self._frame_job = None
+        self._frame_job = self._ahead = None
 
     def __enter__(self):
         return self
@@ -505,6 +514,9 @@ class Tracker:
 
         What the blocks share is read here once (frames decode in order, foregrounds once).
         """
+        ahead, self._ahead = self._ahead, None
+        if ahead is not None and ahead[0] == t:
+            ahead[1].result()       # the prefetch of this frame (re-raises its exception here)
         image = self.problem.frames[t]
         for term in self.terms:
             term.begin_frame(t)

@@ -233,6 +233,7 @@ class ForegroundModel:
         self.shadows = bool(shadows) and float(np.ptp(self.background, axis=2).max()) > 0
         self.box, self.boxes = None, {}
         self._at = functools.lru_cache(maxsize=4)(self._of_frame)
+        self._ahead = None      # (t, differs, shadow) of prefetch(t)
 
     def __len__(self):
         return len(self.frames)
@@ -259,10 +260,20 @@ class ForegroundModel:
         """The :class:`Foreground` of frame ``t``, or None without any."""
         return self._at(int(t))
 
+    def prefetch(self, t):
+        """Decode frame ``t`` and make its pixel tests (:meth:`differs`) ahead of its :class:`Foreground`.
+
+        What does not depend on the focus box, so the tracker makes it while
+        it finishes the frame before (whose estimate sets the box); the
+        Foreground made later is the same as without it. One frame is kept.
+        """
+        self._ahead = (int(t), *self.differs(self.frames.colour(t)))
+
     def _of_frame(self, t):
         frame = self.frames.colour(t)
         box = self.boxes.get(t, self.box)
-        differs, shadow = self.differs(frame)
+        ahead = self._ahead
+        differs, shadow = ahead[1:] if ahead is not None and ahead[0] == t else self.differs(frame)
         if self.shadows:   # the cast shadow (:func:`cast_shadow`) is not the walker
             differs &= ~cast_shadow(differs, shadow, box)
         return self._foreground(differs, box)

@@ -125,3 +125,21 @@ def test_the_focus_keeps_the_walker_and_drops_another_person():
     assert not fg2.mask(t)[:, :30].any() and fg2.mask(t)[21:49, 83:87].all()
     fg2.focus((0.0, 0.0, 5.0, 5.0))                           # nothing there: no foreground
     assert fg2[t + 1] is None
+
+
+def test_a_prefetched_frame_gives_the_same_foreground():
+    # prefetch(t) makes the box-free pixel tests ahead (the tracker's weighing thread, while the frame
+    # before finishes); the Foreground then made with a focus box is the one made without it.
+    frames, _, _ = _clip()
+    ahead, plain = ForegroundModel(FrameSource(frames)), ForegroundModel(FrameSource(frames))
+    for model in (ahead, plain):
+        model.focus((10.0, 5.0, 60.0, 58.0))
+    for t in (4, 5, 11):
+        ahead.prefetch(t)
+        got, want = ahead[t], plain[t]
+        assert ahead._ahead[0] == t and got.area > 0
+        for a, b in zip(got, want):
+            assert np.array_equal(a, b)
+    ahead.prefetch(20)                     # another frame's tests are not taken for frame 6's
+    for a, b in zip(ahead[6], plain[6]):
+        assert np.array_equal(a, b)
