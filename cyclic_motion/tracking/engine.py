@@ -36,7 +36,7 @@ from ..core.joints import JOINT_NAMES
 from ..core.rotations import matrix_to_euler
 from .foreground import ForegroundModel, focus_box
 from .geometry import BodyGeometry, check_frames
-from .kernels import place_small, pose_chain, sincos
+from .kernels import flight_update, joint_spread_terms, lowest_samples, place_small, planted_step, pose_chain, sincos
 from .options import TrackerOptions
 from ..core.foot_contact import FootContact
 from .pose_batch import ModelAngles
@@ -109,6 +109,20 @@ def systematic_resample(weights, rng):
     return np.searchsorted(cdf, pointers, side="left")
 
 
+def joint_spread(J, mean):
+    """``((J - mean[..., None]) ** 2).sum(axis=1).mean(axis=0)`` (N,) of joints J (15, 3, N) float32, compiled.
+
+    :func:`~.kernels.joint_spread_terms` (the same numbers; numpy's
+    float64 temporaries of (15, 3, N) took ~0.9 ms at N = 10^4, on the step's
+    serial path). Other dtypes take the numpy expression.
+    """
+    if J.dtype != np.float32 or J.ndim != 3:
+        return ((J - mean[..., None]) ** 2).sum(axis=1).mean(axis=0)
+    out = np.empty(J.shape[-1])
+    joint_spread_terms(np.ascontiguousarray(J), np.ascontiguousarray(mean, dtype=np.float64), out)
+    return out
+
+
 def build_dynamics(problem, options, geometry, model_angles):
     """The prior of ``options``: :class:`ModelDynamics` (foot contact with ``gait``) or, for no-model, :class:`AngleDynamics`."""
     model = problem.model
@@ -118,11 +132,11 @@ def build_dynamics(problem, options, geometry, model_angles):
     contact = None
     if options.gait:
         contact = FootContact(geometry.body, geometry.channels, problem.rotation_order, compiled=pose_chain,
-                              place=place_small, trig=sincos)
+                              place=place_small, trig=sincos, lowest=lowest_samples, planted=planted_step)
     # the floor's world Z is the file's Y (BVH: Y up): the flight phase lands the lowest foot where the
     # ground term expects it, at the floor plus the clearance
     return ModelDynamics(model, model_angles, options.noise, contact=contact, scale=options.scale,
-                         floor=contact_height(problem, options), fps=problem.fps)
+                         floor=contact_height(problem, options), fps=problem.fps, flight=flight_update)
 
 
 def _halves(n):
@@ -188,6 +202,11 @@ class Tracker:
                                 None) if options.focus else None
         if not isinstance(self._foreground, ForegroundModel):
             self._foreground = None
+        # The terms' own foreground (not a re-find's window onto another's), whose next frame's
+        # box-free work is made while a step finishes (step).
+        self._ahead_of = next((t.foreground for t in self.terms
+                               if isinstance(getattr(t, "foreground", None), ForegroundModel)), None)
+        self._ahead = None          # (t, future of the foreground's prefetch(t))
         self._surface_terms = any(term.needs_surface for term in self.terms)
         self._silhouette = self.term("silhouette")
         self.frame = 0
@@ -250,6 +269,10 @@ class Tracker:
             self.particles = self._propagate(self.particles)
         now = self._buffers[t % 2] if self._buffers is not None else None
         ll, lg, occluded, J, _ = self.weigh(self.particles, now)
+        if opt.threads > 1 and self._ahead_of is not None and t + 1 < self.n_frames:
+            # The next frame's decoding and pixel tests do not depend on this frame's estimate (its focus
+            # box does): a weighing thread makes them while this one finishes the frame.
+            self._ahead = (t + 1, self._pool_executor().submit(self._ahead_of.prefetch, t + 1))
         evidence = 0.0
         if t > 0:
             gain = opt.temper * ll + lg
@@ -264,7 +287,7 @@ class Tracker:
         ess = 1.0 / (w @ w) / N
         est = self.dynamics.estimate(self.particles, w)
         mean_j = J @ w
-        spread = float(np.sqrt(w @ ((J - mean_j[..., None]) ** 2).sum(axis=1).mean(axis=0)))
+        spread = float(np.sqrt(w @ joint_spread(J, mean_j)))
         occ = occluded.astype(np.float64) @ w
         self._parents = None
         if ess < opt.resample_threshold:
@@ -342,7 +365,7 @@ class Tracker:
         if self._pool is not None:
             self._pool.shutdown()
             self._pool = None
-        self._frame_job = None
+        self._frame_job = self._ahead = None
 
     def __enter__(self):
         return self
@@ -491,6 +514,9 @@ class Tracker:
 
         What the blocks share is read here once (frames decode in order, foregrounds once).
         """
+        ahead, self._ahead = self._ahead, None
+        if ahead is not None and ahead[0] == t:
+            ahead[1].result()       # the prefetch of this frame (re-raises its exception here)
         image = self.problem.frames[t]
         for term in self.terms:
             term.begin_frame(t)
@@ -513,10 +539,11 @@ class Tracker:
             # Resampling leaves the previous samples in place: the kernel reads each particle's parent's column.
             cols = np.arange(sl.start, sl.stop) if self._parents is None else self._parents[sl]
             sil = self._silhouette
-            m.residual, m.body = geo.surface(out["image"], pose, m.now, self._prev if t > 0 else None, cols,
+            m.residual, m.body = geo.surface(out["image"], pose, out["now"], self._prev if t > 0 else None, cols,
                                              distance=sil.distance(t) if sil is not None else None,
                                              cap=sil.cap if sil is not None else 0.0,
-                                             stride=sil.stride if sil is not None else 1, scale=part.scale)
+                                             stride=sil.stride if sil is not None else 1, scale=part.scale,
+                                             at=sl.start)
         if t == 0:
             return
         for term in self.terms:

@@ -28,6 +28,7 @@ import cv2
 import numpy as np
 
 from .background import static_background
+from .kernels import difference_shadow, label_flags
 
 #: A cast shadow is the background darkened by a factor in this range, its colour kept (the
 #: brightness-and-chromaticity test of Prati, Mikic, Trivedi and Cucchiara, PAMI 2003, which
@@ -142,9 +143,16 @@ def cast_shadow(fg, shadow, box=None):
                   / np.maximum(np.bincount(of, minlength=n), 1))
     own = (lowest < bottom - SHADOW_FLOOR_BAND * (bottom - top)) & (own_border >= SHADOW_OWN_BORDER)
     own |= stats[:, cv2.CC_STAT_AREA] < SHADOW_MIN_FRACTION * np.count_nonzero(rest)
-    own |= _bridges(grown, lowest, border, fg & ~(s & ~own[labels]))
+    own |= _bridges(grown, lowest, border, fg & ~(s & ~_flagged(labels, own)))
     own[0] = False
-    return s & ~own[labels]
+    return s & ~_flagged(labels, own)
+
+
+def _flagged(labels, flags):
+    """``flags[labels]``, bool (H, W), of a cv2 label image (compiled: :func:`~.kernels.label_flags`)."""
+    out = np.empty(labels.shape, bool)
+    label_flags(np.ascontiguousarray(labels), np.ascontiguousarray(flags, dtype=bool), out)
+    return out
 
 
 def _bridges(grown, lowest, border, rest):
@@ -179,7 +187,7 @@ def _bridges(grown, lowest, border, rest):
     area[0] = 0
     body = int(np.argmax(area))
     part_lowest = stats[:, cv2.CC_STAT_TOP] + stats[:, cv2.CC_STAT_HEIGHT] - 1
-    on = border & (area >= MIN_COMPONENT_PX)[parts]
+    on = border & _flagged(parts, area >= MIN_COMPONENT_PX)
     patch, part = grown[on].astype(np.intp), parts[on]
     touches_body = np.zeros(n, bool)
     touches_body[patch[part == body]] = True
@@ -225,6 +233,7 @@ class ForegroundModel:
         self.shadows = bool(shadows) and float(np.ptp(self.background, axis=2).max()) > 0
         self.box, self.boxes = None, {}
         self._at = functools.lru_cache(maxsize=4)(self._of_frame)
+        self._ahead = None      # (t, differs, shadow) of prefetch(t)
 
     def __len__(self):
         return len(self.frames)
@@ -251,13 +260,44 @@ class ForegroundModel:
         """The :class:`Foreground` of frame ``t``, or None without any."""
         return self._at(int(t))
 
+    def prefetch(self, t):
+        """Decode frame ``t`` and make its pixel tests (:meth:`differs`) ahead of its :class:`Foreground`.
+
+        What does not depend on the focus box, so the tracker makes it while
+        it finishes the frame before (whose estimate sets the box); the
+        Foreground made later is the same as without it. One frame is kept.
+        """
+        self._ahead = (int(t), *self.differs(self.frames.colour(t)))
+
     def _of_frame(self, t):
         frame = self.frames.colour(t)
         box = self.boxes.get(t, self.box)
-        differs = self._difference(frame) > self.threshold
+        ahead = self._ahead
+        differs, shadow = ahead[1:] if ahead is not None and ahead[0] == t else self.differs(frame)
         if self.shadows:   # the cast shadow (:func:`cast_shadow`) is not the walker
-            differs &= ~cast_shadow(differs, self.shadow(frame, differs), box)
+            differs &= ~cast_shadow(differs, shadow, box)
         return self._foreground(differs, box)
+
+    def differs(self, frame):
+        """The pixels of ``frame`` that differ from the background, and those of them shadow-coloured.
+
+        ``_difference(frame) > threshold`` and, with :attr:`shadows`,
+        :meth:`shadow` of those pixels (else none), both bool (H, W). A colour
+        uint8 frame takes one compiled pass (:func:`~.kernels.difference_shadow`,
+        the same booleans).
+        """
+        frame = np.asarray(frame)
+        if frame.dtype == np.uint8 and frame.ndim == 3 and self.background.shape == frame.shape \
+                and self.background.dtype == np.float32:
+            differs = np.empty(frame.shape[:2], bool)
+            shadow = np.empty(frame.shape[:2], bool)
+            difference_shadow(np.ascontiguousarray(frame), np.ascontiguousarray(self.background),
+                              np.float32(self.threshold), self.shadows,
+                              (np.float32(SHADOW_DARKENING[0]), np.float32(SHADOW_DARKENING[1])),
+                              np.float32(SHADOW_DISTORTION), differs, shadow)
+            return differs, shadow
+        differs = self._difference(frame) > self.threshold
+        return differs, (self.shadow(frame, differs) if self.shadows else np.zeros_like(differs))
 
     def shadow(self, frame, where=None):
         """Pixels of a colour frame (H, W, 3) coloured as the background in shadow, bool (H, W).
@@ -308,7 +348,9 @@ class ForegroundModel:
         keep = 1 + np.nonzero(area >= max(MIN_COMPONENT_PX, MIN_COMPONENT_FRACTION * area.max()))[0]
         if keep.size == 0:   # only specks (in the focus)
             return None
-        fg = np.isin(labels, keep)
+        kept = np.zeros(n, bool)
+        kept[keep] = True
+        fg = _flagged(labels, kept)
         dist = cv2.distanceTransform((~fg).astype(np.uint8), cv2.DIST_L2, 3)
         # The foreground's outline, sampled evenly along its length: where the body
         # leaves foreground uncovered, some of the outline lies outside the body.

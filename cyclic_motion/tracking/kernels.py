@@ -35,6 +35,11 @@ one pass per joint instead of some twenty numpy calls per tree level.
 :func:`occluded_limbs` (the likelihood's occlusion test) are the only
 implementations of theirs: loops with the particles innermost, which
 vectorise.
+
+:func:`difference_shadow` is the foreground's per-pixel tests (the
+difference from the background, the shadow colour) in one pass over a frame,
+:func:`table_angles` the model's angles from a phase table; each does its
+numpy definition's float32 operations in order (the same numbers).
 """
 
 import numba
@@ -223,7 +228,7 @@ def rim_extremes(linear, origin, slots, points, KR, Kt, up, low, row, top):
 
 
 @_jit
-def surface_samples(linear, origin, slots, lp, ln, n_used, KR, Kt, centre, image, values, visible,
+def surface_samples(linear, origin, slots, lp, ln, n_used, KR, Kt, centre, image, values, visible, start,
                     prev_values, prev_visible, cols, sq_sum, counts,
                     dist, cap, stride, body, inv_s2):
     """Place, test, project and sample every limb's surface points of a block of particles.
@@ -250,11 +255,17 @@ def surface_samples(linear, origin, slots, lp, ln, n_used, KR, Kt, centre, image
         Camera centre, world.
     image : ndarray, shape (H, W), float32
         The frame; shape (0, 0) to skip sampling (prior-only).
-    values : ndarray, shape (L, S, n), float32
-        Written: the frame at each visible point, 0 at the others.
-    visible : ndarray of bool, shape (L, S, n)
-        Written: in front of the camera (z > 1 mm), inside the image (all
-        four pixels of the bilinear sample) and facing the camera.
+    values : ndarray, shape (L, S, N_all), float32
+        Written at columns ``start`` to ``start + n``: the frame at each
+        visible point, 0 at the others.
+    visible : ndarray of bool, shape (L, S, N_all)
+        Written at the same columns: in front of the camera (z > 1 mm), inside
+        the image (all four pixels of the bilinear sample) and facing the camera.
+    start : int
+        Column of ``values`` and ``visible`` of the block's first particle: the
+        kernel writes into the whole frame's arrays, whose rows are contiguous
+        (a block's column slice is not, and its stores did not vectorise:
+        ~10 % of the kernel's time).
     prev_values, prev_visible : ndarray, shape (L, S, N_prev)
         The previous frame's samples; N_prev = 0 to skip the comparison.
     cols : ndarray of int, shape (n,)
@@ -303,7 +314,7 @@ def surface_samples(linear, origin, slots, lp, ln, n_used, KR, Kt, centre, image
         return
     for limb in range(L):
         for s in range(n_used[limb], S):
-            for i in range(n):
+            for i in range(start, start + n):
                 visible[limb, s, i] = False
                 values[limb, s, i] = np.float32(0)
     for limb in range(L):
@@ -331,8 +342,8 @@ def surface_samples(linear, origin, slots, lp, ln, n_used, KR, Kt, centre, image
                     V[j] = Y / Z
                     Zs[j] = Z
                 if has_image:
-                    vals = values[limb, s, a:a + m]
-                    vis = visible[limb, s, a:a + m]
+                    vals = values[limb, s, start + a:start + a + m]
+                    vis = visible[limb, s, start + a:start + a + m]
                     sq = sq_sum[limb, a:a + m]
                     cn = counts[limb, a:a + m]
                     # The visibility test over the particles first: it vectorises, the reads do not.
@@ -663,3 +674,273 @@ def limb_log_likelihood(axes, mse, counts, hidden, sigma0, slope, log_p_occluded
                 out[i] += top + np.log1p(np.exp(min(seen, unseen) - top))
     for i in range(n):
         out[i] += np.log(prod[i])
+
+
+@_jit
+def difference_shadow(frame, background, threshold, shadows, darkening, distortion, differs, shadow):
+    """The foreground's per-pixel tests in one pass (:meth:`.foreground.ForegroundModel.differs`).
+
+    A pixel differs when its largest channel difference ``|I - B| / 255``
+    exceeds ``threshold``; with ``shadows``, a differing pixel is
+    shadow-coloured when its brightness along the background's colour, ``a =
+    I . B / max(|B|^2, 1)``, lies in ``darkening`` and its colour distortion
+    ``sqrt(max(|I|^2 - a^2 |B|^2, 0) / |B|^2) / max(a, 10^-3)`` is at most
+    ``distortion``. numpy's float32 operations in their order
+    (:meth:`~.foreground.ForegroundModel.difference` and
+    :meth:`~.foreground.ForegroundModel.shadow` are the definition, and the
+    tests compare them): the same booleans, in one pass where numpy made some
+    twenty over the frame and the gathered foreground.
+
+    Parameters
+    ----------
+    frame : ndarray, shape (H, W, 3), uint8
+    background : ndarray, shape (H, W, 3), float32
+    threshold : float32
+    shadows : bool
+    darkening : tuple of float32
+        (lowest, highest) brightness of a shadow.
+    distortion : float32
+    differs, shadow : ndarray of bool, shape (H, W)
+        Written (``shadow`` False where the pixel does not differ, and everywhere without ``shadows``).
+    """
+    H, W = differs.shape
+    lo, hi = darkening
+    scale, one, floor_a, zero = np.float32(255.0), np.float32(1.0), np.float32(1e-3), np.float32(0.0)
+    for y in range(H):
+        # The difference over a row first (it vectorises), then the shadow test at the pixels that differ.
+        f, b, on = frame[y], background[y], differs[y]
+        for x in range(W):
+            d = max(max(abs(np.float32(f[x, 0]) - b[x, 0]), abs(np.float32(f[x, 1]) - b[x, 1])),
+                    abs(np.float32(f[x, 2]) - b[x, 2])) / scale
+            on[x] = d > threshold
+        sh = shadow[y]
+        for x in range(W):
+            sh[x] = False
+        if not shadows:
+            continue
+        for x in range(W):
+            if not on[x]:
+                continue
+            i0, i1, i2 = np.float32(f[x, 0]), np.float32(f[x, 1]), np.float32(f[x, 2])
+            b0, b1, b2 = b[x, 0], b[x, 1], b[x, 2]
+            bb = max(b0 * b0 + b1 * b1 + b2 * b2, one)
+            a = (i0 * b0 + i1 * b1 + i2 * b2) / bb
+            dist = np.sqrt(max(i0 * i0 + i1 * i1 + i2 * i2 - a * a * bb, zero) / bb) / max(a, floor_a)
+            sh[x] = (a >= lo) & (a <= hi) & (dist <= distortion)
+
+
+@_jit
+def lowest_samples(points, rows, lowest):
+    """Each foot's lowest sample (:meth:`~cyclic_motion.core.foot_contact.FootContact.candidates`).
+
+    np.argmin's choice (the first of equal heights, the first NaN if any) and
+    the sample it picks, without the (2, S, N) view's strided reduction and
+    the gathers' temporaries.
+
+    Parameters
+    ----------
+    points : ndarray, shape (2 S, 3, N)
+        The two feet's samples, foot by foot (heights in row 1, Y up).
+    rows : ndarray of int, shape (2, N)
+        Written: each foot's row of its lowest sample.
+    lowest : ndarray, shape (2, N, 3), the dtype of ``points``
+        Written: that sample.
+    """
+    S, n = points.shape[0] // 2, points.shape[-1]
+    best = np.empty(n, points.dtype)
+    for f in range(2):
+        r = rows[f]
+        base = f * S
+        for i in range(n):
+            best[i] = points[base, 1, i]
+            r[i] = base
+        for s in range(base + 1, base + S):
+            for i in range(n):   # vectorises over the particles
+                v = points[s, 1, i]
+                take = (v < best[i]) | ((v != v) & (best[i] == best[i]))
+                best[i] = v if take else best[i]
+                r[i] = s if take else r[i]
+        for i in range(n):
+            for c in range(3):
+                lowest[f, i, c] = points[r[i], c, i]
+
+
+@_jit
+def planted_step(rows, lowest, after, forward, clearance, out):
+    """The root displacement that keeps the stance foot planted (:meth:`.FootContact.displacement_from`).
+
+    Its numpy arithmetic in one pass: each foot's implied displacement, the
+    candidate minus its sample now (float32, then float64, the vertical set
+    to 0), its forward component ``d . forward`` (the sum in order; with the
+    vertical 0 any order gives the same number), the feet more than
+    ``clearance`` above the lower one excluded, the foot with the larger
+    forward component (np.argmax: the first of equals, the first NaN).
+
+    Parameters
+    ----------
+    rows : ndarray of int, shape (2, N)
+    lowest : ndarray, shape (2, N, 3), float32
+        The frame before's candidates (:func:`lowest_samples`).
+    after : ndarray, shape (2 S, 3, N), float32
+        The feet's samples now.
+    forward : ndarray, shape (N, 3), float64
+        The forward direction of each particle's root rotation now.
+    clearance : float32
+        :data:`~cyclic_motion.core.foot_contact.STANCE_CLEARANCE`.
+    out : ndarray, shape (N, 3), float64
+        Written: the displacement.
+    """
+    n = after.shape[-1]
+    for i in range(n):
+        h0, h1 = lowest[0, i, 1], lowest[1, i, 1]
+        low = h0 if h0 <= h1 else h1
+        if (h0 != h0) | (h1 != h1):
+            low = np.float32(np.nan)
+        limit = low + clearance
+        d00 = np.float64(lowest[0, i, 0] - after[rows[0, i], 0, i])
+        d02 = np.float64(lowest[0, i, 2] - after[rows[0, i], 2, i])
+        d10 = np.float64(lowest[1, i, 0] - after[rows[1, i], 0, i])
+        d12 = np.float64(lowest[1, i, 2] - after[rows[1, i], 2, i])
+        a0 = d00 * forward[i, 0] + 0.0 * forward[i, 1] + d02 * forward[i, 2]
+        a1 = d10 * forward[i, 0] + 0.0 * forward[i, 1] + d12 * forward[i, 2]
+        if h0 > limit:
+            a0 = -np.inf
+        if h1 > limit:
+            a1 = -np.inf
+        second = (a0 == a0) & ((a1 != a1) | (a1 > a0))
+        out[i, 0] = d10 if second else d00
+        out[i, 1] = 0.0
+        out[i, 2] = d12 if second else d02
+
+
+@_jit
+def flight_update(airborne, root_y, velocity, size, floor, before_low, after_low, step, fps, fall, lift,
+                  take_off_speed, speed_blend, velocity_blend, up, height, new_velocity):
+    """One frame of the flight phase with the velocity's update (:meth:`.state.ModelDynamics.propagate`).
+
+    The stance heights ``floor - size * lowest`` before and now, then
+    :func:`~cyclic_motion.core.foot_contact.flight_step` on the NaN-free
+    velocity (``np.nan_to_num``), then on the ground the horizontal velocity
+    blended towards the planted step (the step itself while it is unknown)
+    and the vertical speed set: numpy's float64 operations in their order,
+    one pass over the particles.
+
+    Parameters
+    ----------
+    airborne : ndarray of bool, shape (N,)
+    root_y : ndarray, shape (N,)
+        Root heights at the frame before.
+    velocity : ndarray, shape (N, 3)
+        At the frame before (NaN: unknown).
+    size : ndarray, shape (N,)
+        The body's scale (ones without it).
+    floor : float
+    before_low, after_low : ndarray, shape (N,)
+        The lowest foot sample's height relative to the root, the frame before and now.
+    step : ndarray, shape (N, 3)
+        The planted foot's displacement (scaled).
+    fps, take_off_speed, speed_blend, velocity_blend : float
+        As :func:`~cyclic_motion.core.foot_contact.flight_step` and
+        :attr:`~.state.ModelDynamics.VELOCITY_BLEND`.
+    fall, lift : float
+        Gravity per frame squared and ``take_off_g`` times it, as flight_step computes them.
+    up : ndarray of bool, shape (N,)
+        Written: in the air now.
+    height : ndarray, shape (N,)
+        Written: the ballistic root height in the air (NaN on the ground).
+    new_velocity : ndarray, shape (N, 3)
+        Written.
+    """
+    big = np.finfo(np.float64).max
+    for i in range(airborne.shape[0]):
+        s0 = floor - size[i] * before_low[i]
+        s1 = floor - size[i] * after_low[i]
+        v = velocity[i, 1]
+        v = 0.0 if v != v else (big if v > big else (-big if v < -big else v))        # np.nan_to_num
+        air = airborne[i]
+        take_off = (not air) & (v * fps > take_off_speed) & (s0 + v - lift > s1)
+        v_air = v - fall
+        ballistic = root_y[i] + v_air
+        u = (take_off | air) & (ballistic > s1)
+        up[i] = u
+        height[i] = ballistic if u else np.nan
+        ground = (1.0 - speed_blend) * v + speed_blend * (s1 - s0)
+        vy = v_air if (u | air) else ground
+        for c in range(3):
+            pv = velocity[i, c]
+            if u:
+                new_velocity[i, c] = pv
+            elif pv != pv:
+                new_velocity[i, c] = step[i, c]
+            else:
+                new_velocity[i, c] = (1.0 - velocity_blend) * pv + velocity_blend * step[i, c]
+        new_velocity[i, 1] = vy
+
+
+@_jit
+def label_flags(labels, flags, out):
+    """``flags[labels]`` for a label image: the pixels of the flagged components, bool (H, W).
+
+    numpy's gather converts the int32 labels to int64 first and took ~0.8 ms
+    a 640x480 frame, three times a frame in the foreground.
+
+    Parameters
+    ----------
+    labels : ndarray of int, shape (H, W)
+        Component labels (:func:`cv2.connectedComponentsWithStats`), each < len(flags).
+    flags : ndarray of bool, shape (n,)
+    out : ndarray of bool, shape (H, W)
+        Written.
+    """
+    H, W = labels.shape
+    for y in range(H):
+        for x in range(W):
+            out[y, x] = flags[labels[y, x]]
+
+
+@_jit
+def pixels(points, fx, cx, fy, cy, u, v):
+    """``u = (f_x x) (1 / z) + c_x`` and ``v`` likewise for points (G, 3, N), float32 (:func:`.likelihood.project`).
+
+    numpy's float32 operations in its order (the reciprocal, then the
+    products and the offset), one pass instead of seven calls.
+
+    Parameters
+    ----------
+    points : ndarray, shape (G, 3, N), float32
+    fx, cx, fy, cy : float32
+    u, v : ndarray, shape (G, N), float32
+        Written.
+    """
+    one = np.float32(1.0)
+    for g in range(points.shape[0]):
+        for i in range(points.shape[2]):
+            iz = one / points[g, 2, i]
+            u[g, i] = fx * points[g, 0, i] * iz + cx
+            v[g, i] = fy * points[g, 1, i] * iz + cy
+
+
+@_jit
+def joint_spread_terms(joints, mean, out):
+    """Each particle's mean squared joint distance from the mean pose, ``((J - m)^2).sum(axis=1).mean(axis=0)``.
+
+    numpy's float64 operations and its reductions' order (the three axes,
+    then the joints, added in turn, divided by their count).
+
+    Parameters
+    ----------
+    joints : ndarray, shape (J, 3, N), float32
+    mean : ndarray, shape (J, 3), float64
+    out : ndarray, shape (N,), float64
+        Written.
+    """
+    n_joints, n = joints.shape[0], joints.shape[2]
+    for i in range(n):
+        total = 0.0
+        for j in range(n_joints):
+            d0 = np.float64(joints[j, 0, i]) - mean[j, 0]
+            d1 = np.float64(joints[j, 1, i]) - mean[j, 1]
+            d2 = np.float64(joints[j, 2, i]) - mean[j, 2]
+            r = d0 * d0 + d1 * d1 + d2 * d2
+            total = r if j == 0 else total + r
+        out[i] = total / n_joints
