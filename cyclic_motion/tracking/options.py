@@ -93,7 +93,8 @@ class TrackerOptions:
         (sd) over a walk's frames; the tracker's poses are the model's, whose
         fit of a held-out walk moves that point by 24-29 mm RMS (subjects 02 and
         05 under the subject-07 model; ``benchmarks/ground_clearance.py
-        --model``). 3 cm, chosen on the people tuning clips (docs/TUNING_LOG.md).
+        --model``). Yet 1 cm tracks better than 3 cm on the people matrix and on
+        the cylinder clips (docs/TUNING_LOG.md, *Ground sigma 3 cm*).
     ground_clearance : float
         Metres: how far above the floor the body model's lowest point sits
         on average over a walk (:class:`~cyclic_motion.tracking.terms.ground.GroundTerm`).
@@ -141,7 +142,7 @@ class TrackerOptions:
     threads: int = _opt(lambda: min(2, os.cpu_count() or 1),
                         "threads weighing the particles (default: up to 2; no effect on the result)")
     sigma_slope: float = 1.0
-    ground_sigma: float = 0.03
+    ground_sigma: float = 0.01
     ground_clearance: float = _opt(0.0, "metres: the body model's lowest point's mean height above the floor over a "
                                         "walk (default 0 for a person in shoes; the cylinder body of render's "
                                         "footage hovers 0.01-0.025 above its floor)")

@@ -45,14 +45,13 @@ class GroundTerm(Term):
         ``TrackerOptions.ground_clearance``.
     sigma : float
         Metres: ``TrackerOptions.ground_sigma``, the spread of the lowest
-        point in the model's poses (the true feet's 5-10 mm and the model
-        fit's 24-29 mm RMS on held-out walks).
+        point about the floor (the true feet's 5-10 mm, sd, in the CMU walks).
     """
 
     name = option = "ground"
     image = False
 
-    def __init__(self, floor, sigma=0.03):
+    def __init__(self, floor, sigma=0.01):
         self.floor = float(floor)
         self.sigma = float(sigma)
 
