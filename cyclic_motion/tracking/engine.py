@@ -301,6 +301,8 @@ class Tracker:
             self._seconds.append(time.perf_counter() - tic)
         self._record(est, spread, ess, occ)
         self._records["log_evidence"].append(evidence)
+        if t == 0 and not self.done:
+            self._warm_up()
         self.frame += 1
         if self.done:
             self.close()
@@ -527,8 +529,35 @@ class Tracker:
         """The last frame's surface samples and visibility, (L, S, N) each, and the parents' columns (N,) or None."""
         return self._prev, self._parents
 
-    def _weigh_block(self, sl, t, particles, out):
-        """:meth:`_weigh` for the particles ``sl``, written into the arrays of ``out`` at ``sl``."""
+    def _warm_up(self):
+        """Load frame 1's compiled kernels now, so that the first timed frame does not pay for it.
+
+        Frame 0 poses and samples the cloud but moves and weighs nothing: the
+        dynamics' and the terms' kernels are first called at frame 1, where
+        loading them from numba's cache took ~45 ms (a frame at 10^4 takes
+        ~40). Two particles of the cloud take one step of the dynamics on a
+        throwaway random stream and are weighed on frame 0 against its own
+        samples, into throwaway arrays: nothing of the tracker's state changes,
+        so neither do its results. The time counts as start-up.
+        """
+        few = self.particles.take(np.arange(min(2, self.options.particles)))
+        few = self.dynamics.propagate(few, np.random.default_rng(0))
+        n, L = len(few.root), self.geometry.n_limbs
+        samples = None
+        if self._surface_terms:
+            samples = (np.empty((L, self.geometry.n_points, n), np.float32),
+                       np.empty((L, self.geometry.n_points, n), bool))
+        out = {"ll": np.zeros(n), "lg": np.zeros(n), "occluded": np.zeros((L, n), dtype=bool),
+               "joints": np.empty((15, 3, n), dtype=np.float32), "now": samples,
+               "image": self.problem.frames[self.frame]}
+        self._weigh_block(slice(0, n), self.frame, few, out, warm=True)
+
+    def _weigh_block(self, sl, t, particles, out, warm=False):
+        """:meth:`_weigh` for the particles ``sl``, written into the arrays of ``out`` at ``sl``.
+
+        ``warm``: weigh at frame ``t`` as if it followed itself (the terms
+        evaluated and the previous samples read even at frame 0, columns ``sl``), for :meth:`_warm_up`.
+        """
         geo = self.geometry
         part = particles.take(sl)
         pose = geo.pose(self.dynamics.angles(part), part.root, part.rotation, part.scale)
@@ -537,14 +566,14 @@ class Tracker:
         if self._surface_terms:
             m.now = (out["now"][0][..., sl], out["now"][1][..., sl])
             # Resampling leaves the previous samples in place: the kernel reads each particle's parent's column.
-            cols = np.arange(sl.start, sl.stop) if self._parents is None else self._parents[sl]
+            cols = np.arange(sl.start, sl.stop) if self._parents is None or warm else self._parents[sl]
             sil = self._silhouette
-            m.residual, m.body = geo.surface(out["image"], pose, out["now"], self._prev if t > 0 else None, cols,
+            m.residual, m.body = geo.surface(out["image"], pose, out["now"], self._prev if t > 0 or warm else None, cols,
                                              distance=sil.distance(t) if sil is not None else None,
                                              cap=sil.cap if sil is not None else 0.0,
                                              stride=sil.stride if sil is not None else 1, scale=part.scale,
                                              at=sl.start)
-        if t == 0:
+        if t == 0 and not warm:
             return
         for term in self.terms:
             out["ll" if term.tempered else "lg"][sl] += term(m)

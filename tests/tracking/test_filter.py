@@ -88,6 +88,22 @@ def test_threads_and_blocks_do_not_change_the_result(problem, tracked):
 
 
 
+def test_the_warm_up_after_frame_0_leaves_the_run_as_it_was(problem, tracked, monkeypatch):
+    # Tracker._warm_up steps and weighs two particles after frame 0 to load frame 1's kernels; it must
+    # not touch the tracker's random stream, samples or cloud. Without it, the same run to the last bit.
+    calls = []
+    real = Tracker._warm_up
+    monkeypatch.setattr(Tracker, "_warm_up", lambda self: calls.append(self.frame) or real(self))
+    again = _run(problem, seed=0)
+    assert calls == [0]
+    monkeypatch.setattr(Tracker, "_warm_up", lambda self: calls.append("skipped"))
+    without = _run(problem, seed=0)
+    assert calls == [0, "skipped"]
+    for k in ("joints", "angles", "phase", "spread", "ess", "occluded", "scale", "log_evidence"):
+        np.testing.assert_array_equal(without[k], again[k], err_msg=k)
+        np.testing.assert_array_equal(without[k], tracked[k], err_msg=k)
+
+
 def test_the_dynamics_halves_do_not_depend_on_threads_or_blocks(problem):
     # From DYNAMICS_HALVES particles on the dynamics run in two halves with their own streams: one thread
     # and blocks of 1024 give what two threads and blocks of 512 give, and every half's particles move.
