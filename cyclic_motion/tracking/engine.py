@@ -500,16 +500,24 @@ class Tracker:
         """
         if self.frame == 0 and self.particles is None:
             raise TrackingError("weigh needs the first frame stepped (the terms are calibrated there)")
-        if samples is None and self._surface_terms:
-            L, S, N = self.geometry.n_limbs, self.geometry.n_points, self.options.particles
-            samples = (np.empty((L, S, N), np.float32), np.empty((L, S, N), bool))
-        N, L = self.options.particles, self.geometry.n_limbs
+        N = self.options.particles
         job, self._frame_job = self._frame_job, None
         image = job[1].result() if job is not None and job[0] == self.frame else self._frame_input(self.frame)
-        out = {"ll": np.zeros(N), "lg": np.zeros(N), "occluded": np.zeros((L, N), dtype=bool),
-               "joints": np.empty((15, 3, N), dtype=np.float32), "now": samples, "image": image}
+        out = self._outputs(N, image, samples)
         self._map_blocks(functools.partial(self._weigh_block, t=self.frame, particles=particles, out=out), N)
-        return Weighing(out["ll"], out["lg"], out["occluded"], out["joints"], samples)
+        return Weighing(out["ll"], out["lg"], out["occluded"], out["joints"], out["now"])
+
+    def _outputs(self, n, image, samples=None):
+        """The arrays :meth:`_weigh_block` writes for ``n`` particles and the frame's ``image``.
+
+        ``samples`` (L, S, n) each, for the frame's surface samples: new arrays by default (with a term
+        that reads the surface).
+        """
+        L, S = self.geometry.n_limbs, self.geometry.n_points
+        if samples is None and self._surface_terms:
+            samples = (np.empty((L, S, n), np.float32), np.empty((L, S, n), bool))
+        return {"ll": np.zeros(n), "lg": np.zeros(n), "occluded": np.zeros((L, n), dtype=bool),
+                "joints": np.empty((15, 3, n), dtype=np.float32), "now": samples, "image": image}
 
     def _frame_input(self, t):
         """Frame ``t`` and the terms' per-frame reading of it (:meth:`Term.begin_frame`), in one thread.
@@ -542,15 +550,8 @@ class Tracker:
         """
         few = self.particles.take(np.arange(min(2, self.options.particles)))
         few = self.dynamics.propagate(few, np.random.default_rng(0))
-        n, L = len(few.root), self.geometry.n_limbs
-        samples = None
-        if self._surface_terms:
-            samples = (np.empty((L, self.geometry.n_points, n), np.float32),
-                       np.empty((L, self.geometry.n_points, n), bool))
-        out = {"ll": np.zeros(n), "lg": np.zeros(n), "occluded": np.zeros((L, n), dtype=bool),
-               "joints": np.empty((15, 3, n), dtype=np.float32), "now": samples,
-               "image": self.problem.frames[self.frame]}
-        self._weigh_block(slice(0, n), self.frame, few, out, warm=True)
+        n = len(few.root)
+        self._weigh_block(slice(0, n), self.frame, few, self._outputs(n, self.problem.frames[self.frame]), warm=True)
 
     def _weigh_block(self, sl, t, particles, out, warm=False):
         """:meth:`_weigh` for the particles ``sl``, written into the arrays of ``out`` at ``sl``.
