@@ -34,6 +34,7 @@ from cyclic_motion.core.footage_plan import plan_footage  # noqa: E402
 from cyclic_motion.core.kinematics import Kinematics  # noqa: E402
 from cyclic_motion.core.mocap_io import read_sequence  # noqa: E402
 from cyclic_motion.core.model import CyclicMotionModel  # noqa: E402
+from cyclic_motion.core.model_bound import fitted_angles  # noqa: E402
 from cyclic_motion.core.retarget import BVH_TO_BLENDER, nan_as_rest  # noqa: E402
 from cyclic_motion.tracking.options import TrackerOptions  # noqa: E402
 
@@ -48,9 +49,8 @@ def model_fit_shift_mm(path, model, fps=30.0):
     """The model's fit of a walk minus the walk: the body model's lowest point's height in each frame, mm, (F,)."""
     plan = plan_footage(read_sequence(path), fps=fps)
     seq = plan.sequence
-    proj = model.project(seq)
     angles = seq.angles.copy()
-    angles[:, [seq.channels.index(c) for c in model.channels_]] = model.evaluate(proj["phase"], proj["coeffs"])
+    angles[:, [seq.channels.index(c) for c in model.channels_]] = fitted_angles(model, seq)[0]
     fitted = dataclasses.replace(seq, angles=angles)
     kin = Kinematics(seq.skeleton, seq.channels, seq.rotation_order, joints=list(plan.body.joints),
                      axes=BVH_TO_BLENDER, dtype=np.float64)

@@ -57,11 +57,26 @@ def model_bound(model, truth, skeleton="nominal"):
         The truth's phase under the model.
     """
     seq = truth_sequence(truth)
-    proj = model.project(seq)
-    angles = model.evaluate(proj["phase"], proj["coeffs"])
+    angles, phase = fitted_angles(model, seq)
     seq = _subject(seq, truth, skeleton)
     return _joints(seq.skeleton, model.channels_, seq.rotation_order, angles, seq.root_position,
-                   seq.root_rotation), proj["phase"]
+                   seq.root_rotation), phase
+
+
+def fitted_angles(model, sequence):
+    """The model's fit of a sequence: its angles as the model reproduces them.
+
+    Per-cycle coefficients and per-frame phase (:meth:`CyclicMotionModel.project`,
+    without the projected sequence's own style curve), evaluated.
+
+    Returns
+    -------
+    angles : ndarray, shape (T, m)
+        In ``model.channels_`` order.
+    phase : ndarray, shape (T,)
+    """
+    proj = model.project(sequence)
+    return model.evaluate(proj["phase"], proj["coeffs"]), proj["phase"]
 
 
 def mismatch_bound(truth):
