@@ -23,7 +23,7 @@ from .fpca import dissect, fpca
 from .gap_fill import regression_fill, sharpen
 from .joint_period import estimate_periods
 from .period import estimate_period
-from .root_travel import mean_tilt
+from .root_travel import mean_tilt, tilt_curve
 from .sequence import MotionSequence
 
 #: Version of the saved form (NPZ keys and ``to_dict``); bumped on incompatible change.
@@ -170,6 +170,10 @@ class CyclicMotionModel:
         The training walks' mean root orientation without its heading (the
         pelvis's pitch and roll, :func:`~.root_travel.mean_tilt`); the
         synthesised root keeps it. Identity for models saved without it.
+    root_tilt_curve_ : ndarray, shape (B, 3, 3) or None
+        The same per phase bin (:func:`~.root_travel.tilt_curve`): the pelvis
+        rocks by about 5 degrees each way once a cycle. The tracker's prior
+        pulls the root's tilt towards it. None for models saved without it.
     skeleton_ : Skeleton or None
         Of the first training sequence.
     stn_curves_ : list of StnCurve or None
@@ -314,6 +318,7 @@ class CyclicMotionModel:
         self.rotation_order_ = seqs[0].rotation_order
         self.skeleton_ = seqs[0].skeleton
         self.root_tilt_ = mean_tilt(seqs)
+        self.root_tilt_curve_ = tilt_curve(seqs, self.periods_, self.offsets_)
         yield 1.0, f"learnt {self.n_components_} components from {int(self.n_cycles_.sum())} cycles"
 
     @staticmethod
@@ -666,6 +671,8 @@ class CyclicMotionModel:
             "root_tilt": self.root_tilt_.tolist(),
             "params": json.dumps(self.get_params()),
         }
+        if getattr(self, "root_tilt_curve_", None) is not None:
+            d["root_tilt_curve"] = self.root_tilt_curve_.tolist()
         if self.skeleton_ is not None:
             d["skeleton"] = {k: np.asarray(v).tolist() for k, v in self.skeleton_.to_arrays(prefix="").items()}
         return d
@@ -709,13 +716,18 @@ class CyclicMotionModel:
             model.rotation_order_ = str(np.asarray(d["rotation_order"]))
             # models saved before the tilt was learnt stand the pelvis upright, as they did
             model.root_tilt_ = np.asarray(d["root_tilt"] if "root_tilt" in d else np.eye(3), dtype=np.float64)
+            # models saved before the tilt curve was learnt: the tracker's prior leaves the tilt free
+            curve = d["root_tilt_curve"] if "root_tilt_curve" in d else None
+            model.root_tilt_curve_ = None if curve is None else np.asarray(curve, dtype=np.float64)
         except (KeyError, TypeError, ValueError) as exc:
             raise ModelError(f"model data is incomplete or malformed ({exc.__class__.__name__}: {exc})") from None
         m, q = len(model.channels_), model.sigma_.size
         nf = model.mean_coef_.shape[-1] if model.mean_coef_.ndim == 2 else -1
         if (model.mean_coef_.shape != (m, nf) or model.components_coef_.shape != (q, m, nf)
                 or model.singular_values_.shape != (q,) or model.fps_.shape != model.periods_.shape
-                or model.root_tilt_.shape != (3, 3)):
+                or model.root_tilt_.shape != (3, 3)
+                or (model.root_tilt_curve_ is not None and (model.root_tilt_curve_.ndim != 3
+                                                            or model.root_tilt_curve_.shape[1:] != (3, 3)))):
             raise ModelError("model arrays have inconsistent shapes")
         model.n_components_ = q
         model.n_fourier = nf

@@ -219,3 +219,48 @@ def model_travel(model, coeffs, steps=STEPS):
     coef = model.mean_coef_ + np.einsum("q,qmf->mf", np.asarray(coeffs, dtype=np.float64), model.components_coef_)
     return cycle_travel(lambda p: fourier.basis(p, coef.shape[1]) @ coef.T, model.skeleton_, model.channels_,
                         model.rotation_order_, steps, model.root_tilt_)
+
+
+#: Phase bins of :func:`tilt_curve`.
+TILT_BINS = 32
+
+
+def tilt_curve(sequences, periods, offsets, bins=TILT_BINS):
+    """The training walks' root orientation, heading taken out, as a function of the gait phase.
+
+    Each frame's root rotation is turned back by its own heading (the yaw of
+    the rotated rest forward direction, as in :func:`mean_tilt`); what remains,
+    the pelvis's pitch and roll at that moment of the cycle, is averaged per
+    phase bin over all the walks' frames (scipy's chordal mean). The pelvis
+    rocks by about 5 degrees each way once a cycle (CMU walks), which a
+    constant tilt does not hold.
+
+    Parameters
+    ----------
+    sequences : sequence of MotionSequence
+    periods, offsets : array_like, shape (n,)
+        Each sequence's period and phase offset in frames (the model's
+        ``periods_``, ``offsets_``): frame t is at phase ``(t - offset) / period`` mod 1.
+    bins : int
+
+    Returns
+    -------
+    ndarray, shape (bins, 3, 3) or None
+        Bin k covers phases [k / bins, (k + 1) / bins). None when a bin has no
+        frame or no sequence has a root rotation.
+    """
+    per_bin = [[] for _ in range(bins)]
+    for s, period, offset in zip(sequences, periods, offsets):
+        if s.root_rotation is None or s.skeleton is None:
+            continue
+        frames = np.flatnonzero(np.isfinite(s.root_rotation).all(axis=1))
+        R = euler_to_matrix(s.root_rotation[frames], s.rotation_order)
+        forward = forward_direction(s.skeleton)
+        yaw = np.array([yaw_between(forward, f) for f in R @ forward])
+        tilts = axis_rotation("Y", -yaw) @ R
+        k = np.floor(np.mod((frames - offset) / period, 1.0) * bins).astype(np.int64) % bins
+        for b in range(bins):
+            per_bin[b].extend(tilts[k == b])
+    if any(len(b) == 0 for b in per_bin):
+        return None
+    return np.array([Rotation.from_matrix(np.array(b)).mean().as_matrix() for b in per_bin])

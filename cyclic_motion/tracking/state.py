@@ -36,7 +36,7 @@ mean speed) as its step.
 from dataclasses import dataclass, fields, replace
 
 import numpy as np
-from scipy.spatial.transform import Rotation
+from scipy.spatial.transform import Rotation, Slerp
 
 from ..core import fourier
 from ..core.errors import TrackingError
@@ -68,6 +68,15 @@ class NoiseLevels:
         into depth, which the image hardly measures.
     scale_step : float
         Relative step per frame of the body's scale S (with ``scale``).
+    tilt_reversion : float
+        Fraction of the root's tilt (pitch and roll, not the heading) taken
+        back each frame to the model's tilt at the particle's phase (the
+        training walks' pelvis, ``CyclicMotionModel.root_tilt_curve_``), after
+        the rotation's step. The image hardly sees a lean along the viewing
+        ray: without the pull the body rocked towards and away from the camera
+        by 10 degrees about the planted foot, 0.2-0.3 m of depth at the head
+        (docs/TRACKING.md, *tilt*). 0, or a model without the curve: a free
+        random walk, as in the paper.
     init_coeff, init_phase, init_speed, init_root, init_rotation, init_scale : float
         Initial-state spread: prior sigmas, cycles, fraction of the speed,
         metres per axis, radians per axis, fraction of the scale.
@@ -81,6 +90,7 @@ class NoiseLevels:
     speed_reversion: float = 0.02
     rotation_step: tuple = (0.01, 0.004, 0.01)
     scale_step: float = 0.002
+    tilt_reversion: float = 0.1
     init_coeff: float = 0.25
     init_phase: float = 0.03
     init_speed: float = 0.05
@@ -172,6 +182,87 @@ class InitialState:
     root: np.ndarray
     rotation: np.ndarray
     scale: float = 1.0
+
+
+#: Phase steps of the tilt table the dynamics look the model's tilt up in (a 1/512 cycle at most off).
+TILT_TABLE = 256
+
+
+def tilt_table(curve, size=TILT_TABLE):
+    """The model's tilt curve resampled on a fine periodic phase grid, by spherical interpolation.
+
+    Parameters
+    ----------
+    curve : ndarray, shape (B, 3, 3)
+        Bin k's mean tilt, taken at the bin's centre (k + 0.5) / B
+        (:func:`~cyclic_motion.core.root_travel.tilt_curve`).
+    size : int
+
+    Returns
+    -------
+    ndarray, shape (size, 3, 3)
+        Entry j is the tilt at phase (j + 0.5) / size.
+    """
+    bins = curve.shape[0]
+    centres = (np.arange(bins) + 0.5) / bins
+    # one bin beyond each end, so that the interpolation wraps around the cycle
+    times = np.concatenate([[centres[-1] - 1.0], centres, [centres[0] + 1.0]])
+    rotations = Rotation.from_matrix(np.concatenate([curve[-1:], curve, curve[:1]]))
+    return Slerp(times, rotations)((np.arange(size) + 0.5) / size).as_matrix()
+
+
+def _table_index(phase, size):
+    return np.floor(np.mod(phase, 1.0) * size).astype(np.int64) % size
+
+
+def follow_tilt(rotation, before, after, table, rate):
+    """Root rotations carried along the model's tilt from phase ``before`` to ``after``, their deviation shrunk.
+
+    A rotation R is a heading, a deviation and the model's tilt at its phase,
+    R = Y(yaw) D T*(phase). The phase's step carries it to Y(yaw) D T*(after)
+    (the pelvis rocks with the gait); then D's tilt is shrunk: R's up axis as
+    T*(after) leaves it is turned a fraction ``rate`` of the way to the
+    vertical, about their common normal, a horizontal axis, so the heading does
+    not move.
+
+    Parameters
+    ----------
+    rotation : ndarray, shape (n, 3, 3)
+        File axes (Y up).
+    before, after : ndarray, shape (n,)
+        The particles' phases at the last frame and now.
+    table : ndarray, shape (K, 3, 3)
+        :func:`tilt_table`.
+    rate : float
+        Fraction of the deviation's tilt removed (0: none, 1: all).
+
+    Returns
+    -------
+    ndarray, shape (n, 3, 3)
+    """
+    size = table.shape[0]
+    t0, t1 = table[_table_index(before, size)], table[_table_index(after, size)]
+    # D's up axis: R T*(before)^-1 is a pure heading exactly when D is, its up axis then +Y
+    up = np.einsum("nij,nj->ni", rotation, t0[:, 1])
+    # the turn about the horizontal unit axis a = up x Y / |up x Y| by rate * angle (Rodrigues' formula)
+    ax, az = -up[:, 2], up[:, 0]
+    sin = np.sqrt(ax * ax + az * az)
+    angle = rate * np.arctan2(sin, up[:, 1])
+    safe = np.maximum(sin, 1e-300)
+    ax, az = ax / safe, az / safe
+    s, c = np.sin(angle), 1.0 - np.cos(angle)
+    turn = np.empty_like(rotation)
+    turn[:, 0, 0] = 1.0 - c * az * az
+    turn[:, 0, 1] = -s * az
+    turn[:, 0, 2] = c * ax * az
+    turn[:, 1, 0] = s * az
+    turn[:, 1, 1] = 1.0 - c * (ax * ax + az * az)
+    turn[:, 1, 2] = -s * ax
+    turn[:, 2, 0] = c * ax * az
+    turn[:, 2, 1] = s * ax
+    turn[:, 2, 2] = 1.0 - c * ax * ax
+    # the turn, then the carry along the curve (T*(before)^-1 T*(after)) on the tilt's side
+    return turn @ rotation @ (np.swapaxes(t0, 1, 2) @ t1)
 
 
 def small_rotations(rng, n, scale):
@@ -308,6 +399,9 @@ class ModelDynamics:
         self.compiled_flight = flight
         self.sigma = np.asarray(model.sigma_, dtype=np.float64)
         self.speed0 = None
+        # models saved before the curve was learnt: the tilt stays a free random walk
+        curve = getattr(model, "root_tilt_curve_", None)
+        self.tilt_table = tilt_table(curve) if curve is not None and noise.tilt_reversion > 0 else None
 
     def init(self, start, n, rng):
         """n particles around ``start`` (:class:`InitialState`) with the ``init_*`` spreads.
@@ -384,6 +478,8 @@ class ModelDynamics:
         phase = (p.phase + p.speed + nz.phase_step * rng.standard_normal(n)) % 1.0
         speed = p.speed + nz.speed_reversion * (self.speed0 - p.speed) + nz.speed_step * rng.standard_normal(n)
         rotation = small_rotations(rng, n, nz.rotation_step) @ p.rotation
+        if self.tilt_table is not None:
+            rotation = follow_tilt(rotation, p.phase, phase, self.tilt_table, nz.tilt_reversion)
         # The root is still p's: with foot contact the new root depends on the new feet, which do not depend on it.
         new, after = self._cached_points(Particles(root=p.root, rotation=rotation, coeffs=coeffs, phase=phase,
                                                    speed=speed))

@@ -163,6 +163,13 @@ def test_save_load_and_dict_round_trip(synthetic, tmp_path):
     d = model.to_dict()
     old = {k: v for k, v in d.items() if k != "root_tilt"}   # saved before the tilt was learnt
     np.testing.assert_array_equal(CyclicMotionModel.from_dict(old).root_tilt_, np.eye(3))
+    if model.root_tilt_curve_ is not None:
+        np.testing.assert_array_equal(loaded.root_tilt_curve_, model.root_tilt_curve_)
+    # saved before the tilt curve was learnt: none (the tracker's tilt then stays free)
+    assert CyclicMotionModel.from_dict({k: v for k, v in d.items() if k != "root_tilt_curve"}).root_tilt_curve_ is None
+    bad = dict(d, root_tilt_curve=[[1.0, 0.0, 0.0]])
+    with pytest.raises(ModelError, match="inconsistent shapes"):
+        CyclicMotionModel.from_dict(bad)
     text = json.dumps(d)  # plain lists/floats/strings only
     again = CyclicMotionModel.from_dict(json.loads(text))
     np.testing.assert_allclose(again.evaluate(psi), model.evaluate(psi))

@@ -130,6 +130,50 @@ def test_mean_tilt_recovers_a_known_pelvis_tilt(walks07):
     assert np.allclose(mean_tilt([]), np.eye(3))
 
 
+def test_tilt_curve_recovers_a_known_pelvis_rock(walks07):
+    """Walks rocked by a known roll once a cycle, at their own headings, give back the rock per phase."""
+    from cyclic_motion.core.rotations import axis_rotation, matrix_to_euler
+    from cyclic_motion.core.root_travel import tilt_curve
+
+    periods, offsets, made = [120.0, 97.5, 133.0], [10.0, 41.25, 77.0], []
+    for k, seq in enumerate(walks07[:3]):
+        s = seq.copy()
+        phase = np.mod((np.arange(s.n_frames) - offsets[k]) / periods[k], 1.0)
+        roll = np.radians(5.0) * np.sin(2 * np.pi * phase)
+        # a heading of its own that wobbles with the pelvis's rotation, the rock, a fixed pitch
+        yaw = 0.7 * k + np.radians(4.0) * np.cos(2 * np.pi * phase)
+        R = axis_rotation("Y", yaw) @ axis_rotation("Z", roll) @ axis_rotation("X", np.radians(6.0))
+        s.root_rotation = matrix_to_euler(R, s.rotation_order)
+        made.append(s)
+    curve = tilt_curve(made, periods, offsets, bins=16)
+    assert curve.shape == (16, 3, 3)
+    centres = (np.arange(16) + 0.5) / 16
+    up = np.array([0.0, 1.0, 0.0])
+    for b in range(16):
+        # each bin averages phases across its width: the rock at the centre, within the spread of the bin
+        want = axis_rotation("Z", np.radians(5.0) * np.sin(2 * np.pi * centres[b])) @ axis_rotation("X", np.radians(6.0))
+        assert np.degrees(np.arccos(np.clip((curve[b] @ up) @ (want @ up), -1, 1))) < 0.3
+    # a bin no frame falls in leaves no curve (nothing to pull towards)
+    assert tilt_curve(made[:1], [1e6], [0.0], bins=16) is None
+    assert tilt_curve([], [], []) is None
+
+
+def test_the_learnt_tilt_curve_rocks_the_pelvis_once_a_cycle(model07):
+    """On the real subject-07 walks the roll swings each way once a cycle; the mean of the curve is the mean tilt."""
+    from scipy.spatial.transform import Rotation
+
+    curve = model07.root_tilt_curve_
+    assert curve is not None and curve.shape[1:] == (3, 3)
+    roll = np.degrees(Rotation.from_matrix(curve).as_euler("YZX")[:, 1])
+    assert roll.max() > 3.0 and roll.min() < -3.0
+    # one swing a cycle: the first harmonic carries most of it
+    spectrum = np.abs(np.fft.rfft(roll - roll.mean()))
+    assert np.argmax(spectrum) == 1
+    up = np.array([0.0, 1.0, 0.0])
+    mean_up = (curve @ up).mean(axis=0)
+    assert np.degrees(np.arccos(mean_up @ (model07.root_tilt_ @ up) / np.linalg.norm(mean_up))) < 1.5
+
+
 def test_synthesised_stride_equals_the_captured_stride_of_each_training_cycle(model07, walks07):
     """At a training cycle's own coefficients the planted foot carries the root as far as the capture did.
 
