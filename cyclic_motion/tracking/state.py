@@ -70,7 +70,8 @@ class NoiseLevels:
         Relative step per frame of the body's scale S (with ``scale``).
     tilt_reversion : float
         Fraction of the root's tilt (pitch and roll, not the heading) taken
-        back each frame to the model's tilt at the particle's phase (the
+        back each frame, at 30 frames/s (the same fade per second at other
+        rates, :func:`tilt_rate_per_frame`), to the model's tilt at the particle's phase (the
         training walks' pelvis, ``CyclicMotionModel.root_tilt_curve_``), after
         the rotation's step. The image hardly sees a lean along the viewing
         ray: without the pull the body rocked towards and away from the camera
@@ -182,6 +183,23 @@ class InitialState:
     root: np.ndarray
     rotation: np.ndarray
     scale: float = 1.0
+
+
+#: Frame rate at which ``NoiseLevels.tilt_reversion`` is the fraction per frame (the tuning clips').
+TILT_REFERENCE_FPS = 30.0
+
+
+def tilt_rate_per_frame(rate, fps, reference=TILT_REFERENCE_FPS):
+    """The fraction of the tilt's deviation to take back per frame at ``fps``: the same fade per second.
+
+    ``rate`` is the fraction per frame at ``reference`` frames/s; at another
+    rate the deviation fades by ``(1 - rate) ** (reference / fps)`` a frame, so
+    that a 60 fps clip holds the tilt no harder per second than a 30 fps one.
+    At the reference rate (or without a frame rate) ``rate`` is used as given.
+    """
+    if not fps or fps <= 0 or fps == reference:
+        return float(rate)
+    return 1.0 - (1.0 - float(rate)) ** (reference / float(fps))
 
 
 #: Phase steps of the tilt table the dynamics look the model's tilt up in (a 1/512 cycle at most off).
@@ -402,6 +420,7 @@ class ModelDynamics:
         # models saved before the curve was learnt: the tilt stays a free random walk
         curve = getattr(model, "root_tilt_curve_", None)
         self.tilt_table = tilt_table(curve) if curve is not None and noise.tilt_reversion > 0 else None
+        self.tilt_rate = tilt_rate_per_frame(noise.tilt_reversion, fps)
 
     def init(self, start, n, rng):
         """n particles around ``start`` (:class:`InitialState`) with the ``init_*`` spreads.
@@ -479,7 +498,7 @@ class ModelDynamics:
         speed = p.speed + nz.speed_reversion * (self.speed0 - p.speed) + nz.speed_step * rng.standard_normal(n)
         rotation = small_rotations(rng, n, nz.rotation_step) @ p.rotation
         if self.tilt_table is not None:
-            rotation = follow_tilt(rotation, p.phase, phase, self.tilt_table, nz.tilt_reversion)
+            rotation = follow_tilt(rotation, p.phase, phase, self.tilt_table, self.tilt_rate)
         # The root is still p's: with foot contact the new root depends on the new feet, which do not depend on it.
         new, after = self._cached_points(Particles(root=p.root, rotation=rotation, coeffs=coeffs, phase=phase,
                                                    speed=speed))

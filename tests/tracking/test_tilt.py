@@ -105,3 +105,18 @@ def test_a_model_without_the_curve_leaves_the_tilt_free(model):
     assert old.root_tilt_curve_ is None
     a, b = _cloud(old, 0.5, frames=5, n=50), _cloud(model, 0.0, frames=5, n=50)
     np.testing.assert_array_equal(a.rotation, b.rotation)
+
+
+def test_the_tilts_fade_per_second_is_the_same_at_any_frame_rate():
+    """The rate is per frame at 30 frames/s: two frames at 60 fade the deviation as much as one at 30."""
+    from cyclic_motion.tracking.state import tilt_rate_per_frame
+
+    assert tilt_rate_per_frame(0.1, 30.0) == 0.1     # at the tuning rate, exactly as given
+    assert tilt_rate_per_frame(0.1, None) == 0.1
+    for fps, frames in ((60.0, 2), (120.0, 4), (15.0, 0.5)):
+        r = tilt_rate_per_frame(0.1, fps)
+        assert abs((1.0 - r) ** frames - 0.9) < 1e-12
+    # the dynamics use it at the problem's frame rate
+    dyn = ModelDynamics(type("M", (), {"sigma_": np.ones(2), "root_tilt_curve_": _rock()})(),
+                        None, NoiseLevels(tilt_reversion=0.1), fps=60.0)
+    assert dyn.tilt_rate == tilt_rate_per_frame(0.1, 60.0) and dyn.tilt_table is not None
