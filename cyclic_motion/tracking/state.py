@@ -422,6 +422,13 @@ class ModelDynamics:
         self.tilt_table = tilt_table(curve) if curve is not None and noise.tilt_reversion > 0 else None
         self.tilt_rate = tilt_rate_per_frame(noise.tilt_reversion, fps)
 
+    def model_tilt(self, phase):
+        """The model's pelvis tilt at each phase, (n, 3, 3) (:func:`tilt_table`); upright without the curve."""
+        phase = np.asarray(phase, dtype=np.float64)
+        if self.tilt_table is None:
+            return np.broadcast_to(np.eye(3), phase.shape + (3, 3)).copy()
+        return self.tilt_table[_table_index(phase, self.tilt_table.shape[0])]
+
     def init(self, start, n, rng):
         """n particles around ``start`` (:class:`InitialState`) with the ``init_*`` spreads.
 

@@ -330,7 +330,10 @@ class _Scorer:
         """:class:`Particles` of hypotheses (n,) at the model's mean walk and cadence; root in world axes (n, 3)."""
         n = len(heading)
         q = self.problem.model.n_components_
-        return Particles(root=np.asarray(root_world) @ BVH_TO_BLENDER, rotation=heading_rotation(heading),
+        # a hypothesis is the model's mean walk: its pelvis tilted as the model's is at that phase (upright
+        # for a model without the tilt curve), which the dynamics then carry along
+        rotation = heading_rotation(heading) @ self.dynamics.model_tilt(np.asarray(phase) % 1.0)
+        return Particles(root=np.asarray(root_world) @ BVH_TO_BLENDER, rotation=rotation,
                          coeffs=np.zeros((n, q)), phase=np.asarray(phase) % 1.0, speed=np.full(n, self.speed),
                          scale=np.asarray(scale, dtype=np.float64))
 
@@ -390,7 +393,8 @@ class _Scorer:
         z = weight @ (forward[:, 0] + 1j * forward[:, 1])
         phase = float(np.angle(weight @ np.exp(2j * np.pi * cloud.phase)) / (2 * np.pi) % 1.0)
         return InitialState(coeffs=weight @ cloud.coeffs, phase=phase, speed=self.speed, root=weight @ cloud.root,
-                            rotation=heading_rotation(np.angle(z)), scale=float(weight @ cloud.scale))
+                            rotation=heading_rotation(np.angle(z)) @ self.dynamics.model_tilt(np.array([phase]))[0],
+                            scale=float(weight @ cloud.scale))
 
     def score(self, heading, phase, root, scale, n_frames):
         """Log-density of each hypothesis summed over frames 1..n_frames-1 under its mean motion, (n,)."""
@@ -405,8 +409,10 @@ class _Scorer:
 
 def _start(scorer, heading, phase, root, scale):
     """The :class:`InitialState` of one hypothesis (world root (3,))."""
-    return InitialState(coeffs=np.zeros(scorer.problem.model.n_components_), phase=float(phase % 1.0),
-                        speed=scorer.speed, root=np.asarray(root) @ BVH_TO_BLENDER, rotation=heading_rotation(heading),
+    phase = float(phase % 1.0)
+    return InitialState(coeffs=np.zeros(scorer.problem.model.n_components_), phase=phase,
+                        speed=scorer.speed, root=np.asarray(root) @ BVH_TO_BLENDER,
+                        rotation=heading_rotation(heading) @ scorer.dynamics.model_tilt(np.array([phase]))[0],
                         scale=float(scale))
 
 

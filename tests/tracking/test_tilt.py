@@ -120,3 +120,23 @@ def test_the_tilts_fade_per_second_is_the_same_at_any_frame_rate():
     dyn = ModelDynamics(type("M", (), {"sigma_": np.ones(2), "root_tilt_curve_": _rock()})(),
                         None, NoiseLevels(tilt_reversion=0.1), fps=60.0)
     assert dyn.tilt_rate == tilt_rate_per_frame(0.1, 60.0) and dyn.tilt_table is not None
+
+
+def test_the_searchs_hypotheses_stand_as_the_models_pelvis_at_their_phase(problem):
+    """The walker search starts from the model's mean walk, its pelvis tilt included; the heading is the one asked."""
+    from cyclic_motion.tracking.options import TrackerOptions
+    from cyclic_motion.tracking.walker_search import _Scorer, heading_of, heading_rotation
+
+    scorer = _Scorer(problem, TrackerOptions())
+    table = scorer.dynamics.tilt_table
+    assert table is not None
+    heading = np.radians([-150.0, -30.0, 45.0, 170.0])
+    phase = np.array([0.05, 0.3, 0.55, 0.8])
+    p = scorer.particles(heading, phase, np.zeros((4, 3)), np.ones(4))
+    k = np.floor(phase * len(table)).astype(int)
+    np.testing.assert_allclose(p.rotation, heading_rotation(heading) @ table[k], atol=1e-12)
+    # the model's tilt has no heading of its own: the hypotheses face where they were asked to
+    got = np.radians([heading_of(r) for r in p.rotation])
+    np.testing.assert_allclose(np.angle(np.exp(1j * (got - heading))), 0.0, atol=np.radians(0.5))
+    # and they are tilted: the pelvis is not upright at these phases
+    assert np.all(_off_target(heading_rotation(heading), phase, table) > np.radians(3.0))
