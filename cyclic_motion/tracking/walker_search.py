@@ -330,12 +330,18 @@ class _Scorer:
         """:class:`Particles` of hypotheses (n,) at the model's mean walk and cadence; root in world axes (n, 3)."""
         n = len(heading)
         q = self.problem.model.n_components_
-        # a hypothesis is the model's mean walk: its pelvis tilted as the model's is at that phase (upright
-        # for a model without the tilt curve), which the dynamics then carry along
-        rotation = heading_rotation(heading) @ self.dynamics.model_tilt(np.asarray(phase) % 1.0)
-        return Particles(root=np.asarray(root_world) @ BVH_TO_BLENDER, rotation=rotation,
+        return Particles(root=np.asarray(root_world) @ BVH_TO_BLENDER, rotation=self.standing(heading, phase),
                          coeffs=np.zeros((n, q)), phase=np.asarray(phase) % 1.0, speed=np.full(n, self.speed),
                          scale=np.asarray(scale, dtype=np.float64))
+
+    def standing(self, heading, phase):
+        """Root rotations (n, 3, 3) facing world ``heading`` (n,) radians, tilted as the model's pelvis at ``phase``.
+
+        A hypothesis is the model's mean walk, its pelvis included (upright for a model
+        without the tilt curve); the dynamics then carry the tilt along.
+        """
+        tilt = self.dynamics.model_tilt(np.asarray(phase) % 1.0)
+        return heading_rotation(np.asarray(heading, dtype=np.float64)) @ tilt
 
     def image_extent(self, p):
         """Each hypothesis's image centre column, feet row and head row, (3, n), and its lowest point's height (n,)."""
@@ -393,7 +399,7 @@ class _Scorer:
         z = weight @ (forward[:, 0] + 1j * forward[:, 1])
         phase = float(np.angle(weight @ np.exp(2j * np.pi * cloud.phase)) / (2 * np.pi) % 1.0)
         return InitialState(coeffs=weight @ cloud.coeffs, phase=phase, speed=self.speed, root=weight @ cloud.root,
-                            rotation=heading_rotation(np.angle(z)) @ self.dynamics.model_tilt(np.array([phase]))[0],
+                            rotation=self.standing([np.angle(z)], [phase])[0],
                             scale=float(weight @ cloud.scale))
 
     def score(self, heading, phase, root, scale, n_frames):
@@ -412,7 +418,7 @@ def _start(scorer, heading, phase, root, scale):
     phase = float(phase % 1.0)
     return InitialState(coeffs=np.zeros(scorer.problem.model.n_components_), phase=phase,
                         speed=scorer.speed, root=np.asarray(root) @ BVH_TO_BLENDER,
-                        rotation=heading_rotation(heading) @ scorer.dynamics.model_tilt(np.array([phase]))[0],
+                        rotation=scorer.standing([heading], [phase])[0],
                         scale=float(scale))
 
 
