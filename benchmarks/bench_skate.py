@@ -26,6 +26,10 @@ root travel at that cycle's own coefficients (its FPCA scores), and the captured
 regressed on the first three scores, read at +-2 sigma (what the captures themselves say
 the stride is at each slider setting). Target: stance toe speed <= 1.5x the training walks'
 median at every setting.
+
+Pelvis: per whole cycle, the root's bob (its height's range, cm) and its roll (the range of
+the rotation about the forward axis once the heading is taken out, degrees), medians over the
+cycles: the eigen-walk's pelvis rocks by the model's tilt curve (docs/EIGENWALKS.md).
 """
 
 import argparse
@@ -43,6 +47,7 @@ from cyclic_motion.core.fpca import dissect  # noqa: E402
 from cyclic_motion.core.mocap_io import read_sequence  # noqa: E402
 from cyclic_motion.core.model import CyclicMotionModel  # noqa: E402
 from cyclic_motion.core.root_travel import model_travel  # noqa: E402
+from cyclic_motion.core.rotations import euler_to_matrix  # noqa: E402
 from cyclic_motion.core.skate import foot_skate  # noqa: E402
 
 SETTINGS = [("c = 0", [], 1.0)] + [
@@ -55,12 +60,25 @@ def stride_ratio(travel, period, skeleton):
     return float(np.hypot(travel[0], travel[2]) / period / np.mean(leg_lengths(skeleton)))
 
 
+def pelvis_motion(seq, period):
+    """Median over the whole cycles of ``period`` frames: the root's bob (cm) and roll (degrees)."""
+    from scipy.spatial.transform import Rotation
+
+    # file axes, Y up and Z forward: yaw about Y first, then the roll about Z
+    roll = np.degrees(Rotation.from_matrix(euler_to_matrix(seq.root_rotation, seq.rotation_order)).as_euler("YZX")[:, 1])
+    height = seq.root_position[:, 1] * 100.0
+    starts = np.arange(0, seq.n_frames - period, period).astype(int)
+    n = int(round(period))
+    return (float(np.median([np.ptp(height[a:a + n + 1]) for a in starts])),
+            float(np.median([np.ptp(roll[a:a + n + 1]) for a in starts])))
+
+
 def training_rows(walks, model):
     rows = []
     for seq, period in zip(walks, model.periods_):
         rp = seq.root_position
         rows.append((seq.source, foot_skate(seq).speed, stride_ratio(rp[-1] - rp[0], (len(rp) - 1) / period,
-                                                                     seq.skeleton)))
+                                                                     seq.skeleton), *pelvis_motion(seq, period)))
     return rows
 
 
@@ -100,7 +118,7 @@ def synth_rows(model, fps, cycles):
         old.root_position[:, 2] = np.arange(s.n_frames) / period * model.stride_length_
         travel = s.root_position[-1] - s.root_position[0]
         rows.append((name, foot_skate(s).speed, foot_skate(old).speed,
-                     stride_ratio(travel, (s.n_frames - 1) / period, model.skeleton_)))
+                     stride_ratio(travel, (s.n_frames - 1) / period, model.skeleton_), *pelvis_motion(s, period)))
     return rows
 
 
@@ -163,11 +181,13 @@ def main():
     train = training_rows(walks, model)
     speeds = np.array([r[1] for r in train]) * 1000
     ratios = np.array([r[2] for r in train])
+    bobs, rolls = np.array([r[3] for r in train]), np.array([r[4] for r in train])
     target = 1.5 * np.median(speeds)
     print(f"training walks ({len(walks)}, subject 07): stance toe speed median {np.median(speeds):.0f} mm/s, "
-          f"range {speeds.min():.0f}-{speeds.max():.0f}; stride/leg {ratios.min():.3f}-{ratios.max():.3f}")
-    for name, v, r in train:
-        print(f"  {name:<10} {v * 1000:6.0f} mm/s  stride/leg {r:.2f}")
+          f"range {speeds.min():.0f}-{speeds.max():.0f}; stride/leg {ratios.min():.3f}-{ratios.max():.3f}; "
+          f"pelvis bob {bobs.min():.1f}-{bobs.max():.1f} cm, roll {rolls.min():.1f}-{rolls.max():.1f} deg a cycle")
+    for name, v, r, bob, roll in train:
+        print(f"  {name:<10} {v * 1000:6.0f} mm/s  stride/leg {r:.2f}  bob {bob:.1f} cm  roll {roll:.1f} deg")
     cyc = cycle_strides(walks, model)
     whole = cyc[np.isfinite(cyc[:, 0])]
     diff = whole[:, 1] - whole[:, 0]
@@ -179,11 +199,12 @@ def main():
     print("  captured stride/leg regressed on the first three scores, at +-2 sigma: "
           + ", ".join(f"c{k + 1} {beta[0] + 2 * beta[k + 1]:.2f}/{beta[0] - 2 * beta[k + 1]:.2f}" for k in range(3)))
     print(f"target: <= {target:.0f} mm/s (1.5x the median)\n")
-    print(f"synth, {args.cycles} cycles at {args.fps:g} fps     toe speed  (root at learnt stride)  stride/leg")
+    print(f"synth, {args.cycles} cycles at {args.fps:g} fps     toe speed  (root at learnt stride)  stride/leg"
+          "  bob cm  roll deg")
     worst = 0.0
-    for name, v, old, r in synth_rows(model, args.fps, args.cycles):
+    for name, v, old, r, bob, roll in synth_rows(model, args.fps, args.cycles):
         worst = max(worst, v * 1000)
-        print(f"  {name:<28} {v * 1000:6.0f} mm/s   ({old * 1000:4.0f})              {r:.3f}")
+        print(f"  {name:<28} {v * 1000:6.0f} mm/s   ({old * 1000:4.0f})              {r:.3f}  {bob:6.1f}  {roll:8.1f}")
     if not args.no_blender:
         print(f"\nBake (scene {args.fps:g} fps) and Retarget onto other legs: toe speed / planted contact "
               "point's slip, mm/s (stride/leg)")

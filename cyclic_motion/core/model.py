@@ -429,9 +429,10 @@ class CyclicMotionModel:
         From the planted foot (:mod:`.root_travel`, the tracker's foot contact)
         on the training skeleton: the horizontal travel keeps the stance foot
         in place, the height puts the feet's lowest point on the floor, and the
-        root, tilted as in the training walks (``root_tilt_``), is turned about
-        the vertical so that the walker faces where it goes
-        (:meth:`~.root_travel.CycleTravel.heading`). Without a skeleton,
+        root, tilted as the training walks' pelvis at each phase
+        (``root_tilt_curve_``; a model saved before the curve: their constant
+        ``root_tilt_``), is turned about the vertical so that the walker faces
+        where it goes (:meth:`~.root_travel.CycleTravel.heading`). Without a skeleton,
         the learnt stride along +Z at the learnt root height (the feet then
         slide wherever the sliders change the stride).
 
@@ -448,11 +449,11 @@ class CyclicMotionModel:
         position : ndarray, shape (P, 3)
             File axes (Y up): X and Z zero at phase 0, Y the root's height.
         rotation : ndarray, shape (P, 3)
-            Root Euler angles in ``rotation_order_`` (constant: the tilt turned to the heading).
+            Root Euler angles in ``rotation_order_``: the tilt at each phase turned to the heading.
         """
         from .foot_contact import forward_direction
         from .rotations import axis_rotation, matrix_to_euler
-        from .root_travel import model_travel
+        from .root_travel import model_tilt, model_travel
 
         phase = np.asarray(phase, dtype=np.float64).ravel()
         position, rotation = np.zeros((phase.size, 3)), np.zeros((phase.size, 3))
@@ -467,7 +468,9 @@ class CyclicMotionModel:
         # the whole body turns, so its travel turns with it (the contact rule is rotation invariant)
         position = (travel.at(start_phase + phase) - travel.at([start_phase])) @ axis_rotation("Y", yaw).T
         position[:, 1] = travel.height_at(start_phase + phase)
-        rotation[:] = matrix_to_euler(axis_rotation("Y", yaw) @ self.root_tilt_, self.rotation_order_)
+        # unwrapped along the phase, so that keys interpolate the rock and never a turn through 2 pi
+        rotation[:] = np.unwrap(matrix_to_euler(axis_rotation("Y", yaw) @ model_tilt(self, start_phase + phase),
+                                                self.rotation_order_), axis=0)
         return position, rotation
 
     # ------------------------------------------------------------- project

@@ -23,8 +23,11 @@ root that is only turned to its heading stands the pelvis upright, which
 leans the whole walker back by that much and shortens the stride the legs
 carry it by 5-8 % (the subject-07 walks' own angles: 1.41-2.00 leg lengths
 per cycle upright against 1.50-2.12 with their mean tilt, and 1.54-2.07 in the
-captures). So the root keeps the training walks' mean tilt
-(:func:`mean_tilt`), turned to the walk's heading.
+captures). So the root keeps the training walks' tilt, turned to the walk's
+heading: at each phase the pelvis's pitch and roll as the captures had them at
+that moment of the cycle (:func:`tilt_curve`, :func:`model_tilt`; it rolls by
+about 12 degrees a cycle), or, for a model saved before the curve, their mean
+(:func:`mean_tilt`).
 """
 
 from dataclasses import dataclass
@@ -32,7 +35,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from scipy.spatial.transform import Rotation
+from scipy.spatial.transform import Rotation, Slerp
 
 from . import fourier
 from .body import BodyModel
@@ -176,8 +179,10 @@ def cycle_travel(angles_at, skeleton, channels, rotation_order="ZYX", steps=STEP
     channels : sequence of str, length m
     rotation_order : str
     steps : int
-    tilt : ndarray, shape (3, 3), optional
-        The root's constant orientation (:func:`mean_tilt`); default upright.
+    tilt : ndarray, shape (3, 3) or (steps + 1, 3, 3), optional
+        The root's orientation without its heading: constant (:func:`mean_tilt`)
+        or at each of the ``steps + 1`` phases ``k / steps`` (:func:`tilt_at` of
+        the model's curve); default upright.
 
     Returns
     -------
@@ -193,7 +198,8 @@ def cycle_travel(angles_at, skeleton, channels, rotation_order="ZYX", steps=STEP
     grid = np.arange(steps + 1) / steps
     angles = np.asarray(angles_at(grid), dtype=np.float64)
     angles[-1] = angles[0]  # exactly periodic: the cycle closes on the same pose
-    R = np.broadcast_to(np.eye(3) if tilt is None else np.asarray(tilt, dtype=np.float64), (steps + 1, 3, 3))
+    R = np.broadcast_to(np.eye(3) if tilt is None else np.asarray(tilt, dtype=np.float64), (steps + 1, 3, 3)).copy()
+    R[-1] = R[0]  # exactly periodic, as the angles
     pts = contact.points(angles, R)
     foot, step = contact.stance(pts[..., :-1], pts[..., 1:], R[1:])
     travel = np.vstack([np.zeros((1, 3)), np.cumsum(step, axis=0)])
@@ -218,7 +224,52 @@ def model_travel(model, coeffs, steps=STEPS):
     # (model.evaluate mixes the components at every phase, 10x slower at 257 phases).
     coef = model.mean_coef_ + np.einsum("q,qmf->mf", np.asarray(coeffs, dtype=np.float64), model.components_coef_)
     return cycle_travel(lambda p: fourier.basis(p, coef.shape[1]) @ coef.T, model.skeleton_, model.channels_,
-                        model.rotation_order_, steps, model.root_tilt_)
+                        model.rotation_order_, steps, model_tilt(model, np.arange(steps + 1) / steps))
+
+
+def model_tilt(model, phase):
+    """The root's orientation without its heading at each phase: the model's curve, or its constant tilt.
+
+    Parameters
+    ----------
+    model : CyclicMotionModel
+    phase : array_like, shape (P,)
+
+    Returns
+    -------
+    ndarray, shape (P, 3, 3)
+        :func:`tilt_at` of ``root_tilt_curve_``; ``root_tilt_`` at every phase
+        for a model saved before the curve was learnt.
+    """
+    phase = np.asarray(phase, dtype=np.float64).ravel()
+    curve = getattr(model, "root_tilt_curve_", None)
+    if curve is None:
+        return np.broadcast_to(np.asarray(model.root_tilt_, dtype=np.float64), (phase.size, 3, 3)).copy()
+    return tilt_at(curve, phase)
+
+
+def tilt_at(curve, phase):
+    """A tilt curve (:func:`tilt_curve`) at any phases, by spherical interpolation between its bins.
+
+    Parameters
+    ----------
+    curve : ndarray, shape (B, 3, 3)
+        Bin k's mean tilt, taken at the bin's centre (k + 0.5) / B.
+    phase : array_like, shape (P,)
+        Cycles; taken modulo 1.
+
+    Returns
+    -------
+    ndarray, shape (P, 3, 3)
+    """
+    curve = np.asarray(curve, dtype=np.float64)
+    bins = curve.shape[0]
+    centres = (np.arange(bins) + 0.5) / bins
+    # one bin beyond each end, so that the interpolation wraps around the cycle
+    times = np.concatenate([[centres[-1] - 1.0], centres, [centres[0] + 1.0]])
+    rotations = Rotation.from_matrix(np.concatenate([curve[-1:], curve, curve[:1]]))
+    wrapped = np.mod(np.asarray(phase, dtype=np.float64).ravel(), 1.0)
+    return Slerp(times, rotations)(np.clip(wrapped, times[0], times[-1])).as_matrix()
 
 
 #: Phase bins of :func:`tilt_curve`.

@@ -36,11 +36,12 @@ mean speed) as its step.
 from dataclasses import dataclass, fields, replace
 
 import numpy as np
-from scipy.spatial.transform import Rotation, Slerp
+from scipy.spatial.transform import Rotation
 
 from ..core import fourier
 from ..core.errors import TrackingError
 from ..core.foot_contact import GRAVITY, SPEED_BLEND, TAKE_OFF_G, TAKE_OFF_SPEED, flight_step
+from ..core.root_travel import tilt_at
 
 
 @dataclass(frozen=True)
@@ -221,12 +222,7 @@ def tilt_table(curve, size=TILT_TABLE):
     ndarray, shape (size, 3, 3)
         Entry j is the tilt at phase (j + 0.5) / size.
     """
-    bins = curve.shape[0]
-    centres = (np.arange(bins) + 0.5) / bins
-    # one bin beyond each end, so that the interpolation wraps around the cycle
-    times = np.concatenate([[centres[-1] - 1.0], centres, [centres[0] + 1.0]])
-    rotations = Rotation.from_matrix(np.concatenate([curve[-1:], curve, curve[:1]]))
-    return Slerp(times, rotations)((np.arange(size) + 0.5) / size).as_matrix()
+    return tilt_at(curve, (np.arange(size) + 0.5) / size)
 
 
 def _table_index(phase, size):

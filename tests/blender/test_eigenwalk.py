@@ -361,6 +361,7 @@ def test_bake_and_live_preview_move_the_root_by_the_planted_foot(learnt, mocap_d
     """The root keyed by Bake and by the live preview is the core's contact travel, and it plants the feet."""
     from cyclic_motion.blender.action_io import keys_fps
     from cyclic_motion.core.eigenwalk import repeat_cycle, walk_cycle
+    from cyclic_motion.core.rotations import euler_to_matrix
     from cyclic_motion.core.skate import foot_skate
 
     model = load_model(learnt)
@@ -378,7 +379,13 @@ def test_bake_and_live_preview_move_the_root_by_the_planted_foot(learnt, mocap_d
         assert ("Preview" in action.name) == (label == "preview")
         seq, _ = action_to_sequence(learnt, keys_fps(action, bpy.context.scene))
         np.testing.assert_allclose(seq.root_position, truth.root_position, atol=1e-5, err_msg=label)
+        # the pelvis keyed as the core rocks it (the model's tilt curve), not one constant orientation
+        keyed = euler_to_matrix(seq.root_rotation, seq.rotation_order)
+        np.testing.assert_allclose(keyed, euler_to_matrix(truth.root_rotation, truth.rotation_order), atol=1e-5,
+                                   err_msg=label)
         assert foot_skate(repeat_cycle(seq, 4)).speed < train, label
+    assert model.root_tilt_curve_ is not None
+    assert np.ptp(truth.root_rotation, axis=0).max() > np.radians(5.0)
     # the walk goes forward by about a training stride per cycle, not by the learnt stride exactly
     step = truth.root_position[-1] - truth.root_position[0]
     assert 0.7 * model.stride_length_ < step[2] < 1.2 * model.stride_length_

@@ -7,7 +7,7 @@ from cyclic_motion.core.body import BodyModel
 from cyclic_motion.core.eigenwalk import walk_cycle
 from cyclic_motion.core.errors import SequenceError
 from cyclic_motion.core.foot_contact import FootContact, forward_direction
-from cyclic_motion.core.root_travel import model_travel
+from cyclic_motion.core.root_travel import model_tilt, model_travel, tilt_at
 from cyclic_motion.core.skate import foot_skate, stance_speed
 
 
@@ -63,7 +63,9 @@ def test_planted_foot_contact_point_stays_put(model07):
     contact = FootContact(BodyModel(model07.skeleton_), model07.channels_, model07.rotation_order_)
     angles = model07.evaluate(travel.grid, c)
     angles[-1] = angles[0]
-    pts = contact.points(angles, np.broadcast_to(model07.root_tilt_, (129, 3, 3))).astype(np.float64)   # (2S, 3, 129)
+    tilt = model_tilt(model07, travel.grid)
+    tilt[-1] = tilt[0]
+    pts = contact.points(angles, tilt).astype(np.float64)   # (2S, 3, 129)
     world = pts + travel.travel.T[None]
     S = pts.shape[0] // 2
     for k in range(128):
@@ -87,7 +89,7 @@ def test_cycle_closes_with_the_travel_as_offset(model07):
     forward = forward_direction(model07.skeleton_)
     np.testing.assert_allclose(step, np.linalg.norm(step) * forward, atol=1e-9)
     assert forward[2] > np.cos(np.radians(1.0))
-    assert np.ptp(seq.root_rotation, axis=0).max() == 0.0
+    np.testing.assert_array_equal(seq.root_rotation[-1], seq.root_rotation[0])
     # a long synthesis repeats the same cycle: one period later, one offset further
     s = model07.synthesize([1.0, -0.5], n_cycles=3, fps=120.0)
     period = model07.period_seconds_ * 120.0
@@ -174,6 +176,37 @@ def test_the_learnt_tilt_curve_rocks_the_pelvis_once_a_cycle(model07):
     assert np.degrees(np.arccos(mean_up @ (model07.root_tilt_ @ up) / np.linalg.norm(mean_up))) < 1.5
 
 
+def test_the_synthesised_pelvis_rocks_as_the_captures_and_keeps_one_heading(model07):
+    """The eigen-walk's root is the model's tilt at each phase turned by one constant yaw."""
+    from cyclic_motion.core.rotations import euler_to_matrix
+    from scipy.spatial.transform import Rotation
+
+    n = 40
+    seq = walk_cycle(model07, [1.0, -0.5], n)
+    R = euler_to_matrix(seq.root_rotation, model07.rotation_order_)
+    want = tilt_at(model07.root_tilt_curve_, np.arange(n + 1) / n)
+    turn = R @ np.swapaxes(want, 1, 2)          # what is left once the tilt is taken out: the heading
+    yaw = Rotation.from_matrix(turn).as_rotvec()
+    np.testing.assert_allclose(yaw[:, [0, 2]], 0.0, atol=1e-9)     # a turn about the vertical (Y) alone
+    np.testing.assert_allclose(yaw[:, 1], yaw[0, 1], atol=1e-9)    # and the same one all cycle
+    # the pelvis rolls each way by degrees within the cycle, as the curve does
+    roll = np.degrees(Rotation.from_matrix(R).as_euler("YZX")[:, 1])
+    assert np.ptp(roll) > 5.0
+    # keyed Euler angles move a little from key to key (no turn through 2 pi)
+    assert np.abs(np.diff(seq.root_rotation, axis=0)).max() < np.radians(3.0)
+
+
+def test_a_model_without_the_curve_keeps_its_constant_tilt(model07):
+    curve = model07.root_tilt_curve_
+    try:
+        model07.root_tilt_curve_ = None
+        seq = walk_cycle(model07, [1.0, -0.5], 40)
+        np.testing.assert_array_equal(model_tilt(model07, [0.1, 0.7]), np.stack([model07.root_tilt_] * 2))
+    finally:
+        model07.root_tilt_curve_ = curve
+    assert np.ptp(seq.root_rotation, axis=0).max() == 0.0
+
+
 def test_synthesised_stride_equals_the_captured_stride_of_each_training_cycle(model07, walks07):
     """At a training cycle's own coefficients the planted foot carries the root as far as the capture did.
 
@@ -198,12 +231,12 @@ def test_synthesised_stride_equals_the_captured_stride_of_each_training_cycle(mo
             captured = np.hypot(*(ends[1] - ends[0])) / leg
             d = model_travel(model07, c, steps=128).per_cycle
             diffs.append(np.hypot(d[0], d[2]) / leg / captured - 1.0)
-            flat = model07.root_tilt_
+            flat, curve = model07.root_tilt_, model07.root_tilt_curve_
             try:
-                model07.root_tilt_ = np.eye(3)
+                model07.root_tilt_, model07.root_tilt_curve_ = np.eye(3), None
                 d = model_travel(model07, c, steps=128).per_cycle
             finally:
-                model07.root_tilt_ = flat
+                model07.root_tilt_, model07.root_tilt_curve_ = flat, curve
             upright.append(np.hypot(d[0], d[2]) / leg / captured - 1.0)
     assert len(diffs) >= 8
     assert np.max(np.abs(diffs)) < 0.04 and abs(np.median(diffs)) < 0.01, diffs
