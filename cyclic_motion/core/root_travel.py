@@ -268,8 +268,7 @@ def tilt_at(curve, phase):
     # one bin beyond each end, so that the interpolation wraps around the cycle
     times = np.concatenate([[centres[-1] - 1.0], centres, [centres[0] + 1.0]])
     rotations = Rotation.from_matrix(np.concatenate([curve[-1:], curve, curve[:1]]))
-    wrapped = np.mod(np.asarray(phase, dtype=np.float64).ravel(), 1.0)
-    return Slerp(times, rotations)(np.clip(wrapped, times[0], times[-1])).as_matrix()
+    return Slerp(times, rotations)(np.mod(np.asarray(phase, dtype=np.float64).ravel(), 1.0)).as_matrix()
 
 
 #: Phase bins of :func:`tilt_curve`.
