@@ -50,10 +50,10 @@ def add_parser(subparsers):
         "synth", help="synthesise a walk from a model",
         description="Synthesise a walk from a model. The root travels as the planted foot carries it, frame "
                     "by frame (the tracker's foot contact), at a height that keeps the feet's lowest point on "
-                    "the floor, tilted and rocking as the training walks' pelvis did at each moment of the cycle, and "
-                    "turned to face where it goes: the "
-                    "feet do not slide whatever the coefficients and cadence do to the stride. A model without "
-                    "a skeleton moves the root at the learnt stride instead.")
+                    "the floor, tilted and rocking as the training walks' pelvis did at each moment of the "
+                    "cycle, and turned to face where it goes: the feet do not slide whatever the coefficients "
+                    "and cadence do to the stride. A model without a skeleton moves the root at the learnt "
+                    "stride instead.")
     p.add_argument("model", metavar="MODEL.npz")
     p.add_argument("--out", required=True, metavar="OUT", help="output .bvh (needs the training skeleton) or .npz")
     p.add_argument("--coeffs", default="", metavar="c1,c2,...", help="component coefficients in sigma units")
