@@ -65,7 +65,8 @@ def pelvis_motion(seq, period):
     from scipy.spatial.transform import Rotation
 
     # file axes, Y up and Z forward: yaw about Y first, then the roll about Z
-    roll = np.degrees(Rotation.from_matrix(euler_to_matrix(seq.root_rotation, seq.rotation_order)).as_euler("YZX")[:, 1])
+    R = euler_to_matrix(seq.root_rotation, seq.rotation_order)
+    roll = np.degrees(Rotation.from_matrix(R).as_euler("YZX")[:, 1])
     height = seq.root_position[:, 1] * 100.0
     starts = np.arange(0, seq.n_frames - period, period).astype(int)
     n = int(round(period))
