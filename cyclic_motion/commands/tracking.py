@@ -66,7 +66,7 @@ def run_track(args):
     from ..tracking.engine import Tracker
     from ..tracking.options import from_namespace
     from ..tracking.overlay import write_overlay
-    from ..tracking.problem import load_problem
+    from ..tracking.problem import cylinder_footage_note, load_problem
     from ..tracking.refind import follow
     from ..tracking.walker_search import with_start
 
@@ -78,6 +78,9 @@ def run_track(args):
     model = CyclicMotionModel.load(args.model)
     problem = load_problem(args.footage, model, init=args.init, n_frames=args.frames, footage_options=footage_options,
                            noise=options.noise, seed=options.seed, auto_init=args.auto_init)
+    note = cylinder_footage_note(args.footage, args.init, options)
+    if note and not args.quiet:
+        print(note, file=sys.stderr)
     if problem.start is None and not args.quiet:
         print("finding the walker in the first frames", file=sys.stderr)
     problem, found = with_start(problem, options)

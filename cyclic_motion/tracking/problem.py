@@ -39,7 +39,7 @@ from ..core.retarget import BVH_TO_BLENDER
 from ..core.rotations import euler_to_matrix
 from ..core.skeleton import Skeleton
 from ..core.joints import evaluation_joints
-from .options import FootageOptions
+from .options import FootageOptions, TrackerOptions
 from .frames import FrameSource, scale_intrinsics
 from .pose_batch import tracked_channels
 from .state import NoiseLevels, initial_state
@@ -265,10 +265,9 @@ def load_problem(footage, model, init=None, n_frames=None, footage_options=Foota
     in_memory = isinstance(footage, np.ndarray)
     source = "frames" if in_memory else os.fspath(footage)
     if init is None:
-        truth = os.path.join(source, "truth.npz") if not in_memory and os.path.isdir(source) else None
-        if truth is None or not os.path.isfile(truth):
+        init = _truth_beside(footage)
+        if init is None:
             raise TrackingError(f"{source}: no truth.npz beside the footage; give an init file (--init)")
-        init = truth
     arrays, init_name = _init_arrays(init, source, auto_init, model)
     camera = PinholeCamera.from_arrays(arrays)
     if n_frames is not None and n_frames <= 0:
@@ -277,6 +276,56 @@ def load_problem(footage, model, init=None, n_frames=None, footage_options=Foota
                          expected_size=camera.resolution)
     return build_problem(frames, arrays, model, noise=noise, seed=seed, pyramid=footage_options.pyramid,
                          source=source, init_name=init_name)
+
+
+def _truth_beside(footage):
+    """The ``truth.npz`` of a footage directory, or None."""
+    if isinstance(footage, np.ndarray) or not os.path.isdir(os.fspath(footage)):
+        return None
+    truth = os.path.join(os.fspath(footage), "truth.npz")
+    return truth if os.path.isfile(truth) else None
+
+
+#: Footage of the tracker's own cylinder body (``render --body cylinders``, the default) wants these
+#: person options: its heel-less feet hover 10-25 mm above the floor of its footage, and it has no hair
+#: (docs/TRACKING.md, *ground* and *rows*). The defaults are a person's in shoes, with hair.
+CYLINDER_FOOTAGE_OPTIONS = {"ground_clearance": 0.025, "hair": 0.0}
+
+
+def cylinder_footage_note(footage, init, options):
+    """A note for footage whose init says it shows the cylinder body, tracked with a person's options; else None.
+
+    ``render`` writes the body it dressed the armature in (``body``) into
+    ``truth.npz``; real footage has no such key. Nothing is changed: the
+    options stay the user's.
+
+    Parameters
+    ----------
+    footage : str or os.PathLike, or ndarray
+    init : str, os.PathLike, mapping or None
+        As :func:`load_problem`.
+    options : TrackerOptions
+
+    Returns
+    -------
+    str or None
+    """
+    if init is None:
+        init = _truth_beside(footage)
+    if init is None:
+        return None
+    try:
+        body = init.get("body") if isinstance(init, Mapping) else load_npz_arrays(init, what="init file").get("body")
+    except CyclicMotionError:
+        return None    # load_problem has read it already, or reports it
+    if body is None or str(np.asarray(body)) != "cylinders":
+        return None
+    if options.ground_clearance != 0.0 or options.hair != TrackerOptions.hair:
+        return None
+    wanted = " ".join(f"--{k.replace('_', '-')} {v:g}" for k, v in CYLINDER_FOOTAGE_OPTIONS.items())
+    return (f"note: this footage shows the tracker's own cylinder body (its truth.npz says so), whose heel-less "
+            f"feet hover 10-25 mm above its floor and which has no hair; the defaults are a person's in shoes. "
+            f"Such footage tracks with {wanted} (docs/TRACKING.md, ground).")
 
 
 def build_problem(frames, init, model, noise=None, seed=0, pyramid=0, source="frames", init_name="init"):

@@ -122,3 +122,25 @@ def test_an_inconsistent_init_file_is_named_and_nothing_is_written(change, text,
     _fails(["track", str(footage_dir / "footage.mp4"), "--model", str(model_path), "--out", str(out),
             "--init", str(init), "--particles", "10"], capsys, text)
     assert not out.exists()
+
+
+def test_footage_of_the_cylinder_body_gets_a_note_on_its_options(footage_dir, model_path, tmp_path, capsys):
+    """render's truth.npz names its body: the cylinders' own footage with a person's defaults is told what suits it."""
+    from cyclic_motion.tracking.options import TrackerOptions
+    from cyclic_motion.tracking.problem import cylinder_footage_note
+
+    with np.load(footage_dir / "truth.npz") as z:
+        assert str(z["body"]) == "cylinders"
+    argv = ["track", str(footage_dir), "--model", str(model_path), "--particles", "50", "--frames", "2",
+            "--no-overlay", "--overwrite"]
+    assert main(argv + ["--out", str(tmp_path / "a")]) == 0
+    err = capsys.readouterr().err
+    assert "cylinder body" in err and "--ground-clearance 0.025 --hair 0" in err
+    assert main(argv + ["--out", str(tmp_path / "b"), "--ground-clearance", "0.025", "--hair", "0"]) == 0
+    assert "cylinder body" not in capsys.readouterr().err
+    # a person's footage, or an init that does not say, gets none; the options are never changed
+    frames = np.zeros((2, 8, 8), np.uint8)
+    assert cylinder_footage_note(frames, {"body": "casual"}, TrackerOptions()) is None
+    assert cylinder_footage_note(frames, {"floor": 0.0}, TrackerOptions()) is None
+    assert cylinder_footage_note(frames, {"body": "cylinders"}, TrackerOptions(hair=0.0)) is None
+    assert "--hair 0" in cylinder_footage_note(frames, {"body": "cylinders"}, TrackerOptions())
