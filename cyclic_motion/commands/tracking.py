@@ -78,7 +78,7 @@ def run_track(args):
     model = CyclicMotionModel.load(args.model)
     problem = load_problem(args.footage, model, init=args.init, n_frames=args.frames, footage_options=footage_options,
                            noise=options.noise, seed=options.seed, auto_init=args.auto_init)
-    note = cylinder_footage_note(args.footage, args.init, options)
+    note = cylinder_footage_note(problem.body, options)
     if note and not args.quiet:
         print(note, file=sys.stderr)
     if problem.start is None and not args.quiet:

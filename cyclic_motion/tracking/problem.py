@@ -84,6 +84,9 @@ class Problem:
     foreground : ForegroundModel, optional
         The clip's foreground, when made already (the walker search's): the
         tracker's terms use it instead of making their own.
+    body : str or None
+        The body the footage shows when its init says (``render``'s
+        ``truth.npz``: ``cylinders``, ``casual``, ...); None for real footage.
 
     ``start`` is None for an init without a pose (or with ``auto_init``): the
     walker search (:func:`~.walker_search.find_walker`) finds it.
@@ -100,6 +103,7 @@ class Problem:
     floor_is_lowest: bool = False
     source: str = ""
     foreground: object = None
+    body: str = None
 
 
 def load_checked(path, keys, what):
@@ -292,8 +296,8 @@ def _truth_beside(footage):
 CYLINDER_FOOTAGE_OPTIONS = {"ground_clearance": 0.025, "hair": 0.0}
 
 
-def cylinder_footage_note(footage, init, options):
-    """A note for footage whose init says it shows the cylinder body, tracked with a person's options; else None.
+def cylinder_footage_note(body, options):
+    """A note for footage of the cylinder body tracked with a person's options; else None.
 
     ``render`` writes the body it dressed the armature in (``body``) into
     ``truth.npz``; real footage has no such key. Nothing is changed: the
@@ -301,26 +305,15 @@ def cylinder_footage_note(footage, init, options):
 
     Parameters
     ----------
-    footage : str or os.PathLike, or ndarray
-    init : str, os.PathLike, mapping or None
-        As :func:`load_problem`.
+    body : str or None
+        :attr:`Problem.body`.
     options : TrackerOptions
 
     Returns
     -------
     str or None
     """
-    if init is None:
-        init = _truth_beside(footage)
-    if init is None:
-        return None
-    try:
-        body = init.get("body") if isinstance(init, Mapping) else load_npz_arrays(init, what="init file").get("body")
-    except CyclicMotionError:
-        return None    # load_problem has read it already, or reports it
-    if body is None or str(np.asarray(body)) != "cylinders":
-        return None
-    if options.ground_clearance != 0.0 or options.hair != TrackerOptions.hair:
+    if body != "cylinders" or options.ground_clearance != 0.0 or options.hair != TrackerOptions.hair:
         return None
     wanted = " ".join(f"--{k.replace('_', '-')} {v:g}" for k, v in CYLINDER_FOOTAGE_OPTIONS.items())
     return (f"note: this footage shows the tracker's own cylinder body (its truth.npz says so), whose heel-less "
@@ -352,6 +345,7 @@ def build_problem(frames, init, model, noise=None, seed=0, pyramid=0, source="fr
         raise TrackingError(f"{init_name}: the model's channels do not match the footage's skeleton: "
                             f"{len(lacking)} model channels missing, e.g. {lacking[:3]}")
     order = str(np.asarray(init.get("rotation_order", "ZYX")))
+    shown = str(np.asarray(init["body"])) if "body" in init else None   # the body render dressed it in
     fps = float(init["fps"])
     if not isinstance(frames, FrameSource):
         frames = FrameSource(np.asarray(frames))
@@ -363,7 +357,7 @@ def build_problem(frames, init, model, noise=None, seed=0, pyramid=0, source="fr
     if not has_pose(init):
         # check_init has made sure of the floor: the search stands the walker on it.
         return Problem(frames=frames, camera=camera, skeleton=skeleton, model=model, start=None, fps=fps,
-                       rotation_order=order, floor=float(np.asarray(init["floor"])), source=source)
+                       rotation_order=order, floor=float(np.asarray(init["floor"])), source=source, body=shown)
     angles = _first(init["angles"])
     root, root_rot = _first(init["root_position"]), _first(init["root_rotation"])
     lowest = lowest_point(skeleton, channels, angles, root, root_rot, order)
@@ -380,4 +374,5 @@ def build_problem(frames, init, model, noise=None, seed=0, pyramid=0, source="fr
     channels_tracked = tracked_channels(skeleton, model.channels_, wanted)
     start = initial_state(model, pose, root, euler_to_matrix(root_rot, order), fps, noise, rng, channels_tracked)
     return Problem(frames=frames, camera=camera, skeleton=skeleton, model=model, start=start, fps=fps,
-                   rotation_order=order, floor=floor, floor_is_lowest="floor" not in init, source=source)
+                   rotation_order=order, floor=floor, floor_is_lowest="floor" not in init, source=source,
+                   body=shown)

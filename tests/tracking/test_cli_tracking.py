@@ -139,8 +139,7 @@ def test_footage_of_the_cylinder_body_gets_a_note_on_its_options(footage_dir, mo
     assert main(argv + ["--out", str(tmp_path / "b"), "--ground-clearance", "0.025", "--hair", "0"]) == 0
     assert "cylinder body" not in capsys.readouterr().err
     # a person's footage, or an init that does not say, gets none; the options are never changed
-    frames = np.zeros((2, 8, 8), np.uint8)
-    assert cylinder_footage_note(frames, {"body": "casual"}, TrackerOptions()) is None
-    assert cylinder_footage_note(frames, {"floor": 0.0}, TrackerOptions()) is None
-    assert cylinder_footage_note(frames, {"body": "cylinders"}, TrackerOptions(hair=0.0)) is None
-    assert "--hair 0" in cylinder_footage_note(frames, {"body": "cylinders"}, TrackerOptions())
+    assert cylinder_footage_note("casual", TrackerOptions()) is None
+    assert cylinder_footage_note(None, TrackerOptions()) is None
+    assert cylinder_footage_note("cylinders", TrackerOptions(hair=0.0)) is None
+    assert "--hair 0" in cylinder_footage_note("cylinders", TrackerOptions())
