@@ -169,11 +169,13 @@ class CyclicMotionModel:
     root_tilt_ : ndarray, shape (3, 3)
         The training walks' mean root orientation without its heading (the
         pelvis's pitch and roll, :func:`~.root_travel.mean_tilt`); the
-        synthesised root keeps it. Identity for models saved without it.
+        synthesised root keeps it when the model has no curve. Identity for
+        models saved without it.
     root_tilt_curve_ : ndarray, shape (B, 3, 3) or None
         The same per phase bin (:func:`~.root_travel.tilt_curve`): the pelvis
         rocks by about 5 degrees each way once a cycle. The tracker's prior
-        pulls the root's tilt towards it. None for models saved without it.
+        pulls the root's tilt towards it, and the synthesised root rocks with
+        it (:func:`~.root_travel.model_tilt`). None for models saved without it.
     skeleton_ : Skeleton or None
         Of the first training sequence.
     stn_curves_ : list of StnCurve or None
@@ -719,7 +721,8 @@ class CyclicMotionModel:
             model.rotation_order_ = str(np.asarray(d["rotation_order"]))
             # models saved before the tilt was learnt stand the pelvis upright, as they did
             model.root_tilt_ = np.asarray(d["root_tilt"] if "root_tilt" in d else np.eye(3), dtype=np.float64)
-            # models saved before the tilt curve was learnt: the tracker's prior leaves the tilt free
+            # models saved before the tilt curve was learnt: the tracker's prior leaves the tilt free,
+            # and the eigen-walk keeps the constant tilt
             curve = d["root_tilt_curve"] if "root_tilt_curve" in d else None
             model.root_tilt_curve_ = None if curve is None else np.asarray(curve, dtype=np.float64)
         except (KeyError, TypeError, ValueError) as exc:

@@ -269,9 +269,10 @@ def load_problem(footage, model, init=None, n_frames=None, footage_options=Foota
     in_memory = isinstance(footage, np.ndarray)
     source = "frames" if in_memory else os.fspath(footage)
     if init is None:
-        init = _truth_beside(footage)
-        if init is None:
+        truth = os.path.join(source, "truth.npz") if not in_memory and os.path.isdir(source) else None
+        if truth is None or not os.path.isfile(truth):
             raise TrackingError(f"{source}: no truth.npz beside the footage; give an init file (--init)")
+        init = truth
     arrays, init_name = _init_arrays(init, source, auto_init, model)
     camera = PinholeCamera.from_arrays(arrays)
     if n_frames is not None and n_frames <= 0:
@@ -280,14 +281,6 @@ def load_problem(footage, model, init=None, n_frames=None, footage_options=Foota
                          expected_size=camera.resolution)
     return build_problem(frames, arrays, model, noise=noise, seed=seed, pyramid=footage_options.pyramid,
                          source=source, init_name=init_name)
-
-
-def _truth_beside(footage):
-    """The ``truth.npz`` of a footage directory, or None."""
-    if isinstance(footage, np.ndarray) or not os.path.isdir(os.fspath(footage)):
-        return None
-    truth = os.path.join(os.fspath(footage), "truth.npz")
-    return truth if os.path.isfile(truth) else None
 
 
 #: Footage of the tracker's own cylinder body (``render --body cylinders``, the default) wants these
