@@ -147,7 +147,7 @@ class TrackerOptions:
                                         "walk (default 0 for a person in shoes; the cylinder body of render's "
                                         "footage hovers 0.01-0.025 above its floor)")
     silhouette_px: float = 6.0
-    feet_row_px: float = 2.0
+    feet_row_px: float = 3.0
     head_row_px: float = 2.0
     hair: float = _opt(0.03, "head row: the foreground's top may lie up to this fraction of the body's image height "
                              "above the head, for hair (default 0.03; 0 for a bald head or a hat-less cylinder body)")
