@@ -37,6 +37,7 @@ import pathlib
 import sys
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
@@ -62,8 +63,6 @@ def stride_ratio(travel, period, skeleton):
 
 def pelvis_motion(seq, period):
     """Median over the whole cycles of ``period`` frames: the root's bob (cm) and roll (degrees)."""
-    from scipy.spatial.transform import Rotation
-
     # file axes, Y up and Z forward: yaw about Y first, then the roll about Z
     R = euler_to_matrix(seq.root_rotation, seq.rotation_order)
     roll = np.degrees(Rotation.from_matrix(R).as_euler("YZX")[:, 1])

@@ -306,7 +306,8 @@ def cylinder_footage_note(body, options):
     -------
     str or None
     """
-    if body != "cylinders" or options.ground_clearance != 0.0 or options.hair != TrackerOptions.hair:
+    # only while every one of those options is still the default: a user who set one has chosen
+    if body != "cylinders" or any(getattr(options, k) != getattr(TrackerOptions, k) for k in CYLINDER_FOOTAGE_OPTIONS):
         return None
     wanted = " ".join(f"--{k.replace('_', '-')} {v:g}" for k, v in CYLINDER_FOOTAGE_OPTIONS.items())
     return (f"note: this footage shows the tracker's own cylinder body (its truth.npz says so), whose heel-less "
