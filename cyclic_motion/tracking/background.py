@@ -16,6 +16,19 @@ than :data:`STABLE_FRACTION` of the sample frames, the background is the *mode*:
 the sample colour that the most frames lie within the noise tolerance of, and
 the mean of those frames. A planted foot also stays, for up to about 0.7 s:
 samples spanning less than :data:`MODE_MIN_SECONDS` keep the median.
+
+A walker's own cast shadow stays too. In a low light it is long, and on a
+walker coming towards the camera or going away it lies over the same floor for
+most of a short clip: the median there is the floor in shadow, and the frames
+where the floor is lit get a bright ghost beside the walker's feet, which the
+feet row and the walker search read as the walker's soles (on a Cycles
+render of an oblique walk in a 35-degree light, the footprints' travel came
+out 57 degrees off and the automatic start failed). A cast shadow is never
+the background: with ``shadow`` given, where at least :data:`LIT_FRACTION` of
+the sample frames show the chosen background *lit* (the background is that
+frame darkened by the shadow test's factor, its colour kept, and the frame
+differs from it by more than the noise) and agree with each other within the
+noise, the background is the mean of those frames.
 """
 
 import cv2
@@ -35,9 +48,13 @@ CHUNK = 2048
 #: about 0.7 s, so in a shorter span it can be the colour that stays (the median then shows it as a
 #: ghost, which the terms tolerate better than a foot that is missing).
 MODE_MIN_SECONDS = 1.5
+#: The lit floor replaces a background in shadow when at least this fraction of the sample shows it
+#: and agrees on it within the noise (chosen on a development clip, docs/TUNING_LOG.md, *The walker's
+#: shadow in the background*).
+LIT_FRACTION = 0.2
 
 
-def static_background(sample, seconds=None):
+def static_background(sample, seconds=None, shadow=None):
     """The background of a static camera's frames.
 
     Parameters
@@ -47,11 +64,17 @@ def static_background(sample, seconds=None):
     seconds : float, optional
         The time the sample spans; under :data:`MODE_MIN_SECONDS` the median
         alone (None: the mode is used).
+    shadow : tuple, optional
+        The shadow test's ``((lowest, highest) darkening, colour distortion)``
+        (:data:`.foreground.SHADOW_DARKENING`, :data:`.foreground.SHADOW_DISTORTION`):
+        a background in the walker's cast shadow is replaced by the lit colour
+        (module docstring). Colour samples only; None: not done.
 
     Returns
     -------
     ndarray, shape (H, W, 3) or (H, W), float32
-        The median, and the mode where the median is unsettled (module docstring).
+        The median, and the mode where the median is unsettled, and the lit
+        colour where those are in shadow (module docstring).
     """
     s = np.asarray(sample)
     background = np.median(s, axis=0).astype(np.float32)
@@ -63,8 +86,16 @@ def static_background(sample, seconds=None):
     tolerance = max(MIN_TOLERANCE, 3.0 * 1.4826 * float(np.median(dev[:, ::4, ::4])))
     shared = np.count_nonzero(dev <= tolerance, axis=0)                   # (H, W)
     unsettled = np.nonzero(shared < STABLE_FRACTION * n)
-    if unsettled[0].size == 0:
-        return background
+    if unsettled[0].size:
+        background = _mode(s, background, shared, unsettled, tolerance)
+    if shadow is not None and s.ndim == 4:
+        background = _unshadowed(s, background, tolerance, *shadow)
+    return background
+
+
+def _mode(s, background, shared, unsettled, tolerance):
+    """The background with its unsettled pixels the sample's mode where more frames share it than the median."""
+    n = len(s)
     values = s[:, unsettled[0], unsettled[1]].astype(np.int16)            # (n, k[, 3])
     if values.ndim == 2:
         values = values[..., None]
@@ -87,6 +118,51 @@ def static_background(sample, seconds=None):
     out = background.reshape(background.shape[:2] + (-1,))
     out[unsettled[0][better], unsettled[1][better]] = mode[better]
     return out.reshape(background.shape)
+
+
+def _unshadowed(s, background, tolerance, darkening, distortion):
+    """The background (H, W, 3) with the pixels where it is the lit colour in shadow turned to that colour.
+
+    Parameters
+    ----------
+    s : ndarray, shape (n, H, W, 3), uint8
+    background : ndarray, shape (H, W, 3), float32
+    tolerance : float
+        The noise tolerance, levels.
+    darkening : (float, float)
+        A shadow's range of brightness factors.
+    distortion : float
+        A shadow's largest colour distortion.
+    """
+    n = len(s)
+    ref = np.round(background).astype(np.uint8)
+    dev = np.stack([_deviation(f, ref) for f in s])                       # (n, H, W) uint8
+    # a lit frame differs from the background by more than the noise: only such pixels can change
+    where = np.nonzero(np.count_nonzero(dev > tolerance, axis=0) >= LIT_FRACTION * n)
+    if where[0].size == 0:
+        return background
+    I = s[:, where[0], where[1]].astype(np.float32)                       # (n, k, 3)
+    B = background[where][None]                                          # (1, k, 3)
+    ii = np.maximum(np.einsum("nkc,nkc->nk", I, I), 1.0)
+    a = np.einsum("nkc,nkc->nk", I, B) / ii                              # B = a I + e
+    e = np.sqrt(np.maximum(np.einsum("nkc,nkc->nk", B, B) - a * a * ii, 0.0) / ii) / np.maximum(a, 1e-3)
+    lit = (a >= darkening[0]) & (a <= darkening[1]) & (e <= distortion) & (dev[:, where[0], where[1]] > tolerance)
+    count = lit.sum(axis=0)
+    keep = count >= LIT_FRACTION * n
+    if not keep.any():
+        return background
+    I, lit = I[:, keep], lit[:, keep]
+    with np.errstate(invalid="ignore"):
+        centre = np.nanmedian(np.where(lit[..., None], I, np.nan), axis=0)  # (k', 3)
+    # the lit frames agree on one colour (the walker's clothes, a brighter colour of the floor's hue
+    # where it happens, vary from frame to frame)
+    near = lit & (np.abs(I - centre[None]).max(axis=2) <= tolerance)
+    good = near.sum(axis=0) >= LIT_FRACTION * n
+    lit_colour = np.einsum("nk,nkc->kc", near, I) / np.maximum(near.sum(axis=0), 1)[:, None]
+    out = background.copy()
+    rows, cols = where[0][keep][good], where[1][keep][good]
+    out[rows, cols] = lit_colour[good]
+    return out
 
 
 def _deviation(frame, background):

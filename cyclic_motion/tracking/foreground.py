@@ -223,14 +223,16 @@ class ForegroundModel:
     def __init__(self, frames, n_fg=32, shadows=True, fps=None):
         self.frames = frames
         sample = frames.background_sample()
-        self.background = static_background(sample, None if fps is None else len(frames) / float(fps))
+        # Grey footage has no colour to tell a shadow from a dark walker by.
+        colour = sample.ndim == 4 and float(np.ptp(sample[:: max(1, len(sample) // 8)], axis=3).max()) > 0
+        self.shadows = bool(shadows) and colour
+        self.background = static_background(sample, None if fps is None else len(frames) / float(fps),
+                                            shadow=(SHADOW_DARKENING, SHADOW_DISTORTION) if self.shadows else None)
         self.n_fg = int(n_fg)
         # The threshold's robust spread from every (n // 20)-th sample frame's difference image.
         diffs = [self._difference(f) for f in sample[:: max(1, len(sample) // 20)]]
         mad = float(np.median(np.stack(diffs)))
         self.threshold = max(4.0 * 1.4826 * mad, 0.04)
-        # Grey footage has no colour to tell a shadow from a dark walker by.
-        self.shadows = bool(shadows) and float(np.ptp(self.background, axis=2).max()) > 0
         self.box, self.boxes = None, {}
         self._at = functools.lru_cache(maxsize=4)(self._of_frame)
         self._ahead = None      # (t, differs, shadow) of prefetch(t)

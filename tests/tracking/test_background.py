@@ -3,6 +3,7 @@
 import numpy as np
 
 from cyclic_motion.tracking.background import MIN_TOLERANCE, static_background
+from cyclic_motion.tracking.foreground import SHADOW_DARKENING, SHADOW_DISTORTION
 
 
 def _clip(n=40, seed=0):
@@ -44,3 +45,55 @@ def test_grey_frames_too():
     grey = frames[..., 1]
     out = static_background(grey)
     assert out.shape == grey.shape[1:] and np.abs(out - bg[..., 1])[long_cover].max() < MIN_TOLERANCE
+
+
+def _shadowed_clip(n=40, seed=2):
+    """A noisy textured colour background (H, W, 3) and frames in which:
+
+    * rows 30-40 lie in the walker's cast shadow (the background darkened to 0.6, its colour kept) in
+      the first 75 % of the frames and are lit after: a long shadow over the same floor, which makes
+      the median and the mode the floor in shadow;
+    * rows 5-10 are darkened to 0.6 in every frame (a static object's shadow: the scene's own);
+    * rows 15-20 show a brighter colour of the same hue (1.4x) in 10 % of the frames (too few to be
+      the lit floor), and rows 22-27 a brighter colour of the same hue that changes from frame to
+      frame in 40 % of them (a walker's clothes: the lit frames do not agree on one colour).
+    """
+    rng = np.random.default_rng(seed)
+    H, W = 48, 64
+    bg = rng.integers(60, 170, (H, W, 3)).astype(np.float32)
+    frames = []
+    for t in range(n):
+        f = bg + rng.normal(0.0, 1.0, bg.shape)
+        if t < 0.75 * n:
+            f[30:40] *= 0.6
+        f[5:10] *= 0.6
+        if t < 0.1 * n:
+            f[15:20] *= 1.4
+        if t % 5 < 2:
+            f[22:27] *= 1.2 + 0.1 * (t % 3)
+        frames.append(np.clip(f, 0, 255).astype(np.uint8))
+    return np.stack(frames), bg
+
+
+def test_a_cast_shadow_over_the_floor_for_most_of_the_clip_is_not_the_background():
+    frames, bg = _shadowed_clip()
+    shadow = (SHADOW_DARKENING, SHADOW_DISTORTION)
+    plain = static_background(frames)
+    out = static_background(frames, shadow=shadow)
+    # Without the shadow test the background there is the floor in shadow ...
+    assert np.abs(plain[30:40] - 0.6 * bg[30:40]).max() < MIN_TOLERANCE
+    # ... with it, the lit floor, up to the noise.
+    assert np.abs(out[30:40] - bg[30:40]).max() < MIN_TOLERANCE
+    # A shadow in every frame is the scene's; too few bright frames, or bright frames that do not agree
+    # on a colour, are not a lit floor: those pixels keep the background of the plain estimate.
+    others = np.ones(bg.shape[:2], bool)
+    others[30:40] = False
+    np.testing.assert_array_equal(out[others], plain[others])
+    assert np.abs(out[5:10] - 0.6 * bg[5:10]).max() < MIN_TOLERANCE
+
+
+def test_grey_samples_are_left_to_the_median_and_mode():
+    frames, bg = _shadowed_clip(seed=3)
+    grey = frames[..., 1]
+    np.testing.assert_array_equal(static_background(grey, shadow=(SHADOW_DARKENING, SHADOW_DISTORTION)),
+                                  static_background(grey))
