@@ -142,11 +142,9 @@ def _unshadowed(s, background, tolerance, darkening, distortion):
     if where[0].size == 0:
         return background
     I = s[:, where[0], where[1]].astype(np.float32)                       # (n, k, 3)
-    B = background[where][None]                                          # (1, k, 3)
-    ii = np.maximum(np.einsum("nkc,nkc->nk", I, I), 1.0)
-    a = np.einsum("nkc,nkc->nk", I, B) / ii                              # B = a I + e
-    e = np.sqrt(np.maximum(np.einsum("nkc,nkc->nk", B, B) - a * a * ii, 0.0) / ii) / np.maximum(a, 1e-3)
-    lit = (a >= darkening[0]) & (a <= darkening[1]) & (e <= distortion) & (dev[:, where[0], where[1]] > tolerance)
+    # the background is the lit frame darkened, its colour kept, and the two differ beyond the noise
+    lit = darkened(np.broadcast_to(background[where], I.shape), I, darkening, distortion)
+    lit &= dev[:, where[0], where[1]] > tolerance
     count = lit.sum(axis=0)
     keep = count >= LIT_FRACTION * n
     if not keep.any():
@@ -163,6 +161,31 @@ def _unshadowed(s, background, tolerance, darkening, distortion):
     rows, cols = where[0][keep][good], where[1][keep][good]
     out[rows, cols] = lit_colour[good]
     return out
+
+
+def darkened(frame, background, darkening, distortion):
+    """Whether each pixel of ``frame`` is ``background`` darkened, its colour kept (the shadow test), bool (...).
+
+    The brightness-and-chromaticity test of Prati, Mikic, Trivedi and
+    Cucchiara (PAMI 2003), as in OpenCV's MOG2 with ``detectShadows``: the
+    frame's brightness along the background's colour, ``a = I.B / |B|^2``, is
+    in ``darkening`` and the colour distortion ``|I - a B| / (a |B|)`` is at
+    most ``distortion``.
+
+    Parameters
+    ----------
+    frame, background : ndarray, shape (..., 3), float32
+    darkening : (float, float)
+    distortion : float
+    """
+    def dot(x, y):   # over the colour axis, written out: numpy's reduction over an axis of 3 is slow
+        return x[..., 0] * y[..., 0] + x[..., 1] * y[..., 1] + x[..., 2] * y[..., 2]
+
+    bb = np.maximum(dot(background, background), 1.0)
+    a = dot(frame, background) / bb
+    # |I - a B|^2 = |I|^2 - a^2 |B|^2, a being I's projection on B
+    e = np.sqrt(np.maximum(dot(frame, frame) - a * a * bb, 0.0) / bb) / np.maximum(a, 1e-3)
+    return (a >= darkening[0]) & (a <= darkening[1]) & (e <= distortion)
 
 
 def _deviation(frame, background):

@@ -27,7 +27,7 @@ import functools
 import cv2
 import numpy as np
 
-from .background import static_background
+from .background import darkened, static_background
 from .kernels import difference_shadow, label_flags
 
 #: A cast shadow is the background darkened by a factor in this range, its colour kept (the
@@ -309,19 +309,9 @@ class ForegroundModel:
         """
         if where is None:
             where = np.ones(frame.shape[:2], bool)
-        I = frame[where].astype(np.float32).T                # (3, k)
-        B = self.background[where].T
-
-        def dot(x, y):   # over the colour axis, written out: numpy's reduction over an axis of 3 is slow
-            return x[0] * y[0] + x[1] * y[1] + x[2] * y[2]
-
-        bb = np.maximum(dot(B, B), 1.0)
-        a = dot(I, B) / bb                                   # I's brightness along B's colour
-        # |I - a B|^2 = |I|^2 - a^2 |B|^2, a being I's projection on B
-        distortion = np.sqrt(np.maximum(dot(I, I) - a * a * bb, 0.0) / bb) / np.maximum(a, 1e-3)
-        lo, hi = SHADOW_DARKENING
         out = np.zeros(frame.shape[:2], bool)
-        out[where] = (a >= lo) & (a <= hi) & (distortion <= SHADOW_DISTORTION)
+        out[where] = darkened(frame[where].astype(np.float32), self.background[where], SHADOW_DARKENING,
+                              SHADOW_DISTORTION)
         return out
 
     def _difference(self, frame):
