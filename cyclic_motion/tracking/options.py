@@ -75,7 +75,9 @@ class TrackerOptions:
         Cast shadows are not foreground (:func:`~cyclic_motion.tracking.foreground.cast_shadow`):
         the background darkened, its colour kept, on the floor at the feet or bordered by
         background. On by default: on footage without shadows it takes under 1 % of the walker's
-        foreground for shadow.
+        foreground for shadow. And the walker's own shadow is not background: where the
+        clip's background is the floor in it, the lit floor is
+        (:func:`~cyclic_motion.tracking.background.static_background`).
     scale : bool
         The body's global scale S in the state (:class:`~cyclic_motion.tracking.state.ModelDynamics`):
         the person's size against the skeleton's, which the feet and head rows
@@ -136,7 +138,7 @@ class TrackerOptions:
     focus: bool = _opt(True, "keep only the foreground about the walker's last estimate (others in the picture, "
                              "moving clutter)")
     shadows: bool = _opt(True, "take the background darkened, its colour kept, on the floor at the feet, for cast "
-                               "shadows, not the walker")
+                               "shadows, not the walker; and a background in the walker's shadow for the lit floor")
     refind: bool = _opt(True, "search for the walker again when the image stops agreeing with the filter "
                               "(a walker who turns round)")
     threads: int = _opt(lambda: min(2, os.cpu_count() or 1),
