@@ -29,6 +29,18 @@ the sample frames show the chosen background *lit* (the background is that
 frame darkened by the shadow test's factor, its colour kept, and the frame
 differs from it by more than the noise) and agree with each other within the
 noise, the background is the mean of those frames.
+
+A head-on walker's dark trousers can pass that test too: they cover the same
+pixels in many frames, and over a darker floor of nearly the same hue they
+look like the floor lit (on a walker 15 degrees off the camera's axis, 137
+pixels about the ankles; the background there became the trousers, the shoe
+was cut off, and the body was placed 200 mm too far). A lit floor shows the
+floor's own texture brightened; clothes show theirs. So each connected region
+of lit colour is kept only where its texture follows the background's
+(:func:`texture_follows`: the correlation of their image gradients, the
+texture test of shadow detection surveyed by Sanin, Sanderson and Lovell,
+Pattern Recognition 2012), measured inside the region: a region too small or
+too plain to measure keeps the background in shadow.
 """
 
 import cv2
@@ -52,6 +64,13 @@ MODE_MIN_SECONDS = 1.5
 #: and agrees on it within the noise (chosen on a development clip, docs/TUNING_LOG.md, *The walker's
 #: shadow in the background*).
 LIT_FRACTION = 0.2
+#: A region of lit colour replaces the background only where its image gradients and the
+#: background's correlate at least this much (lit floor regions 0.90-0.94 on the Cycles clips; the
+#: trousers' fragments on the head-on clip too small to measure, a stray region 0.33).
+LIT_TEXTURE = 0.5
+#: ... measured over at least this many pixels of the region's interior (the region eroded by the
+#: gradient's 3 x 3 window, so that the region's own edge is not read as texture).
+LIT_MIN_INTERIOR = 25
 
 
 def static_background(sample, seconds=None, shadow=None):
@@ -160,6 +179,52 @@ def _unshadowed(s, background, tolerance, darkening, distortion):
     out = background.copy()
     rows, cols = where[0][keep][good], where[1][keep][good]
     out[rows, cols] = lit_colour[good]
+    changed = np.zeros(background.shape[:2], bool)
+    changed[rows, cols] = True
+    n_regions, labels = cv2.connectedComponents(changed.astype(np.uint8), connectivity=8)
+    follows = texture_follows(out, background, labels, n_regions)
+    back = changed & ~follows[labels]
+    out[back] = background[back]
+    return out
+
+
+def texture_follows(image, background, labels, n):
+    """Whether each labelled region of ``image`` shows the background's texture, bool (n,) (label 0: False).
+
+    The correlation of the two images' grey-level gradients (3 x 3 Sobel)
+    over the region's interior, at least :data:`LIT_TEXTURE`, with at least
+    :data:`LIT_MIN_INTERIOR` interior pixels: the same surface lit differently
+    has the same edges, scaled, while something else in front of it has its
+    own.
+
+    Parameters
+    ----------
+    image, background : ndarray, shape (H, W, 3), float32
+    labels : ndarray, shape (H, W), int32
+        Regions 1 .. n-1 (0: none).
+    n : int
+        The number of labels.
+    """
+    inner = cv2.erode((labels > 0).astype(np.uint8), np.ones((3, 3), np.uint8)) > 0
+    # eroding the union keeps pixels between two touching regions, whose window sees both: 8-connected
+    # regions never touch, so the union's interior is each region's own
+    at = labels[inner]
+    if at.size == 0:
+        return np.zeros(n, bool)
+
+    def gradients(im):
+        grey = cv2.cvtColor(im, cv2.COLOR_BGR2GRAY)
+        return cv2.Sobel(grey, cv2.CV_32F, 1, 0, ksize=3)[inner], cv2.Sobel(grey, cv2.CV_32F, 0, 1, ksize=3)[inner]
+
+    (ix, iy), (bx, by) = gradients(np.asarray(image, np.float32)), gradients(np.asarray(background, np.float32))
+    count = np.bincount(at, minlength=n)
+    cross = np.bincount(at, weights=ix * bx + iy * by, minlength=n)
+    energy = np.bincount(at, weights=ix * ix + iy * iy, minlength=n) * np.bincount(at, weights=bx * bx + by * by,
+                                                                                   minlength=n)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        correlation = np.where(energy > 0, cross / np.sqrt(energy), 0.0)
+    out = (count >= LIT_MIN_INTERIOR) & (correlation >= LIT_TEXTURE)
+    out[0] = False
     return out
 
 
