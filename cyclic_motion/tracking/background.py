@@ -200,14 +200,15 @@ def texture_follows(image, background, labels, n):
     Parameters
     ----------
     image, background : ndarray, shape (H, W, 3), float32
+        BGR, as the frames are decoded.
     labels : ndarray, shape (H, W), int32
         Regions 1 .. n-1 (0: none).
     n : int
         The number of labels.
     """
     inner = cv2.erode((labels > 0).astype(np.uint8), np.ones((3, 3), np.uint8)) > 0
-    # eroding the union keeps pixels between two touching regions, whose window sees both: 8-connected
-    # regions never touch, so the union's interior is each region's own
+    # an interior pixel's 3 x 3 window lies in the union, and being 8-connected it lies in one region: the
+    # union's interior is each region's own, and the gradients there read only that region's pixels
     at = labels[inner]
     if at.size == 0:
         return np.zeros(n, bool)
