@@ -191,42 +191,66 @@ def _unshadowed(s, background, tolerance, darkening, distortion):
 def texture_follows(image, background, labels, n):
     """Whether each labelled region of ``image`` shows the background's texture, bool (n,) (label 0: False).
 
-    The correlation of the two images' grey-level gradients (3 x 3 Sobel)
-    over the region's interior, at least :data:`LIT_TEXTURE`, with at least
-    :data:`LIT_MIN_INTERIOR` interior pixels: the same surface lit differently
-    has the same edges, scaled, while something else in front of it has its
-    own.
+    Its :func:`texture_correlation` is at least :data:`LIT_TEXTURE`, over at
+    least :data:`LIT_MIN_INTERIOR` interior pixels: the same surface lit
+    differently has the same edges, scaled, while something else in front of
+    it has its own.
 
     Parameters
     ----------
-    image, background : ndarray, shape (H, W, 3), float32
+    image, background : ndarray, shape (H, W, 3)
         BGR, as the frames are decoded.
     labels : ndarray, shape (H, W), int32
         Regions 1 .. n-1 (0: none).
     n : int
         The number of labels.
     """
+    correlation, interior = texture_correlation(image, background, labels, n)
+    return (interior >= LIT_MIN_INTERIOR) & (correlation >= LIT_TEXTURE)
+
+
+def texture_correlation(image, background, labels, n):
+    """The correlation of two images' grey-level gradients (3 x 3 Sobel) inside each labelled region.
+
+    Measured over each region's interior (the region eroded by the gradient's
+    window, so that its own edge is not read as texture).
+
+    Parameters
+    ----------
+    image, background : ndarray, shape (H, W, 3)
+        BGR.
+    labels : ndarray, shape (H, W), int32
+        Regions 1 .. n-1 (0: none).
+    n : int
+        The number of labels.
+
+    Returns
+    -------
+    correlation : ndarray, shape (n,)
+        In [-1, 1]; 0 for a region without interior or gradient (and label 0).
+    interior : ndarray, shape (n,), int
+        Each region's interior pixels.
+    """
     inner = cv2.erode((labels > 0).astype(np.uint8), np.ones((3, 3), np.uint8)) > 0
     # an interior pixel's 3 x 3 window lies in the union, and being 8-connected it lies in one region: the
     # union's interior is each region's own, and the gradients there read only that region's pixels
     at = labels[inner]
     if at.size == 0:
-        return np.zeros(n, bool)
+        return np.zeros(n), np.zeros(n, int)
 
     def gradients(im):
-        grey = cv2.cvtColor(im, cv2.COLOR_BGR2GRAY)
+        grey = cv2.cvtColor(np.asarray(im, np.float32), cv2.COLOR_BGR2GRAY)
         return cv2.Sobel(grey, cv2.CV_32F, 1, 0, ksize=3)[inner], cv2.Sobel(grey, cv2.CV_32F, 0, 1, ksize=3)[inner]
 
-    (ix, iy), (bx, by) = gradients(np.asarray(image, np.float32)), gradients(np.asarray(background, np.float32))
-    count = np.bincount(at, minlength=n)
+    (ix, iy), (bx, by) = gradients(image), gradients(background)
+    interior = np.bincount(at, minlength=n)
     cross = np.bincount(at, weights=ix * bx + iy * by, minlength=n)
     energy = np.bincount(at, weights=ix * ix + iy * iy, minlength=n) * np.bincount(at, weights=bx * bx + by * by,
                                                                                    minlength=n)
     with np.errstate(invalid="ignore", divide="ignore"):
         correlation = np.where(energy > 0, cross / np.sqrt(energy), 0.0)
-    out = (count >= LIT_MIN_INTERIOR) & (correlation >= LIT_TEXTURE)
-    out[0] = False
-    return out
+    correlation[0], interior[0] = 0.0, 0
+    return correlation, interior
 
 
 def darkened(frame, background, darkening, distortion):

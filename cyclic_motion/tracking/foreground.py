@@ -27,7 +27,7 @@ import functools
 import cv2
 import numpy as np
 
-from .background import darkened, static_background
+from .background import LIT_MIN_INTERIOR, LIT_TEXTURE, darkened, static_background, texture_correlation
 from .kernels import difference_shadow, label_flags
 
 #: A cast shadow is the background darkened by a factor in this range, its colour kept (the
@@ -97,7 +97,7 @@ class Foreground(NamedTuple):
     top: float
 
 
-def cast_shadow(fg, shadow, box=None):
+def cast_shadow(fg, shadow, box=None, frame=None, background=None):
     """The shadow-coloured foreground pixels that are cast shadow, not the walker, bool (H, W).
 
     The brightness-and-colour test alone also takes parts of the walker for
@@ -111,6 +111,16 @@ def cast_shadow(fg, shadow, box=None):
     foreground, or when it is smaller than :data:`SHADOW_MIN_FRACTION` of the
     walker's other foreground.
 
+    With the frame and its background, a patch whose texture does not
+    follow the background's is the walker's too, wherever it lies: a shadow
+    darkens the floor and keeps its texture, while dark trousers over a dark
+    floor show their own folds (:func:`~.background.texture_correlation` below
+    :data:`~.background.LIT_TEXTURE` over at least
+    :data:`~.background.LIT_MIN_INTERIOR` interior pixels; the test that keeps
+    the lit background, :mod:`.background`). Without that test, such a patch
+    at a walker's feet, coming towards the camera, was taken for her shadow and
+    cut the shoe off.
+
     Parameters
     ----------
     fg : ndarray, shape (H, W), bool
@@ -120,6 +130,8 @@ def cast_shadow(fg, shadow, box=None):
     box : tuple of float, optional
         The focus box (u0, v0, u1, v1): the walker's lowest and highest rows
         are read inside it (another person nearer the camera stands lower).
+    frame, background : ndarray, shape (H, W, 3), optional
+        The colour frame and its background (BGR), for the texture test.
     """
     s = shadow & fg
     if not s.any():
@@ -143,9 +155,24 @@ def cast_shadow(fg, shadow, box=None):
                   / np.maximum(np.bincount(of, minlength=n), 1))
     own = (lowest < bottom - SHADOW_FLOOR_BAND * (bottom - top)) & (own_border >= SHADOW_OWN_BORDER)
     own |= stats[:, cv2.CC_STAT_AREA] < SHADOW_MIN_FRACTION * np.count_nonzero(rest)
+    if frame is not None:
+        own |= _own_texture(labels, n, stats, frame, background)
     own |= _bridges(grown, lowest, border, fg & ~(s & ~_flagged(labels, own)))
     own[0] = False
     return s & ~_flagged(labels, own)
+
+
+def _own_texture(labels, n, stats, frame, background):
+    """Which shadow-coloured patches show a texture of their own, not the background's, bool (n,).
+
+    Measured inside the patches' bounding box only (a few per cent of the frame).
+    """
+    x0, y0 = stats[1:, cv2.CC_STAT_LEFT].min(), stats[1:, cv2.CC_STAT_TOP].min()
+    x1 = (stats[1:, cv2.CC_STAT_LEFT] + stats[1:, cv2.CC_STAT_WIDTH]).max()
+    y1 = (stats[1:, cv2.CC_STAT_TOP] + stats[1:, cv2.CC_STAT_HEIGHT]).max()
+    window = np.s_[y0:y1, x0:x1]
+    correlation, interior = texture_correlation(frame[window], background[window], labels[window], n)
+    return (interior >= LIT_MIN_INTERIOR) & (correlation < LIT_TEXTURE)
 
 
 def _flagged(labels, flags):
@@ -277,7 +304,7 @@ class ForegroundModel:
         ahead = self._ahead
         differs, shadow = ahead[1:] if ahead is not None and ahead[0] == t else self.differs(frame)
         if self.shadows:   # the cast shadow (:func:`cast_shadow`) is not the walker
-            differs &= ~cast_shadow(differs, shadow, box)
+            differs &= ~cast_shadow(differs, shadow, box, frame, self.background)
         return self._foreground(differs, box)
 
     def differs(self, frame):

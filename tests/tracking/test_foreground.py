@@ -1,8 +1,10 @@
 """The foreground: the walker against a median background, cast shadows taken for background."""
 
+import cv2
 import numpy as np
 
-from cyclic_motion.tracking.foreground import ForegroundModel, cast_shadow
+from cyclic_motion.tracking.background import darkened, texture_correlation
+from cyclic_motion.tracking.foreground import SHADOW_DARKENING, SHADOW_DISTORTION, ForegroundModel, cast_shadow
 from cyclic_motion.tracking.frames import FrameSource
 
 
@@ -91,6 +93,50 @@ def test_a_shadow_coloured_hem_between_the_leg_and_its_shoe_stays():
     # Without the shoe the hem is the walker's lowest rows: taken for shadow (a shadow at the feet).
     fg[108:111, 22:34] = False
     assert cast_shadow(fg, shadow)[104:108, 22:34].all()
+
+
+def test_trousers_coloured_as_the_floor_darkened_stay_when_their_texture_is_their_own():
+    # A walker coming towards the camera: her trousers' lowest part, at her feet, is coloured as the
+    # floor darkened (grey over a darker floor of the same hue) but shows its own folds, stripes the
+    # smooth floor lacks; her cast shadow beside her is the floor darkened, its texture kept. Both
+    # lie in the floor band and reach the walker's lowest row, and nothing lies below them.
+    rng = np.random.default_rng(5)
+    H, W = 120, 100
+    smooth = cv2.GaussianBlur(rng.normal(0.0, 1.0, (H, W)).astype(np.float32), (0, 0), 4.0)
+    background = np.clip(120 + 25 * smooth / smooth.std(), 60, 200)[..., None] * np.float32([1.0, 0.9, 1.1])
+    frame = background.copy()
+    fg = np.zeros((H, W), bool)
+    fg[10:100, 20:40] = True
+    frame[10:100, 20:40] = (40, 190, 90)                                   # the walker above
+    fold = np.where(np.arange(W) // 3 % 2 == 0, 0.55, 0.85).astype(np.float32)[None, :, None]
+    trousers, cast = np.zeros((H, W), bool), np.zeros((H, W), bool)
+    trousers[100:112, 22:34] = True
+    cast[104:112, 42:80] = True
+    frame[trousers] = (fold * background)[trousers]
+    frame[cast] = 0.7 * background[cast]
+    fg |= trousers | cast
+    frame = np.clip(frame, 0, 255).astype(np.uint8)
+    shadow = darkened(frame.astype(np.float32), background, SHADOW_DARKENING, SHADOW_DISTORTION) & fg
+    assert shadow[trousers].all() and shadow[cast].all()                   # both pass the colour test
+    labels = np.zeros((H, W), np.int32)
+    labels[trousers], labels[cast] = 1, 2
+    correlation, interior = texture_correlation(frame, background, labels, 3)
+    assert correlation[1] < 0.4 and correlation[2] > 0.99 and interior[1] == 10 * 10
+    # Without the frame the trousers are taken for shadow (they reach the feet's rows); with it they stay.
+    assert cast_shadow(fg, shadow)[trousers].all()
+    taken = cast_shadow(fg, shadow, frame=frame, background=background)
+    assert not taken[trousers].any() and taken[cast].all()
+    # The same walker crossing the floor: the foreground's lower edge is her trousers'.
+    frames = []
+    for t in range(30):
+        x = 2 * t
+        f = background.copy()
+        f[10:100, x + 20:x + 40] = (40, 190, 90)
+        f[100:112, x + 22:x + 34] = (fold * background)[100:112, x + 22:x + 34]
+        frames.append(np.clip(f, 0, 255).astype(np.uint8))
+    model = ForegroundModel(FrameSource(np.stack(frames)), shadows=True)
+    for t in (5, 15, 25):
+        assert model.bottom(t) == 111.5 and model.mask(t)[100:112, 2 * t + 23:2 * t + 33].all()
 
 
 def test_grey_footage_keeps_its_darker_pixels():
