@@ -165,7 +165,7 @@ def cast_shadow(fg, shadow, box=None, frame=None, background=None):
 def _own_texture(labels, n, stats, frame, background):
     """Which shadow-coloured patches show a texture of their own, not the background's, bool (n,).
 
-    Measured inside the patches' bounding box only (a few per cent of the frame).
+    Measured inside the patches' bounding box, not the whole frame.
     """
     x0, y0 = stats[1:, cv2.CC_STAT_LEFT].min(), stats[1:, cv2.CC_STAT_TOP].min()
     x1 = (stats[1:, cv2.CC_STAT_LEFT] + stats[1:, cv2.CC_STAT_WIDTH]).max()
